@@ -1,0 +1,347 @@
+"""Loading robots: bundled DH robots, example-robot-data robots and any URDF file."""
+
+from __future__ import annotations
+
+import os
+import sysconfig
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import InvalidArgumentError, RobotNotFoundError, URDFError
+from .structure import NodeStructure, analyse
+
+ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
+BUNDLED = ("planar7", "cart9", "dlr7", "pa10", "iiwa14")
+
+# example-robot-data ships URDFs only; these names map to the files users expect.
+_ERD_ALIASES = {
+    "double_pendulum": "double_pendulum_description/urdf/double_pendulum.urdf",
+    "double_pendulum_continuous": "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
+    "double_pendulum_simple": "double_pendulum_description/urdf/double_pendulum_simple.urdf",
+    "asr_twodof": "asr_twodof_description/urdf/TwoDofs.urdf",
+    "panda": "panda_description/urdf/panda.urdf",
+    "ur3": "ur_description/urdf/ur3_robot.urdf",
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "ur10": "ur_description/urdf/ur10_robot.urdf",
+    "xarm7": "xarm_description/urdf/xarm7.urdf",
+    "so100": "so_arm_description/urdf/so100.urdf",
+}
+
+
+def example_robot_data_dir() -> Path | None:
+    """Folder of example-robot-data's robots, as installed by its wheel (``cmeel.prefix``)."""
+    env = os.environ.get("EXAMPLE_ROBOT_DATA_MODEL_DIR")
+    candidates = [Path(env)] if env else []
+    for key in ("purelib", "platlib"):
+        candidates.append(
+            Path(sysconfig.get_paths()[key]) / "cmeel.prefix/share/example-robot-data/robots"
+        )
+    for c in candidates:
+        if c.is_dir():
+            return c
+    return None
+
+
+def resolve_urdf(name_or_path: str | os.PathLike) -> tuple[str, Path]:
+    """Map a bundled name, an example-robot-data name or a path to ``(name, urdf_path)``."""
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise InvalidArgumentError(
+            "name_or_path", f"expected a robot name or a URDF path, got {type(name_or_path)!r}"
+        )
+    text = os.fspath(name_or_path)
+    if text in BUNDLED:
+        return text, ROBOTS_DIR / f"{text}.urdf"
+    erd = example_robot_data_dir()
+    if erd is not None and not text.endswith(".urdf"):
+        rel = _ERD_ALIASES.get(text, f"{text}_description/urdf/{text}.urdf")
+        if (erd / rel).is_file():
+            return text, erd / rel
+    path = Path(text)
+    if path.is_file():
+        return path.stem, path
+    if path.suffix == ".urdf" or os.sep in text:
+        raise RobotNotFoundError(f"URDF file not found: {text}")
+    known = ", ".join(BUNDLED + tuple(_ERD_ALIASES))
+    raise RobotNotFoundError(
+        f"unknown robot {text!r}: not a bundled robot, an example-robot-data robot or a file. "
+        f"Known names: {known}"
+    )
+
+
+@dataclass
+class Robot:
+    """A Pinocchio model with the node structure the catenary method works on.
+
+    Attributes:
+        name: robot name (bundled name, example-robot-data name or URDF file stem).
+        urdf: path of the URDF used.
+        model, data: the Pinocchio model and a data buffer.
+        ee_frame: name of the end-effector frame; ``ee_frame_id`` its Pinocchio id.
+        structure: the :class:`~catenary_pin.structure.NodeStructure`.
+    """
+
+    name: str
+    urdf: Path
+    model: pin.Model
+    data: pin.Data
+    ee_frame: str
+    ee_frame_id: int
+    structure: NodeStructure
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def kind(self) -> str:
+        return self.structure.kind
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def approximate(self) -> bool:
+        return self.structure.approximate
+
+    @property
+    def chain_names(self) -> list[str]:
+        return [self.model.names[j] for j in self.structure.joints]
+
+    @property
+    def link_lengths(self) -> np.ndarray:
+        return self.structure.link_lengths
+
+    @property
+    def reach(self) -> float:
+        return self.structure.reach
+
+    def neutral(self) -> np.ndarray:
+        return pin.neutral(self.model)
+
+    def nodes(self, q: np.ndarray) -> np.ndarray:
+        """Node points (world frame, shape (n_nodes, 3)) of configuration ``q``, by Pinocchio."""
+        q = self.check_q(q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        s = self.structure
+        out = np.empty((s.n_nodes, 3))
+        for i, (f, loc) in enumerate(zip(s.node_frames, s.node_local, strict=True)):
+            m = self.data.oMf[self.ee_frame_id] if f is None else self.data.oMi[f]
+            out[i] = m.act(loc)
+        return out
+
+    def ee_pose(self, q: np.ndarray) -> pin.SE3:
+        """End-effector placement in the world frame (Pinocchio FK)."""
+        q = self.check_q(q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.ee_frame_id].copy()
+
+    # --- joint-space helpers --------------------------------------------------------------------
+    def check_q(self, q) -> np.ndarray:
+        try:
+            q = np.asarray(q, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InvalidArgumentError("q", f"not a numeric vector ({e})") from None
+        if q.shape != (self.model.nq,):
+            raise InvalidArgumentError("q", f"expected shape ({self.model.nq},), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise InvalidArgumentError("q", "contains NaN or infinite values")
+        return q
+
+    def chain_angles(self, q: np.ndarray) -> np.ndarray:
+        """Chain joint values (angle or displacement) of a Pinocchio configuration."""
+        out = []
+        for j in self.structure.joints:
+            jm = self.model.joints[j]
+            if jm.nq == 2:  # continuous joint stored as (cos, sin)
+                out.append(np.arctan2(q[jm.idx_q + 1], q[jm.idx_q]))
+            else:
+                out.append(q[jm.idx_q])
+        return np.array(out)
+
+    def configuration(self, angles: np.ndarray, q_ref: np.ndarray | None = None) -> np.ndarray:
+        """Pinocchio configuration with the chain joints set to ``angles`` (others from q_ref)."""
+        q = self.neutral() if q_ref is None else np.array(q_ref, dtype=float)
+        for j, a in zip(self.structure.joints, angles, strict=True):
+            jm = self.model.joints[j]
+            if jm.nq == 2:
+                q[jm.idx_q], q[jm.idx_q + 1] = np.cos(a), np.sin(a)
+            else:
+                q[jm.idx_q] = a
+        return q
+
+    def chain_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = [], []
+        for j in self.structure.joints:
+            jm = self.model.joints[j]
+            if jm.nq == 2:
+                lo.append(-np.inf)
+                hi.append(np.inf)
+            else:
+                lo.append(self.model.lowerPositionLimit[jm.idx_q])
+                hi.append(self.model.upperPositionLimit[jm.idx_q])
+        return np.array(lo), np.array(hi)
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A configuration drawn uniformly inside the chain's limits (``[-pi, pi]`` if none)."""
+        lo, hi = self.chain_limits()
+        lo = np.where(np.isfinite(lo), lo, -np.pi)
+        hi = np.where(np.isfinite(hi), hi, np.pi)
+        return self.configuration(rng.uniform(lo, hi))
+
+    def __repr__(self) -> str:
+        s = self.structure
+        return (
+            f"Robot({self.name!r}, kind={s.kind!r}, nq={self.nq}, ee_frame={self.ee_frame!r}, "
+            f"links={np.round(s.link_lengths, 6).tolist()}"
+            + (f", approximate residual={s.residual:.3g}" if s.approximate else "")
+            + ")"
+        )
+
+
+def _chain_to(model: pin.Model, joint: int) -> list[int]:
+    chain = []
+    while joint > 0:
+        chain.append(joint)
+        joint = model.parents[joint]
+    return chain[::-1]
+
+
+def _default_ee_frame(model: pin.Model) -> int:
+    """The tip frame: on the deepest joint, the last body frame (URDF order puts it last)."""
+    depth = {0: 0}
+    for j in range(1, model.njoints):
+        depth[j] = depth[model.parents[j]] + 1
+    best, best_key = None, None
+    for fid, f in enumerate(model.frames):
+        if f.type != pin.FrameType.BODY:
+            continue
+        key = (depth[f.parentJoint], fid)
+        if best_key is None or key > best_key:
+            best, best_key = fid, key
+    if best is None or best_key[0] == 0:
+        raise URDFError("the model has no moving body: no serial chain to solve for")
+    return best
+
+
+def load_robot(
+    name_or_path: str | os.PathLike,
+    ee_frame: str | None = None,
+    tolerance: float | None = None,
+    tip_offset=None,
+) -> Robot:
+    """Load a robot and analyse its node structure.
+
+    Args:
+        name_or_path: a bundled robot (``planar7``, ``cart9``, ``dlr7``, ``pa10``, ``iiwa14``), an
+            example-robot-data robot (``double_pendulum``, ``asr_twodof``, ``panda``, ``ur5``...) or
+            the path of a URDF file.
+        ee_frame: end-effector frame name; by default the tip frame of the deepest chain.
+        tolerance: largest accepted geometric defect (axis miss distance, link length change), in
+            model units. The default, ``1e-9`` times ``max(1, reach)``, accepts only exact
+            structures; a larger value accepts near-structures and marks the robot approximate.
+        tip_offset: a point in the end-effector frame to use as the tip (adds a frame
+            ``catenary_tip``). Without it, a planar chain whose end-effector frame sits on the last
+            joint axis (a pendulum described without a tip frame) is given a tip at the last
+            body's centre of mass, which ``Robot.notes`` reports.
+
+    Raises:
+        RobotNotFoundError: unknown name or missing file.
+        URDFError: the file cannot be parsed or holds no serial chain.
+        UnsupportedStructureError: the chain is not one the method supports (the message names
+            the joints and the offset).
+    """
+    name, path = resolve_urdf(name_or_path)
+    if tolerance is not None:
+        if not isinstance(tolerance, (int, float)) or not np.isfinite(tolerance) or tolerance <= 0:
+            raise InvalidArgumentError("tolerance", f"must be a positive finite number, got "
+                                       f"{tolerance!r}")
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except Exception as e:  # Pinocchio raises ValueError/RuntimeError with parser messages
+        raise URDFError(f"cannot parse URDF {path}: {e}") from None
+    if model.njoints <= 1:
+        raise URDFError(f"URDF {path} has no moving joint")
+    if ee_frame is None:
+        fid = _default_ee_frame(model)
+    else:
+        if not isinstance(ee_frame, str) or not model.existFrame(ee_frame):
+            frames = [f.name for f in model.frames]
+            raise InvalidArgumentError("ee_frame", f"no frame {ee_frame!r} in {path.name}; "
+                                       f"frames are {frames}")
+        fid = model.getFrameId(ee_frame)
+    notes: list[str] = []
+    if tip_offset is not None:
+        off = np.asarray(tip_offset, dtype=float)
+        if off.shape != (3,) or not np.all(np.isfinite(off)):
+            raise InvalidArgumentError("tip_offset", "must be 3 finite numbers")
+        fid = _add_tip(model, fid, off)
+    else:
+        fid = _tip_off_axis(model, fid, notes)
+    chain = _chain_to(model, model.frames[fid].parentJoint)
+    _unset_limits(model, chain, notes)
+    if not chain:
+        raise URDFError(f"frame {model.frames[fid].name!r} is not carried by a moving joint")
+    for j in chain:
+        if model.joints[j].nv != 1:
+            raise URDFError(
+                f"joint {model.names[j]!r} has {model.joints[j].nv} degrees of freedom; "
+                "only 1-DOF joints (revolute, continuous, prismatic) make a serial chain"
+            )
+    # A scale from the joint placements, so that unit-free robots get a proportionate tolerance.
+    scale = max(1.0, sum(np.linalg.norm(model.jointPlacements[j].translation) for j in chain))
+    default_tol = 1e-9 * scale
+    structure = analyse(model, fid, chain, tolerance or default_tol, default_tol)
+    return Robot(
+        name=name, urdf=path, model=model, data=model.createData(),
+        ee_frame=model.frames[fid].name, ee_frame_id=fid, structure=structure, notes=notes,
+    )
+
+
+def _add_tip(model: pin.Model, fid: int, offset: np.ndarray) -> int:
+    f = model.frames[fid]
+    placement = f.placement * pin.SE3(np.eye(3), offset)
+    return model.addFrame(pin.Frame("catenary_tip", f.parentJoint, fid, placement,
+                                    pin.FrameType.OP_FRAME))
+
+
+def _tip_off_axis(model: pin.Model, fid: int, notes: list[str]) -> int:
+    """Give a tip to a chain whose end-effector frame lies on its last revolute axis."""
+    f = model.frames[fid]
+    j = f.parentJoint
+    data = model.createData()
+    q = pin.neutral(model)
+    pin.computeJointJacobians(model, data, q)
+    pin.framesForwardKinematics(model, data, q)
+    col = data.J[:, model.joints[j].idx_v]
+    w = col[3:]
+    if np.linalg.norm(w) < 1e-9:
+        return fid
+    w = w / np.linalg.norm(w)
+    p = data.oMf[fid].translation
+    axis_point = np.cross(w, col[:3])
+    if np.linalg.norm(np.cross(p - axis_point, w)) > 1e-9:
+        return fid
+    com = model.inertias[j].lever
+    com_world = data.oMi[j].act(com)
+    if np.linalg.norm(np.cross(com_world - axis_point, w)) < 1e-6:
+        return fid
+    notes.append(
+        f"frame {f.name!r} lies on the last joint axis; using the centre of mass of the last body "
+        f"({np.round(com, 6).tolist()} in joint {model.names[j]!r}) as the tip frame 'catenary_tip'"
+    )
+    frame_in_joint = f.placement
+    return _add_tip(model, fid, frame_in_joint.actInv(com))
+
+
+def _unset_limits(model: pin.Model, chain: list[int], notes: list[str]) -> None:
+    """URDF exporters write lower = upper = 0 for 'no limit'; such a joint could not move."""
+    for j in chain:
+        jm = model.joints[j]
+        if jm.nq != 1 or not model.joints[j].shortname().startswith(("JointModelR", "JointModelRevolute")):
+            continue
+        i = jm.idx_q
+        if model.lowerPositionLimit[i] == model.upperPositionLimit[i]:
+            model.lowerPositionLimit[i], model.upperPositionLimit[i] = -np.pi, np.pi
+            notes.append(f"joint {model.names[j]!r} has lower = upper limit in the URDF; "
+                         "treated as unlimited ([-pi, pi])")

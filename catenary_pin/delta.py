@@ -60,7 +60,9 @@ The locked program is :math:`\\min z` over :math:`C` in the intersection of the 
 
 .. math::   \\sum_i \\lambda_i\\, \\frac{C - c_i}{L_2} = -e_z, \\qquad \\lambda_i \\ge 0,
 
-i.e. the tensions :math:`\\lambda_i` of the three lower arms hold a unit weight. Hence the convex
+i.e. the tensions :math:`\\lambda_i` of the three lower arms hold a unit weight; equivalently,
+:math:`C + e_z / \\sum_i \\lambda_i` is a convex combination of the :math:`c_i`: the upward vertical
+through the platform centre pierces the triangle of the shifted elbows. Hence the convex
 optimum is the (lower) assembly exactly when those static tensions are non-negative
 (:func:`arm_tensions`); otherwise the optimum has a lower arm not stretched (status
 ``'inadmissible'``). If the balls do not intersect, no assembly exists and the program is
@@ -72,6 +74,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -103,6 +106,8 @@ AZIMUTHS = np.deg2rad([0.0, 120.0, 240.0])
 STATUSES = ("success", "infeasible", "inadmissible", "solver_error")
 
 _EZ = np.array([0.0, 0.0, 1.0])
+
+_CLARABEL_TOLERANCES = {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9}
 
 
 @dataclass(frozen=True)
@@ -144,7 +149,9 @@ class DeltaGeometry:
 DEFAULT_DELTA = DeltaGeometry(base_radius=0.2, platform_radius=0.05, upper_arm=0.3, lower_arm=0.8)
 """A Delta robot of plausible proportions (metres). The numbers are chosen by catenary_pin for
 tests and examples, not taken from any manufacturer's datasheet. With these dimensions every
-actuator triple in ``[-0.3, 1.0]^3`` rad assembles and the convex method recovers it."""
+actuator triple in ``[-0.3, 1.0]^3`` rad assembles, but only about two thirds of that box have
+non-negative :func:`arm_tensions`, which the convex method needs; the sub-box ``[0, 0.6]^3``
+(the default of :func:`sweep`) has them all positive (at least 0.04 for a unit weight)."""
 
 
 def _check_geometry(geom: object) -> DeltaGeometry:
@@ -197,13 +204,14 @@ def shifted_elbows(geom: DeltaGeometry, angles: Sequence[float] | np.ndarray) ->
     return elbows(geom, angles) - attachment_offsets(geom)
 
 
-def _three_sphere_lower(centres: np.ndarray, radius: float) -> np.ndarray | None:
-    """Lowest common point of three spheres of equal ``radius``, or None if there is none.
+def _three_sphere_lower(centres: np.ndarray, radius: float) -> tuple[np.ndarray | None, str]:
+    """Lowest common point of three spheres of equal ``radius`` and ``''``, or None and why not.
 
     Equal radii make the two solutions symmetric about the plane of the centres, around its
     circumcentre :math:`p_0`: :math:`C = p_0 \\pm h\\,\\hat n` with :math:`\\hat n` the unit
     normal of that plane and :math:`h^2 = r^2 - \\|p_0 - c_1\\|^2`. Collinear centres (no unique
-    plane) count as no solution.
+    plane) count as no solution: the spheres then meet in a circle (a singular, non-unique
+    assembly) or not at all.
     """
     c1, c2, c3 = centres
     a, b = c1 - c3, c2 - c3
@@ -211,14 +219,14 @@ def _three_sphere_lower(centres: np.ndarray, radius: float) -> np.ndarray | None
     nn = float(n @ n)
     scale = max(float(a @ a), float(b @ b), 1e-300)
     if nn <= 1e-24 * scale * scale:
-        return None
+        return None, "the shifted elbows are collinear (the spheres meet in a circle or not at all)"
     p0 = c3 + np.cross(float(a @ a) * b - float(b @ b) * a, n) / (2.0 * nn)
     h2 = radius * radius - float((p0 - c1) @ (p0 - c1))
     if h2 < 0.0:
-        return None
+        return None, "the three spheres of radius lower_arm around the shifted elbows do not meet"
     offset = math.sqrt(h2) * n / math.sqrt(nn)
     lo, hi = p0 - offset, p0 + offset
-    return lo if lo[2] <= hi[2] else hi
+    return (lo if lo[2] <= hi[2] else hi), ""
 
 
 def analytic_forward(geom: DeltaGeometry, angles: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -232,13 +240,9 @@ def analytic_forward(geom: DeltaGeometry, angles: Sequence[float] | np.ndarray) 
     """
     geom = _check_geometry(geom)
     c = shifted_elbows(geom, angles)
-    p = _three_sphere_lower(c, geom.lower_arm)
+    p, why = _three_sphere_lower(c, geom.lower_arm)
     if p is None:
-        raise InvalidArgumentError(
-            "angles",
-            "no assembly: the three spheres of radius lower_arm around the shifted elbows "
-            "have no common point",
-        )
+        raise InvalidArgumentError("angles", f"no assembly: {why}")
     return p
 
 
@@ -257,7 +261,7 @@ def arm_tensions(geom: DeltaGeometry, angles: Sequence[float] | np.ndarray) -> n
     try:
         return np.linalg.solve(m, -_EZ)
     except np.linalg.LinAlgError:
-        raise InvalidArgumentError("angles", "singular configuration: coplanar lower arms") from None
+        raise InvalidArgumentError("angles", "singular statics: coplanar lower arms") from None
 
 
 def _assembles(geom: DeltaGeometry, angles: np.ndarray, margin: float = 1e-9) -> bool:
@@ -268,14 +272,15 @@ def _assembles(geom: DeltaGeometry, angles: np.ndarray, margin: float = 1e-9) ->
 
 
 def sweep(
-    geom: DeltaGeometry = DEFAULT_DELTA, n: int = 5, low: float = -0.3, high: float = 1.0
+    geom: DeltaGeometry = DEFAULT_DELTA, n: int = 5, low: float = 0.0, high: float = 0.6
 ) -> np.ndarray:
     """Deterministic grid of actuator triples, shape (m, 3) with m <= n**3, in lexicographic order.
 
     Each angle takes ``n`` equally spaced values in ``[low, high]`` (rad); triples where the
     mechanism does not assemble, or assembles with a lower arm that would have to push
-    (negative :func:`arm_tensions`), are left out. For :data:`DEFAULT_DELTA` and the default
-    range nothing is left out (m = n**3).
+    (:func:`arm_tensions` not all positive), are left out: the convex method cannot recover those
+    (see the module docstring). For :data:`DEFAULT_DELTA` and the default range nothing is left
+    out (m = n**3); over ``[-0.3, 1.0]`` about a third would be.
     """
     geom = _check_geometry(geom)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
@@ -325,6 +330,14 @@ class DeltaForwardProblem:
     :math:`d_{ij} = \\|a_i - a_j\\|`); its optimum is generally not an assembly and is then
     reported ``'inadmissible'``.
 
+    ``solver_options`` go to ``problem.solve``; left as None with Clarabel, they tighten its
+    duality-gap tolerances to 1e-9 (``tol_gap_abs``, ``tol_gap_rel``): with Clarabel's 1e-8
+    defaults the position error reaches about 1e-6 m where an arm tension is small (~1e-3); at
+    1e-9 it stays near 1e-7 m there, for the same time. (Tightening ``tol_feas`` too made
+    Clarabel report ``optimal_inaccurate`` now and then.) If a solve with custom options still
+    ends ``optimal_inaccurate``, it is retried once with the solver's own defaults, on the same
+    compiled problem.
+
     The elbows are a :class:`cvxpy.Parameter`; :meth:`solve` only writes it and calls
     ``problem.solve``, which reuses cvxpy's compiled (DPP) program. Not thread-safe: use one
     instance per thread.
@@ -344,7 +357,9 @@ class DeltaForwardProblem:
             raise InvalidArgumentError("eps", f"must be finite and > 0, got {eps!r}")
         self.lock_platform = bool(lock_platform)
         self.solver = solver
-        self.solver_options = dict(solver_options or {})
+        if solver_options is None:
+            solver_options = dict(_CLARABEL_TOLERANCES) if solver == cp.CLARABEL else {}
+        self.solver_options = dict(solver_options)
         self.eps = float(eps)
         g = self.geometry
         self._offsets = attachment_offsets(g)
@@ -365,6 +380,13 @@ class DeltaForwardProblem:
         if not self.problem.is_dpp():  # the construction above guarantees it; keep it honest
             raise AssertionError("the Delta forward program is not DPP")
 
+    def _solve_once(self, options: dict) -> str:
+        with warnings.catch_warnings():
+            # an inaccurate solve is reported in the result, the warning would only repeat it
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            self.problem.solve(solver=self.solver, **options)
+        return str(self.problem.status)
+
     def solve(self, angles: Sequence[float] | np.ndarray) -> DeltaResult:
         """Platform pose for actuator ``angles`` (rad, shape (3,)).
 
@@ -384,8 +406,10 @@ class DeltaForwardProblem:
         solver_status, message = "", ""
         t0 = time.perf_counter()
         try:
-            self.problem.solve(solver=self.solver, **self.solver_options)
-            solver_status = str(self.problem.status)
+            solver_status = self._solve_once(self.solver_options)
+            if solver_status == cp.OPTIMAL_INACCURATE and self.solver_options:
+                solver_status = self._solve_once({})
+                message = "retried with the solver's default options after optimal_inaccurate"
         except cp.error.SolverError as exc:
             solver_status, message = "solver_error", str(exc)
         elapsed = time.perf_counter() - t0
@@ -411,7 +435,8 @@ class DeltaForwardProblem:
                 status, message = "infeasible", message or "the arm balls (24) do not intersect"
             else:
                 status = "solver_error"
-                message = message or f"solver returned status {solver_status!r}"
+                final = f"solver returned status {solver_status!r}"
+                message = f"{message}; {final}" if message else final
         error = float(np.linalg.norm(centre - reference)) if reference is not None else math.nan
         return DeltaResult(
             angles=th,

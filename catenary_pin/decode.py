@@ -1,0 +1,232 @@
+"""From node points to joint values, in closed form.
+
+Everything is written in product-of-exponentials form about the joint axes at the neutral
+configuration :math:`q^0` (read from Pinocchio), so any URDF with the right structure decodes the
+same way, whatever its joint frames: :math:`T(q) = e^{\\hat\\xi_1 q_1}\\cdots e^{\\hat\\xi_n q_n} T(q^0)`.
+
+* Planar chain: link :math:`i` turns by the sum of the joints before it, so
+  :math:`q_i = s_i[(\\varphi_i - \\varphi^0_i) - (\\varphi_{i-1} - \\varphi^0_{i-1})]`, with
+  :math:`\\varphi_i` the direction (atan2) of link :math:`i` and :math:`s_i = \\pm 1` the axis sign.
+* S-R-S arm: the elbow angle from :math:`|W - S|` (two values), the shoulder rotation from the
+  triangle S, E, W, split into three angles about the shoulder axes (two values), the wrist
+  rotation from the end-effector attitude, split likewise (two values): up to 8 branches.
+  Singular cases (S, E, W aligned; a gimbal lock) keep the previous value of the free angle.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .structure import axis_lines
+
+TWO_PI = 2 * np.pi
+
+
+def rot(axis: np.ndarray, angle: float) -> np.ndarray:
+    return pin.exp3(np.asarray(axis) * angle)
+
+
+def wrap(a):
+    return (np.asarray(a) + np.pi) % TWO_PI - np.pi
+
+
+def _sincos_solve(A: float, B: float, C: float) -> list[float]:
+    """Solutions of ``A cos x + B sin x = C`` (clamped at tangency so that noise does not lose one)."""
+    rho = np.hypot(A, B)
+    if rho < 1e-12:
+        return []
+    c = np.clip(C / rho, -1.0, 1.0)
+    base, delta = np.arctan2(B, A), np.arccos(c)
+    if delta < 1e-12:
+        return [float(base)]
+    return [float(base + delta), float(base - delta)]
+
+
+def _angle_about(axis: np.ndarray, v: np.ndarray, t: np.ndarray) -> float | None:
+    """Angle that turns ``v`` onto ``t`` about ``axis`` (Paden-Kahan subproblem 1)."""
+    vp = v - (v @ axis) * axis
+    tp = t - (t @ axis) * axis
+    if np.linalg.norm(vp) < 1e-9 or np.linalg.norm(tp) < 1e-9:
+        return None
+    return float(np.arctan2(axis @ np.cross(vp, tp), vp @ tp))
+
+
+def split_rotation(R: np.ndarray, w1, w2, w3, prev: tuple[float, float, float]):
+    """All ``(a, b, c)`` with ``R = rot(w1, a) rot(w2, b) rot(w3, c)`` (Davenport angles).
+
+    ``b`` solves ``w1 . R w3 = w1 . rot(w2, b) w3``; then ``a`` and ``c`` by subproblem 1. At a
+    gimbal lock (``rot(w2, b) w3`` parallel to ``w1``) only ``a + c`` is determined: ``a`` keeps
+    its previous value.
+    """
+    par = (w3 @ w2) * w2
+    perp = w3 - par
+    A = w1 @ perp
+    B = w1 @ np.cross(w2, w3)
+    C = w1 @ R @ w3 - w1 @ par
+    out = []
+    for b in _sincos_solve(A, B, C):
+        v = rot(w2, b) @ w3
+        a = _angle_about(w1, v, R @ w3)
+        if a is None:  # gimbal lock
+            a = prev[0]
+        R3 = (rot(w1, a) @ rot(w2, b)).T @ R
+        x = np.cross(w3, [1.0, 0, 0])
+        if np.linalg.norm(x) < 0.5:
+            x = np.cross(w3, [0, 1.0, 0])
+        x /= np.linalg.norm(x)
+        c = _angle_about(w3, x, R3 @ x)
+        out.append((a, b, 0.0 if c is None else c))
+    return out
+
+
+def nearest_equivalent(angles, ref, lo, hi, revolute=None):
+    """Shift each angle by multiples of 2 pi: inside the limits if possible, nearest to ``ref``.
+
+    Entries where ``revolute`` is False (prismatic joints) are left as they are."""
+    out = np.array(angles, dtype=float)
+    for i, a in enumerate(out):
+        if revolute is not None and not revolute[i]:
+            continue
+        k0 = np.round((ref[i] - a) / TWO_PI)
+        best = None
+        for k in (k0 - 1, k0, k0 + 1):
+            c = a + k * TWO_PI
+            inside = lo[i] - 1e-9 <= c <= hi[i] + 1e-9
+            key = (not inside, abs(c - ref[i]))
+            if best is None or key < best[0]:
+                best = (key, c)
+        out[i] = best[1]
+    return out
+
+
+def within(angles: np.ndarray, lo: np.ndarray, hi: np.ndarray, tol: float = 1e-9) -> bool:
+    return bool(np.all(angles >= lo - tol) and np.all(angles <= hi + tol))
+
+
+@dataclass
+class ZeroGeometry:
+    """Axes and nodes at the neutral configuration, the reference of every decoding."""
+
+    axes: np.ndarray  # (n, 3) unit axis (or translation) directions
+    points: np.ndarray  # (n, 3) axis points
+    nodes: np.ndarray  # (n_nodes, 3)
+    ee: pin.SE3
+    q0: np.ndarray
+
+
+def zero_geometry(robot) -> ZeroGeometry:
+    q0 = robot.neutral()
+    lines = axis_lines(robot.model, robot.data, q0, robot.structure.joints)
+    return ZeroGeometry(
+        axes=np.array([ln.direction for ln in lines]),
+        points=np.array([ln.point for ln in lines]),
+        nodes=robot.nodes(q0),
+        ee=robot.ee_pose(q0),
+        q0=robot.chain_angles(q0),
+    )
+
+
+# --- planar chains and the planar part of the cart ----------------------------------------------
+
+
+def planar_angles(uv: np.ndarray, phi0: np.ndarray, signs: np.ndarray) -> np.ndarray:
+    """Relative joint angles of a planar chain from node coordinates ``uv`` (m, 2)."""
+    d = np.diff(uv, axis=0)
+    phi = np.arctan2(d[:, 1], d[:, 0]) - phi0
+    rel = np.diff(np.concatenate([[0.0], phi]))
+    return wrap(rel * signs)
+
+
+# --- S-R-S arms -----------------------------------------------------------------------------
+
+
+class SRSDecoder:
+    """Closed-form decoding of a spherical-revolute-spherical arm (all 8 branches)."""
+
+    def __init__(self, robot):
+        z = zero_geometry(robot)
+        self.z = z
+        self.w = z.axes
+        S0, E0, W0, T0 = z.nodes
+        self.S = S0
+        self.a = E0 - S0  # shoulder to elbow at q0
+        self.b = W0 - E0  # elbow to wrist at q0
+        self.t0 = T0 - W0  # wrist to tip at q0
+        self.W0 = W0
+        self.R_ee0 = z.ee.rotation
+        # Wrist point in the end-effector frame: W = p - R w_ee for any pose (p, R).
+        self.w_ee = z.ee.actInv(W0)
+
+    def wrist_point(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        return position + rotation @ self.w_ee
+
+    def elbow_angles(self, dist_sw: float) -> list[float]:
+        """Values of joint 4 giving ``|W - S| = dist_sw``: |a + rot(w4, q) b|^2 = dist^2."""
+        w4 = self.w[3]
+        bpar = (self.b @ w4) * w4
+        bperp = self.b - bpar
+        A = 2 * (self.a @ bperp)
+        B = 2 * (self.a @ np.cross(w4, self.b))
+        C = dist_sw**2 - self.a @ self.a - self.b @ self.b - 2 * (self.a @ bpar)
+        return _sincos_solve(A, B, C)
+
+    def shoulder_rotation(self, q4, E, W, R_prev):
+        """Rotation of the shoulder mapping the neutral triangle (S, E0, W(q4)) onto (S, E, W)."""
+        u = self.a
+        v = self.a + rot(self.w[3], q4) @ self.b
+        x, y = E - self.S, W - self.S
+        f0, ok0 = _frame(u, v)
+        f1, ok1 = _frame(x, y)
+        if not (ok0 and ok1):
+            # S, E, W aligned: the roll about the arm is free; keep the previous one.
+            f1, _ = _frame(x, R_prev @ f0[:, 1])
+        return f1 @ f0.T
+
+    def candidates(self, E, W, tip=None, rotation=None, prev=None):
+        """All joint vectors (chain order) that put the nodes at S, E, W and the tip/attitude."""
+        prev = self.z.q0 if prev is None else prev
+        R_prev = rot(self.w[0], prev[0]) @ rot(self.w[1], prev[1]) @ rot(self.w[2], prev[2])
+        out = []
+        for q4 in self.elbow_angles(float(np.linalg.norm(W - self.S))):
+            R123 = self.shoulder_rotation(q4, E, W, R_prev)
+            R4 = rot(self.w[3], q4)
+            sh = split_rotation(R123, self.w[0], self.w[1], self.w[2], tuple(prev[:3]))
+            if rotation is not None:
+                Rw = (R123 @ R4).T @ rotation @ self.R_ee0.T
+                wr = split_rotation(Rw, self.w[4], self.w[5], self.w[6], tuple(prev[4:]))
+            else:
+                wr = self._wrist_for_tip(R123 @ R4, W, tip, prev)
+            for s, w in itertools.product(sh, wr):
+                out.append(np.array([*s, q4, *w]))
+        return out
+
+    def _wrist_for_tip(self, R14, W, tip, prev):
+        """Joints 5 and 6 pointing the last link at ``tip``; joint 7 keeps its previous value."""
+        w5, w6 = self.w[4], self.w[5]
+        t0 = rot(self.w[6], prev[6]) @ self.t0
+        t = R14.T @ (tip - W)
+        par = (t0 @ w6) * w6
+        A = w5 @ (t0 - par)
+        B = w5 @ np.cross(w6, t0)
+        C = w5 @ t - w5 @ par
+        out = []
+        for q6 in _sincos_solve(A, B, C):
+            v = rot(w6, q6) @ t0
+            q5 = _angle_about(w5, v, t)
+            out.append((prev[4] if q5 is None else q5, q6, prev[6]))
+        return out
+
+
+def _frame(u: np.ndarray, v: np.ndarray):
+    """Orthonormal frame with first axis along u and u, v spanning its first two axes."""
+    e1 = u / np.linalg.norm(u)
+    v2 = v - (v @ e1) * e1
+    n = np.linalg.norm(v2)
+    ok = n > 1e-9 * max(1.0, np.linalg.norm(v))
+    e2 = v2 / n if ok else np.cross(e1, [1.0, 0, 0] if abs(e1[0]) < 0.9 else [0, 1.0, 0])
+    e2 /= np.linalg.norm(e2)
+    return np.column_stack([e1, e2, np.cross(e1, e2)]), ok

@@ -1,0 +1,595 @@
+"""Inverse kinematics by the catenary method: node problem, admissibility loop, decoding, FK check.
+
+``IKSolver`` is the one state object: it holds the compiled node problems of a robot (one per
+problem shape), the decoders and the options; ``solve`` changes Parameter values only.
+
+Flow of a solve:
+
+1. Build the node targets: the end-effector point; for an S-R-S arm with an attitude, also the
+   wrist point :math:`W = p + R\\,w_{ee}` (Section 2.4), which leaves the elbow as the only free node.
+2. Solve the relaxed problem with the common field (weight ``alpha``). If a link is slack by more
+   than ``eps``, add the auxiliary forces of Proposition 4 with weight ``beta``, raised by
+   ``beta_step`` up to ``beta_max``, then Remark 2's pair (the paper's pseudocode). An infeasible
+   relaxation is a certificate that no configuration reaches the target.
+3. Decode the nodes to joint values in closed form; for S-R-S arms search the elbow circle and the 8
+   branches for a configuration inside the joint limits, nearest to the field's choice.
+4. Check with Pinocchio FK; polish with a few Gauss-Newton steps when the activity tolerance left an
+   error above the tolerance (approximate robots need this). Only an FK-confirmed configuration
+   inside the limits is reported as a success.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pinocchio as pin
+
+from . import result as st
+from .decode import (
+    SRSDecoder,
+    nearest_equivalent,
+    planar_angles,
+    rot,
+    within,
+    zero_geometry,
+)
+from .errors import InvalidArgumentError
+from .fields import auxiliary_forces, common_field, remark2_forces, unit
+from .problem import NodeProblem, ProblemShape
+from .result import IKResult
+from .robot import Robot
+from .validate import as_halfspaces, as_position, as_rotation, as_vector
+
+
+@dataclass(frozen=True)
+class IKOptions:
+    """Options of :class:`IKSolver` (all have defaults that suit the bundled robots).
+
+    Attributes:
+        field: common field :math:`c` (dim 2 in the motion plane for planar chains, dim 3 else);
+            nodes are pulled along :math:`-c`. Default: planar :math:`\\theta = \\pi/2`; S-R-S
+            :math:`c = (0, 0, -1)` (elbow pulled up); cart: from ``vertical``/``horizontal``.
+        theta: planar shortcut, :math:`c = (\\cos\\theta, \\sin\\theta)`.
+        alpha: weight of the common field.
+        beta_step, beta_max: the auxiliary functional's schedule (in units of ``alpha``): the
+            paper adds a constant step; here ``beta`` starts at ``beta_step`` and doubles up to
+            ``beta_max``, which reaches large weights (narrow normal cones near the workspace
+            boundary) in a dozen solves.
+        eps: link activity tolerance (default ``1e-6`` times the longest link); the end-effector
+            error before polishing is at most ``n * eps``.
+        backend: ``"clarabel"`` (cvxpy + Clarabel, default), ``"scs"``; both fall back on each other.
+        joint_limits: enforce the URDF limits (search S-R-S redundancy and branches).
+        refine: polish the decoded configuration with Gauss-Newton steps under Pinocchio FK.
+        position_tolerance, orientation_tolerance: success thresholds for the FK check
+            (default ``1e-7 * max(1, reach)`` and ``1e-7`` rad).
+        target_mode: ``"equal"`` (exact target) or ``"soft"`` (distance cost, Remark 5).
+        soft_weight: weight :math:`\\gamma_N` of the soft target.
+        halfspaces: workspace half-spaces ``normal . x <= offset`` (world frame) on free nodes.
+        vertical: cart: weight of the vertical field, sign = concavity (+ up: the chain sags).
+        horizontal: cart: ``"forward"``, ``"none"`` or ``"backward"`` horizontal field.
+        horizontal_weight, centring: cart weights :math:`\\gamma_H`, :math:`\\gamma_K`.
+    """
+
+    field: tuple | None = None
+    theta: float | None = None
+    alpha: float = 1.0
+    beta_step: float = 0.5
+    beta_max: float = 1000.0
+    eps: float | None = None
+    backend: str = "clarabel"
+    joint_limits: bool = True
+    refine: bool = True
+    position_tolerance: float | None = None
+    orientation_tolerance: float = 1e-7
+    target_mode: str = "equal"
+    soft_weight: float = 10.0
+    halfspaces: tuple = ()
+    vertical: float = 1.0
+    horizontal: str = "none"
+    horizontal_weight: float = 0.5
+    centring: float = 0.1
+
+
+class IKSolver:
+    """Catenary IK for one robot. Build once, call :meth:`solve` for each target."""
+
+    def __init__(self, robot: Robot, **options):
+        if not isinstance(robot, Robot):
+            raise InvalidArgumentError("robot", f"expected a catenary_pin Robot, got {type(robot)!r}")
+        self.robot = robot
+        self.options = _check_options(robot, IKOptions(**_known(options)))
+        s = robot.structure
+        self.kind = s.kind
+        self.zero = zero_geometry(robot)
+        self.lo, self.hi = robot.chain_limits()
+        self.revolute = np.array([ln for ln in _revolute_mask(robot)])
+        self._problems: dict[ProblemShape, NodeProblem] = {}
+        self.eps = self.options.eps or 1e-6 * float(np.max(s.link_lengths))
+        self.pos_tol = self.options.position_tolerance or 1e-7 * max(1.0, s.reach)
+        if self.kind == "srs":
+            self.srs = SRSDecoder(robot)
+        else:
+            plane = s.plane
+            uv0 = plane.to_plane(self.zero.nodes)
+            if self.kind == "planar":
+                self.arm_axes = self.zero.axes
+            else:
+                self.arm_axes = self.zero.axes[2:]
+            d0 = np.diff(uv0, axis=0)
+            self.phi0 = np.arctan2(d0[:, 1], d0[:, 0])
+            self.signs = np.sign(self.arm_axes @ plane.normal)
+
+    # --- problems ---------------------------------------------------------------------------
+    def problem(self, shape: ProblemShape) -> NodeProblem:
+        """The compiled problem of ``shape``, built on first use only."""
+        p = self._problems.get(shape)
+        if p is None:
+            p = self._problems[shape] = NodeProblem(shape)
+        return p
+
+    @property
+    def problems_built(self) -> int:
+        return len(self._problems)
+
+    # --- public entry point -------------------------------------------------------------------
+    def solve(self, position, rotation=None, q_prev=None, field=None, local=None,
+              halfspaces=None) -> IKResult:
+        """Solve for the end-effector ``position`` (and ``rotation``, a 3x3 matrix, if given).
+
+        Args:
+            position: target point, world frame (planar chains also accept 2 plane coordinates).
+            rotation: target attitude (S-R-S arms), or None for a position-only target.
+            q_prev: previous configuration when tracking: branches and singular angles follow it.
+            field: common field for this solve (overrides the option).
+            local: local obstacle constraints (:class:`catenary_pin.collision.LocalConstraints`).
+            halfspaces: workspace half-spaces for this solve (override the option).
+        """
+        t0 = time.perf_counter()
+        r = self.robot
+        position = as_position(position, "position", 2 if self.kind == "planar" else 3)
+        if rotation is not None:
+            rotation = as_rotation(rotation, "rotation")
+            if self.kind != "srs":
+                raise InvalidArgumentError(
+                    "rotation", f"a {self.kind} chain takes position targets only"
+                )
+        if q_prev is not None:
+            q_prev = r.check_q(q_prev)
+        hs = self.options.halfspaces if halfspaces is None else as_halfspaces(halfspaces)
+        if field is not None:
+            field = as_vector(field, "field", 2 if self.kind == "planar" else 3)
+        prev = r.chain_angles(q_prev) if q_prev is not None else None
+        if self.kind == "srs":
+            res = self._solve_srs(position, rotation, prev, field, local, hs)
+        elif self.kind == "planar":
+            res = self._solve_planar(position, prev, field, local, hs)
+        else:
+            res = self._solve_cart(position, prev, field, local, hs)
+        res.solve_time = time.perf_counter() - t0
+        if not res.success and q_prev is not None and res.status != st.FK_MISMATCH:
+            res.q = np.array(q_prev, dtype=float)
+        return res
+
+    # --- admissibility loop -------------------------------------------------------------------
+    def _admissible(self, prob: NodeProblem, common: np.ndarray, base, target, **kw):
+        """Solve with ``alpha * common``, adding Proposition 4's then Remark 2's forces if needed."""
+        o = self.options
+        m, d = prob.shape.n_nodes, prob.shape.dim
+        cf = o.alpha * common_field(m, common)
+        tgt = target if target is not None else base + unit(-common) * prob.lengths.sum()
+        stages = [auxiliary_forces(m, base, tgt, common, prob.lengths)]
+        r2 = remark2_forces(m, base, tgt)
+        if np.any(r2):
+            stages.append(stages[0] + r2)
+        solves, sol, beta = 0, None, 0.0
+        for k, aux in enumerate(stages):
+            beta = 0.0 if k == 0 else o.beta_step
+            while beta <= o.beta_max + 1e-12:
+                sol = prob.solve(cf + beta * o.alpha * aux, base, target, backend=o.backend, **kw)
+                solves += 1
+                if sol.status != "optimal":
+                    return sol, beta, solves
+                if np.max(sol.link_slack) <= self.eps:
+                    return sol, beta, solves
+                beta = o.beta_step if beta == 0.0 else 2 * beta
+        return sol, beta, solves
+
+    # --- planar chain -------------------------------------------------------------------------
+    def _plane_halfspaces(self, plane, hs):
+        """World half-spaces ``n . x <= o`` restricted to the plane ``x = origin + u ex + v ey``."""
+        out_n, out_o = [], []
+        for n, o in hs:
+            n3 = np.zeros(3)
+            n3[: len(n)] = n
+            out_n.append([n3 @ plane.ex, n3 @ plane.ey])
+            out_o.append(o - n3 @ plane.origin)
+        return np.array(out_n).reshape(-1, 2), np.array(out_o)
+
+    def _solve_planar(self, position, prev, field, local, hs) -> IKResult:
+        s = self.robot.structure
+        plane = s.plane
+        if len(position) == 3:
+            off = float((position - plane.origin) @ plane.normal)
+            if abs(off) > self.pos_tol:
+                return self._fail(st.INFEASIBLE, f"target is {off:.4g} off the motion plane: "
+                                  "no configuration of a planar chain reaches it", prev)
+            target = plane.to_plane(position)
+        else:
+            target = position
+        common = self._planar_field(field)
+        base = np.zeros(2)
+        o = self.options
+        shape = ProblemShape(2, tuple(s.link_lengths), target=o.target_mode,
+                             n_halfspaces=_slots(len(hs)), obstacle_slots=local is not None)
+        prob = self.problem(shape)
+        self._set_constraints(prob, local, *self._plane_halfspaces(plane, hs), plane=plane)
+        sol, beta, solves = self._admissible(prob, common, base, target,
+                                             soft_weight=o.soft_weight)
+        res = self._from_solution(sol, beta, solves, prev)
+        if res is not None:
+            return res
+        if o.target_mode == "equal":
+            sol.nodes[-1] = target
+        angles = planar_angles(sol.nodes, self.phi0, self.signs)
+        nodes_w = plane.to_world(sol.nodes)
+        goal = plane.to_world(sol.nodes[-1]) if o.target_mode == "soft" else plane.to_world(target)
+        return self._finish(angles, prev, nodes_w, goal, None, sol, beta, solves)
+
+    def _planar_field(self, field):
+        o = self.options
+        if field is not None:
+            return field
+        if o.field is not None:
+            return np.asarray(o.field, dtype=float)
+        theta = np.pi / 2 if o.theta is None else o.theta
+        return np.array([np.cos(theta), np.sin(theta)])
+
+    # --- arm on a cart ------------------------------------------------------------------------
+    def cart_field(self, direction: np.ndarray) -> np.ndarray:
+        """Vertical field (concavity) plus horizontal field along the base-to-target direction."""
+        o = self.options
+        w = self.zero.axes[1]
+        c = o.vertical * w
+        sign = {"forward": -1.0, "none": 0.0, "backward": 1.0}[o.horizontal]
+        return c + sign * o.horizontal_weight * direction
+
+    def _solve_cart(self, position, prev, field, local, hs) -> IKResult:
+        s = self.robot.structure
+        o = self.options
+        z = self.zero
+        w = z.axes[1]  # turn axis (vertical)
+        v = z.axes[0]  # track direction
+        base0 = z.nodes[0] - z.q0[0] * v  # node 0 at zero track displacement
+        horiz = position - base0
+        horiz = horiz - (horiz @ w) * w
+        direction = unit(horiz) if np.linalg.norm(horiz) > 1e-9 else unit(z.nodes[-1] - z.nodes[0])
+        common = field if field is not None else self.cart_field(direction)
+        lengths = tuple(s.link_lengths)
+        hs_n = np.array([np.pad(n, (0, 3 - len(n))) for n, _ in hs]).reshape(-1, 3)
+        hs_o = np.array([off for _, off in hs])
+        # Stage 1: the 3-D relaxation with the cart free on its track chooses the cart position.
+        shape1 = ProblemShape(3, lengths, target=o.target_mode, base="track",
+                              n_halfspaces=_slots(len(hs)))
+        p1 = self.problem(shape1)
+        self._set_constraints(p1, None, hs_n, hs_o)
+        sol1, beta1, solves1 = self._admissible(p1, common, base0, position,
+                                                soft_weight=o.soft_weight, track_direction=v,
+                                                centring=o.centring,
+                                                track_bounds=(self.lo[0], self.hi[0]))
+        res = self._from_solution(sol1, beta1, solves1, prev)
+        if res is not None:
+            return res
+        node0 = sol1.nodes[0]
+        goal = sol1.nodes[-1] if o.target_mode == "soft" else position
+        # Stage 2: the vertical plane through the turn axis and the goal; an exactly planar problem.
+        u = goal - node0
+        u = u - (u @ w) * w
+        if np.linalg.norm(u) < 1e-9:  # goal above the turn axis: keep the previous plane
+            turn = prev[1] if prev is not None else z.q0[1]
+            u = rot(w, turn - z.q0[1]) @ s.plane.ex
+        u = unit(u)
+        from .structure import Plane
+
+        plane = Plane(node0, u, w, np.cross(u, w))
+        target2 = plane.to_plane(goal)
+        c2 = np.array([common @ u, common @ w])
+        shape2 = ProblemShape(2, lengths, target=o.target_mode,
+                              n_halfspaces=_slots(len(hs)), obstacle_slots=local is not None)
+        p2 = self.problem(shape2)
+        self._set_constraints(p2, local, *self._plane_halfspaces(plane, hs), plane=plane)
+        sol, beta, solves = self._admissible(p2, c2, np.zeros(2), target2,
+                                             soft_weight=o.soft_weight)
+        res = self._from_solution(sol, beta, solves + solves1, prev)
+        if res is not None:
+            return res
+        track = (node0 - base0) @ v
+        turn = z.q0[1] + np.arctan2(np.cross(s.plane.ex, u) @ w, s.plane.ex @ u)
+        arm = planar_angles(sol.nodes, self.phi0, self.signs)
+        angles = np.concatenate([[z.q0[0] + track, turn], arm])
+        nodes_w = plane.to_world(sol.nodes)
+        goal_w = plane.to_world(sol.nodes[-1]) if o.target_mode == "soft" else position
+        out = self._finish(angles, prev, nodes_w, goal_w, None, sol, beta, solves + solves1)
+        out.extras["plane_offset"] = float(np.max(np.abs((nodes_w - node0) @ plane.normal)))
+        return out
+
+    # --- S-R-S arms ---------------------------------------------------------------------------
+    def _solve_srs(self, position, rotation, prev, field, local, hs) -> IKResult:
+        s = self.robot.structure
+        o = self.options
+        dec = self.srs
+        S = dec.S
+        common = field if field is not None else (
+            np.asarray(o.field, float) if o.field is not None else np.array([0.0, 0.0, -1.0])
+        )
+        hs_n = np.array([np.pad(n, (0, 3 - len(n))) for n, _ in hs]).reshape(-1, 3)
+        hs_o = np.array([off for _, off in hs])
+        if rotation is not None:
+            W = dec.wrist_point(position, rotation)
+            shape = ProblemShape(3, tuple(s.link_lengths[:2]), n_halfspaces=_slots(len(hs)),
+                                 obstacle_slots=local is not None)
+            prob = self.problem(shape)
+            self._set_constraints(prob, local, hs_n, hs_o)
+            sol, beta, solves = self._admissible(prob, common, S, W)
+        else:
+            shape = ProblemShape(3, tuple(s.link_lengths), target=o.target_mode,
+                                 n_halfspaces=_slots(len(hs)), obstacle_slots=local is not None)
+            prob = self.problem(shape)
+            self._set_constraints(prob, local, hs_n, hs_o)
+            sol, beta, solves = self._admissible(prob, common, S, position,
+                                                 soft_weight=o.soft_weight)
+        res = self._from_solution(sol, beta, solves, prev)
+        if res is not None:
+            return res
+        # Held nodes are exact by definition; the solver only meets them to its tolerance.
+        E = sol.nodes[1]
+        W = dec.wrist_point(position, rotation) if rotation is not None else sol.nodes[2]
+        tip = position if rotation is not None or o.target_mode == "equal" else sol.nodes[3]
+        nodes = np.array([S, E, W, tip])
+        ref = prev if prev is not None else np.clip(self.zero.q0, self.lo, self.hi)
+        best, psi = self._srs_search(E, W, tip, rotation, ref, local is None)
+        if best is None:
+            cands = self.srs.candidates(E, W, tip=tip, rotation=rotation, prev=ref)
+            if not cands:
+                return self._fail(st.INADMISSIBLE, "node solution does not decode (elbow "
+                                  "triangle not closed)", prev, sol, beta, solves)
+            angles = min(cands, key=lambda a: np.abs(a - ref).sum())
+            out = self._finish(angles, prev, nodes, position, rotation, sol, beta, solves,
+                               limits=False)
+            if out.success or out.status == st.SUCCESS:
+                pass
+            out.success, out.status = False, st.JOINT_LIMITS
+            out.message = ("no configuration inside the joint limits on the elbow circle "
+                           "and the 8 decoding branches")
+            return out
+        out = self._finish(best, prev, None, position, rotation, sol, beta, solves)
+        out.elbow_rotation = psi
+        return out
+
+    def _srs_search(self, E, W, tip, rotation, ref, may_turn: bool):
+        """Branches at the field's elbow first; then the elbow turned about S-W, nearest first.
+
+        With obstacles the elbow must stay where the constraints put it (``may_turn`` False).
+        """
+        dec = self.srs
+        axis = unit(W - dec.S)
+        lo, hi = self.lo, self.hi
+        check = self.options.joint_limits
+
+        def best_at(psi):
+            Ep = dec.S + rot(axis, psi) @ (E - dec.S)
+            cands = dec.candidates(Ep, W, tip=tip, rotation=rotation, prev=ref)
+            good = []
+            for a in cands:
+                a = nearest_equivalent(a, ref, lo, hi, self.revolute) if check else a
+                if not check or within(a, lo, hi):
+                    good.append(a)
+            return min(good, key=lambda a: np.abs(a - ref).sum()) if good else None
+
+        a = best_at(0.0)
+        if a is not None or not may_turn:
+            return a, 0.0
+        for step in (np.deg2rad(5.0), np.deg2rad(0.5)):
+            k = int(round(np.pi / step))
+            for i in range(1, k + 1):
+                for psi in (i * step, -i * step):
+                    a = best_at(psi)
+                    if a is not None:
+                        return a, psi
+        return None, 0.0
+
+    # --- shared tail ----------------------------------------------------------------------------
+    def _set_constraints(self, prob, local, hs_n, hs_o, plane=None):
+        if prob.shape.n_halfspaces:
+            prob.set_halfspaces(hs_n, hs_o)
+        if prob.shape.obstacle_slots:
+            if local is None:
+                prob.reset_constraints()
+                if prob.shape.n_halfspaces:
+                    prob.set_halfspaces(hs_n, hs_o)
+            else:
+                centre, normal = np.asarray(local.ball_center), np.asarray(local.plane_normal)
+                offset = np.asarray(local.plane_offset, dtype=float)
+                if plane is not None and centre.shape[-1] == 3:
+                    # World-frame constraints restricted to the motion plane.
+                    centre = plane.to_plane(centre)
+                    offset = offset - normal @ plane.origin
+                    normal = np.stack([normal @ plane.ex, normal @ plane.ey], axis=-1)
+                prob.set_local(centre, local.ball_radius, normal, offset)
+
+    def _from_solution(self, sol, beta, solves, prev):
+        """A failed node solve as a result, or None when it has an admissible solution."""
+        if sol.status == "infeasible":
+            return self._fail(st.INFEASIBLE, "the relaxed problem is infeasible: no "
+                              f"configuration reaches the target ({sol.message})", prev, sol,
+                              beta, solves)
+        if sol.status != "optimal":
+            return self._fail(st.SOLVER_ERROR, sol.message, prev, sol, beta, solves)
+        if np.max(sol.link_slack) > self.eps:
+            i = int(np.argmax(sol.link_slack))
+            return self._fail(
+                st.INADMISSIBLE,
+                f"link {i} stays slack by {sol.link_slack[i]:.3g} (> eps {self.eps:.3g}) up to "
+                f"beta = {self.options.beta_max}", prev, sol, beta, solves)
+        return None
+
+    def _fail(self, status, message, prev, sol=None, beta=0.0, solves=0) -> IKResult:
+        q = self.robot.configuration(prev) if prev is not None else self.robot.neutral()
+        return IKResult(
+            q=q, nodes=None if sol is None or sol.nodes is None else sol.nodes, success=False,
+            status=status, message=message,
+            link_slack=None if sol is None else sol.link_slack, beta=beta, solves=solves,
+            backend="" if sol is None else sol.backend,
+        )
+
+    def _finish(self, angles, prev, nodes, position, rotation, sol, beta, solves,
+                limits=True) -> IKResult:
+        r = self.robot
+        ref = prev if prev is not None else self.zero.q0
+        if self.options.joint_limits:
+            angles = nearest_equivalent(angles, ref, self.lo, self.hi, self.revolute)
+        q = r.configuration(angles)
+        pos_err, rot_err = self._fk_errors(q, position, rotation)
+        refined = False
+        if self.options.refine and (pos_err > self.pos_tol or rot_err > self.options.orientation_tolerance):
+            q2 = refine(r, q, position, rotation)
+            e2 = self._fk_errors(q2, position, rotation)
+            if e2[0] / self.pos_tol + e2[1] / self.options.orientation_tolerance < (
+                pos_err / self.pos_tol + rot_err / self.options.orientation_tolerance
+            ):
+                q, (pos_err, rot_err), refined = q2, e2, True
+        angles = r.chain_angles(q)
+        n = len(r.structure.link_lengths)
+        res = IKResult(
+            q=q, nodes=r.nodes(q), success=False, status=st.SUCCESS, position_error=pos_err,
+            orientation_error=rot_err, link_slack=sol.link_slack, error_bound=n * self.eps,
+            beta=beta, solves=solves, backend=sol.backend, refined=refined,
+        )
+        res.extras["node_solution"] = nodes if nodes is not None else sol.nodes
+        ok_fk = pos_err <= self.pos_tol and (
+            rotation is None or rot_err <= self.options.orientation_tolerance
+        )
+        if not ok_fk:
+            res.status = st.FK_MISMATCH
+            res.message = (f"Pinocchio FK does not confirm the decoded configuration: position "
+                           f"error {pos_err:.3g}, orientation error {rot_err:.3g}")
+        elif limits and self.options.joint_limits and not within(angles, self.lo, self.hi):
+            res.status = st.JOINT_LIMITS
+            bad = np.flatnonzero((angles < self.lo - 1e-9) | (angles > self.hi + 1e-9))
+            res.message = "decoded configuration violates the limits of " + ", ".join(
+                r.chain_names[i] for i in bad)
+        res.success = res.status == st.SUCCESS
+        return res
+
+    def _fk_errors(self, q, position, rotation):
+        M = self.robot.ee_pose(q)
+        if len(position) == 2:
+            position = self.robot.structure.plane.to_world(position)
+        pos_err = float(np.linalg.norm(M.translation - position))
+        rot_err = float(np.linalg.norm(pin.log3(M.rotation.T @ rotation))) if rotation is not None else np.nan
+        return pos_err, (rot_err if rotation is not None else 0.0)
+
+
+def refine(robot: Robot, q: np.ndarray, position, rotation=None, iterations: int = 8) -> np.ndarray:
+    """Gauss-Newton steps on the chain joints towards the target (used to polish, not to solve)."""
+    model, data = robot.model, robot.data
+    fid = robot.ee_frame_id
+    q = q.copy()
+    if len(position) == 2:
+        position = robot.structure.plane.to_world(position)
+    target = pin.SE3(rotation if rotation is not None else np.eye(3), np.asarray(position))
+    for _ in range(iterations):
+        pin.framesForwardKinematics(model, data, q)
+        pin.computeJointJacobians(model, data, q)
+        M = data.oMf[fid]
+        if rotation is not None:
+            err = pin.log6(M.actInv(target)).vector
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+        else:
+            err = target.translation - M.translation
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        if np.linalg.norm(err) < 1e-14:
+            break
+        dq = np.linalg.lstsq(J, err, rcond=1e-10)[0]
+        q = pin.integrate(model, q, dq)
+    return q
+
+
+def _revolute_mask(robot: Robot) -> list[bool]:
+    from .structure import axis_lines
+
+    lines = axis_lines(robot.model, robot.data, robot.neutral(), robot.structure.joints)
+    return [ln.revolute for ln in lines]
+
+
+def _slots(n: int) -> int:
+    """Half-space slot count: rounded up so that a few more or less reuse one problem."""
+    return 0 if n == 0 else int(4 * np.ceil(n / 4))
+
+
+_OPTION_NAMES = set(IKOptions.__dataclass_fields__)
+
+
+def _known(options: dict) -> dict:
+    unknown = set(options) - _OPTION_NAMES
+    if unknown:
+        raise InvalidArgumentError(
+            sorted(unknown)[0], f"unknown option; valid options are {sorted(_OPTION_NAMES)}"
+        )
+    return options
+
+
+def _check_options(robot: Robot, o: IKOptions) -> IKOptions:
+    from .backends import _BACKENDS
+    from .errors import UnknownBackendError
+
+    if o.backend not in _BACKENDS:
+        raise UnknownBackendError(f"unknown backend {o.backend!r}; available: {sorted(_BACKENDS)}")
+    for name in ("alpha", "beta_step", "soft_weight", "horizontal_weight"):
+        v = getattr(o, name)
+        if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+            raise InvalidArgumentError(name, f"must be a positive finite number, got {v!r}")
+    for name in ("beta_max", "centring"):
+        v = getattr(o, name)
+        if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+            raise InvalidArgumentError(name, f"must be a non-negative finite number, got {v!r}")
+    for name in ("eps", "position_tolerance"):
+        v = getattr(o, name)
+        if v is not None and (not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0):
+            raise InvalidArgumentError(name, f"must be a positive finite number, got {v!r}")
+    if o.target_mode not in ("equal", "soft"):
+        raise InvalidArgumentError("target_mode", f"must be 'equal' or 'soft', got {o.target_mode!r}")
+    if o.horizontal not in ("forward", "none", "backward"):
+        raise InvalidArgumentError("horizontal", "must be 'forward', 'none' or 'backward'")
+    if not isinstance(o.vertical, (int, float)) or not np.isfinite(o.vertical):
+        raise InvalidArgumentError("vertical", "must be a finite number")
+    dim = 2 if robot.kind == "planar" else 3
+    if o.field is not None:
+        o = replace(o, field=tuple(as_vector(o.field, "field", dim)))
+    if o.theta is not None and (not isinstance(o.theta, (int, float)) or not np.isfinite(o.theta)):
+        raise InvalidArgumentError("theta", "must be a finite angle in radians")
+    return replace(o, halfspaces=tuple(as_halfspaces(o.halfspaces)))
+
+
+_SOLVERS: dict = {}
+
+
+def solve_ik(robot: Robot, position, rotation=None, q_prev=None, **options) -> IKResult:
+    """One-call IK: ``solve_ik(robot, position, rotation=None, q_prev=None, **IKOptions)``.
+
+    Solvers are cached per robot and option set, so repeated calls re-solve compiled problems.
+    """
+    key = (id(robot), tuple(sorted((k, _hashable(v)) for k, v in options.items())))
+    solver = _SOLVERS.get(key)
+    if solver is None or solver.robot is not robot:
+        solver = _SOLVERS[key] = IKSolver(robot, **options)
+    return solver.solve(position, rotation, q_prev=q_prev)
+
+
+def _hashable(v):
+    if isinstance(v, np.ndarray):
+        return tuple(v.ravel().tolist())
+    if isinstance(v, (list, tuple)):
+        return tuple(_hashable(x) for x in v)
+    return v

@@ -1,0 +1,219 @@
+"""The node problem: a second-order cone program over the node points, built once per shape.
+
+With nodes :math:`p_0, \\dots, p_m` (rows of ``P``), link lengths :math:`r_i` and a linear field
+:math:`c_i` on each node, the relaxed catenary problem is
+
+.. math::
+
+    \\min_P \\; \\sum_i c_i^\\top p_i + \\gamma_N t + \\gamma_K |s|
+    \\quad\\text{s.t.}\\quad \\|p_{i} - p_{i-1}\\| \\le r_i,\\;
+    p_0 = b + s\\,u,\\; p_k = \\bar p_k \\,(k \\in F),\\; \\|p_m - \\bar p_m\\| \\le t,\\;
+    A p_i \\le h\\,(i \\text{ free}),\\; \\|p_i - o_i\\| \\le \\rho_i,\\; N_{ij} p_i \\le n_{ij}.
+
+The common field, the node-specific fields, the auxiliary forces of Proposition 4 and the pair of
+Remark 2 all add up to the one Parameter ``C`` (the stacked :math:`c_i`): each field object in
+:mod:`catenary_pin.fields` contributes its numbers, and a solve only changes Parameter values.
+Every constraint slot has a harmless inactive value (``0 <= 1``, a ball of radius ``1e6``), so the
+number of obstacles or half-spaces in use can change between solves without a new problem: the
+cvxpy problem is DPP-compliant and compiled once (``NodeProblem.builds`` counts compilations).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+from .backends import solve_with
+from .errors import InvalidArgumentError
+
+INACTIVE_RADIUS = 1e6
+
+
+@dataclass(frozen=True)
+class ProblemShape:
+    """Everything that fixes the structure of the cvxpy problem (not its numbers).
+
+    ``target``: ``"equal"`` (the last node is the target, Remark 5's exact mode), ``"soft"``
+    (the distance to the target is a cost, (15)) or ``"free"`` (Lemma 1).
+    ``base``: ``"fixed"`` or ``"track"`` (the first node slides on a line: the cart, (19)-(22)).
+    ``fixed``: indices of other nodes held at given points (the wrist for a full pose, Section 2.4).
+    """
+
+    dim: int
+    lengths: tuple[float, ...]
+    target: str = "equal"
+    base: str = "fixed"
+    fixed: tuple[int, ...] = ()
+    n_halfspaces: int = 0
+    obstacle_slots: bool = False
+    planes_per_node: int = 2
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.lengths) + 1
+
+    @property
+    def free(self) -> tuple[int, ...]:
+        held = {0, *self.fixed}
+        if self.target == "equal":
+            held.add(self.n_nodes - 1)
+        return tuple(i for i in range(self.n_nodes) if i not in held or (i == 0 and
+                                                                          self.base == "track"))
+
+
+@dataclass
+class NodeSolution:
+    status: str  # "optimal", "infeasible", "solver_error"
+    nodes: np.ndarray | None
+    link_slack: np.ndarray | None
+    track: float
+    objective: float
+    solve_time: float
+    backend: str
+    message: str = ""
+
+
+class NodeProblem:
+    """A compiled cvxpy node problem of one :class:`ProblemShape`; re-solved with new numbers."""
+
+    builds = 0  # class-wide count of compiled problems, for the no-rebuild tests
+
+    def __init__(self, shape: ProblemShape):
+        if shape.dim not in (2, 3):
+            raise InvalidArgumentError("dim", f"must be 2 or 3, got {shape.dim}")
+        if shape.target not in ("equal", "soft", "free"):
+            raise InvalidArgumentError("target", f"unknown target mode {shape.target!r}")
+        if shape.base not in ("fixed", "track"):
+            raise InvalidArgumentError("base", f"unknown base mode {shape.base!r}")
+        self.shape = shape
+        m, d = shape.n_nodes, shape.dim
+        self.lengths = np.asarray(shape.lengths, dtype=float)
+        P = cp.Variable((m, d), name="nodes")
+        self.P = P
+        self.C = cp.Parameter((m, d), name="field")
+        self.base = cp.Parameter(d, name="base")
+        self.target = cp.Parameter(d, name="target")
+        cost = cp.sum(cp.multiply(self.C, P))
+        cons = [cp.norm(P[i] - P[i - 1]) <= self.lengths[i - 1] for i in range(1, m)]
+        self.s = None
+        if shape.base == "track":
+            self.s = cp.Variable(name="track")
+            self.track_dir = cp.Parameter(d, name="track_direction")
+            self.centring = cp.Parameter(nonneg=True, name="centring_weight")
+            self.track_lo = cp.Parameter(name="track_lower")
+            self.track_hi = cp.Parameter(name="track_upper")
+            cons += [P[0] == self.base + self.s * self.track_dir,
+                     self.s >= self.track_lo, self.s <= self.track_hi]
+            cost = cost + self.centring * cp.abs(self.s)
+        else:
+            cons.append(P[0] == self.base)
+        self.fixed_points = {}
+        for k in shape.fixed:
+            par = cp.Parameter(d, name=f"fixed_{k}")
+            self.fixed_points[k] = par
+            cons.append(P[k] == par)
+        if shape.target == "equal":
+            cons.append(P[m - 1] == self.target)
+        elif shape.target == "soft":
+            t = cp.Variable(nonneg=True, name="target_distance")
+            self.soft_weight = cp.Parameter(nonneg=True, name="target_weight")
+            cons.append(cp.norm(P[m - 1] - self.target) <= t)
+            cost = cost + self.soft_weight * t
+        free = list(shape.free)
+        self.free = free
+        if shape.n_halfspaces:
+            self.A = cp.Parameter((shape.n_halfspaces, d), name="halfspace_normals")
+            self.h = cp.Parameter(shape.n_halfspaces, name="halfspace_offsets")
+            for i in free:
+                cons.append(self.A @ P[i] <= self.h)
+        if shape.obstacle_slots:
+            k = shape.planes_per_node
+            self.ball_center = cp.Parameter((m, d), name="ball_centers")
+            self.ball_radius = cp.Parameter(m, nonneg=True, name="ball_radii")
+            self.plane_normal = [cp.Parameter((k, d), name=f"plane_normals_{i}") for i in range(m)]
+            self.plane_offset = cp.Parameter((m, k), name="plane_offsets")
+            for i in free:
+                cons.append(cp.norm(P[i] - self.ball_center[i]) <= self.ball_radius[i])
+                cons.append(self.plane_normal[i] @ P[i] <= self.plane_offset[i])
+        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        assert self.problem.is_dcp(dpp=True), "node problem must be DPP"
+        self.reset_constraints()
+        NodeProblem.builds += 1
+
+    # --- parameters ------------------------------------------------------------------------------
+    def reset_constraints(self) -> None:
+        """Make every optional constraint slot inactive."""
+        sh = self.shape
+        m, d = sh.n_nodes, sh.dim
+        if sh.n_halfspaces:
+            self.A.value = np.zeros((sh.n_halfspaces, d))
+            self.h.value = np.ones(sh.n_halfspaces)
+        if sh.obstacle_slots:
+            self.ball_center.value = np.zeros((m, d))
+            self.ball_radius.value = np.full(m, INACTIVE_RADIUS)
+            for par in self.plane_normal:
+                par.value = np.zeros((sh.planes_per_node, d))
+            self.plane_offset.value = np.ones((m, sh.planes_per_node))
+
+    def set_halfspaces(self, normals: np.ndarray, offsets: np.ndarray) -> None:
+        """Half-spaces ``normal . p <= offset`` on every free node (unused slots inactive)."""
+        normals = np.asarray(normals, dtype=float).reshape(-1, self.shape.dim)
+        offsets = np.asarray(offsets, dtype=float).reshape(-1)
+        k = len(offsets)
+        if k > self.shape.n_halfspaces:
+            raise InvalidArgumentError(
+                "halfspaces", f"{k} given, the problem has {self.shape.n_halfspaces} slots"
+            )
+        A = np.zeros((self.shape.n_halfspaces, self.shape.dim))
+        h = np.ones(self.shape.n_halfspaces)
+        A[:k], h[:k] = normals, offsets
+        self.A.value, self.h.value = A, h
+
+    def set_local(self, ball_center, ball_radius, plane_normal, plane_offset) -> None:
+        """Local obstacle constraints (from :func:`catenary_pin.collision.local_constraints`)."""
+        self.ball_center.value = np.asarray(ball_center, dtype=float)
+        self.ball_radius.value = np.minimum(np.asarray(ball_radius, dtype=float), INACTIVE_RADIUS)
+        pn = np.asarray(plane_normal, dtype=float)
+        for i, par in enumerate(self.plane_normal):
+            par.value = pn[i]
+        self.plane_offset.value = np.asarray(plane_offset, dtype=float)
+
+    # --- solve ---------------------------------------------------------------------------------
+    def solve(
+        self,
+        field: np.ndarray,
+        base: np.ndarray,
+        target: np.ndarray | None = None,
+        fixed: dict[int, np.ndarray] | None = None,
+        soft_weight: float = 1.0,
+        track_direction: np.ndarray | None = None,
+        centring: float = 0.0,
+        track_bounds: tuple[float, float] = (-1e6, 1e6),
+        backend: str = "clarabel",
+    ) -> NodeSolution:
+        sh = self.shape
+        self.C.value = np.asarray(field, dtype=float)
+        self.base.value = np.asarray(base, dtype=float)
+        self.target.value = np.zeros(sh.dim) if target is None else np.asarray(target, float)
+        for k, par in self.fixed_points.items():
+            par.value = np.asarray(fixed[k], dtype=float)
+        if sh.target == "soft":
+            self.soft_weight.value = float(soft_weight)
+        if sh.base == "track":
+            self.track_dir.value = np.asarray(track_direction, dtype=float)
+            self.centring.value = float(centring)
+            lo, hi = (float(np.clip(b, -1e6, 1e6)) for b in track_bounds)
+            self.track_lo.value, self.track_hi.value = lo, hi
+        t0 = time.perf_counter()
+        status, used, message = solve_with(self.problem, backend)
+        dt = time.perf_counter() - t0
+        if status != "optimal":
+            return NodeSolution(status, None, None, np.nan, np.nan, dt, used, message)
+        nodes = np.array(self.P.value)
+        slack = self.lengths - np.linalg.norm(np.diff(nodes, axis=0), axis=1)
+        track = float(self.s.value) if self.s is not None else 0.0
+        return NodeSolution("optimal", nodes, slack, track, float(self.problem.value), dt, used,
+                            message)

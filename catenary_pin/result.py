@@ -1,0 +1,43 @@
+"""Results of a solve and the statuses they can end in."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+SUCCESS = "success"
+INFEASIBLE = "infeasible"  # the relaxation has no solution: no configuration reaches the target
+INADMISSIBLE = "inadmissible"  # feasible, but no stretched (admissible) solution within beta's range
+JOINT_LIMITS = "joint_limits"  # admissible node solutions exist, none decodes inside the limits
+SOLVER_ERROR = "solver_error"  # every backend failed numerically
+FK_MISMATCH = "fk_mismatch"  # decoding did not reproduce the target under Pinocchio FK
+PARTIAL = "partial"  # obstacles: moved only part of the way towards the target (Proposition 5)
+STATUSES = (SUCCESS, INFEASIBLE, INADMISSIBLE, JOINT_LIMITS, SOLVER_ERROR, FK_MISMATCH, PARTIAL)
+
+
+@dataclass
+class IKResult:
+    """What a solve returns. ``q`` is always a valid Pinocchio configuration: the solution when
+    ``success`` is true, otherwise the best attempt (or the previous configuration)."""
+
+    q: np.ndarray
+    nodes: np.ndarray | None
+    success: bool
+    status: str
+    message: str = ""
+    position_error: float = np.inf
+    orientation_error: float = np.nan
+    link_slack: np.ndarray | None = None
+    error_bound: float = np.nan  # n * eps: end-effector error allowed by the activity test
+    solve_time: float = 0.0
+    beta: float = 0.0
+    solves: int = 0
+    backend: str = ""
+    elbow_rotation: float = 0.0  # S-R-S: angle the limit search turned the elbow by
+    refined: bool = False
+    reached_fraction: float = 1.0  # obstacles: delta of Proposition 5
+    extras: dict = field(default_factory=dict)
+
+    def __bool__(self) -> bool:  # pragma: no cover - convenience
+        return self.success

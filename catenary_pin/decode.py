@@ -186,9 +186,28 @@ class SRSDecoder:
             f1, _ = _frame(x, R_prev @ f0[:, 1])
         return f1 @ f0.T
 
+    def project_elbow(self, E: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """The point of the elbow circle (both links stretched) nearest to ``E``.
+
+        The node solver meets the link constraints to its tolerance only; decoding from the exact
+        circle makes the joint angles reproduce W and the attitude to rounding error."""
+        r1, r2 = np.linalg.norm(self.a), np.linalg.norm(self.b)
+        z = W - self.S
+        d = np.linalg.norm(z)
+        if d < 1e-12 or d > r1 + r2 or d < abs(r1 - r2):
+            return E
+        z = z / d
+        h = (r1**2 - r2**2 + d**2) / (2 * d)
+        rho = np.sqrt(max(r1**2 - h**2, 0.0))
+        radial = (E - self.S) - ((E - self.S) @ z) * z
+        if np.linalg.norm(radial) < 1e-12:
+            return E
+        return self.S + h * z + rho * radial / np.linalg.norm(radial)
+
     def candidates(self, E, W, tip=None, rotation=None, prev=None):
         """All joint vectors (chain order) that put the nodes at S, E, W and the tip/attitude."""
         prev = self.z.q0 if prev is None else prev
+        E = self.project_elbow(E, W)
         R_prev = rot(self.w[0], prev[0]) @ rot(self.w[1], prev[1]) @ rot(self.w[2], prev[2])
         out = []
         for q4 in self.elbow_angles(float(np.linalg.norm(W - self.S))):

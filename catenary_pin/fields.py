@@ -35,7 +35,7 @@ def common_field(m: int, vector: np.ndarray) -> np.ndarray:
 
 def auxiliary_forces(m: int, base: np.ndarray, target: np.ndarray, common: np.ndarray,
                      lengths: np.ndarray) -> np.ndarray:
-    """Proposition 4's forces: :math:`p` on the second node, :math:`-p` on the last but one and
+    r"""Proposition 4's forces: :math:`p` on the second node, :math:`-p` on the last but one and
     :math:`h \perp p` on the nodes between.
 
     :math:`p` is the unit vector from the base to the target, so the first and last links are

@@ -1,0 +1,28 @@
+"""Shared fixtures: robots (cached per session) and the third-party robots folder."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import pytest
+
+import catenary_pin as cp
+
+ROOT = Path(__file__).resolve().parents[1]
+REAL = ROOT.parent / "shared" / "real-robots"
+SKIP_REAL = f"third-party robots folder {REAL} is absent (it ships beside the repository in CI)"
+
+
+def real_robot(name: str) -> Path:
+    path = REAL / name
+    if not path.is_file():
+        pytest.skip(SKIP_REAL)
+    return path
+
+
+@lru_cache(maxsize=None)
+def robot(name: str, tolerance: float | None = None) -> cp.Robot:
+    if name.endswith(".urdf"):
+        return cp.load_robot(real_robot(name), tolerance=tolerance)
+    return cp.load_robot(name, tolerance=tolerance)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import cvxpy as cp
 
 from .errors import UnknownBackendError
@@ -23,13 +25,18 @@ def available_backends() -> list[str]:
 def _solve_once(problem: cp.Problem, name: str) -> tuple[str, str]:
     solver, opts = _BACKENDS[name]
     try:
-        problem.solve(solver=solver, **opts)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # inaccuracy is reported, not warned
+            problem.solve(solver=solver, **opts)
     except cp.error.SolverError as e:
         return "solver_error", f"{name}: {e}"
     except Exception as e:  # a backend crash must not take a tracking run down
         return "solver_error", f"{name}: {type(e).__name__}: {e}"
     if problem.status == cp.OPTIMAL:
         return "optimal", ""
+    if problem.status == cp.OPTIMAL_INACCURATE and problem.variables()[0].value is not None:
+        # Usable: every solution is decoded and confirmed by Pinocchio FK before it counts.
+        return "optimal", f"{name}: optimal_inaccurate"
     if problem.status in _INFEASIBLE:
         return "infeasible", f"{name}: {problem.status}"
     return "solver_error", f"{name}: status {problem.status}"

@@ -57,8 +57,9 @@ class IKOptions:
             paper adds a constant step; here ``beta`` starts at ``beta_step`` and doubles up to
             ``beta_max``, which reaches large weights (narrow normal cones near the workspace
             boundary) in a dozen solves.
-        eps: link activity tolerance (default ``1e-6`` times the longest link); the end-effector
-            error before polishing is at most ``n * eps``.
+        eps: link activity tolerance (default ``1e-5`` times the longest link); the end-effector
+            error before polishing is at most ``n * eps`` (the FK check and Gauss-Newton polish
+            then bring it under ``position_tolerance``).
         backend: ``"clarabel"`` (cvxpy + Clarabel, default), ``"scs"``; both fall back on each other.
         joint_limits: enforce the URDF limits (search S-R-S redundancy and branches).
         refine: polish the decoded configuration with Gauss-Newton steps under Pinocchio FK.
@@ -106,7 +107,7 @@ class IKSolver:
         self.lo, self.hi = robot.chain_limits()
         self.revolute = np.array([ln for ln in _revolute_mask(robot)])
         self._problems: dict[ProblemShape, NodeProblem] = {}
-        self.eps = self.options.eps or 1e-6 * float(np.max(s.link_lengths))
+        self.eps = self.options.eps or 1e-5 * float(np.max(s.link_lengths))
         self.pos_tol = self.options.position_tolerance or 1e-7 * max(1.0, s.reach)
         if self.kind == "srs":
             self.srs = SRSDecoder(robot)
@@ -156,7 +157,7 @@ class IKSolver:
                     "rotation", f"a {self.kind} chain takes position targets only"
                 )
         if q_prev is not None:
-            q_prev = r.check_q(q_prev)
+            q_prev = r.check_q(q_prev, "q_prev")
         hs = self.options.halfspaces if halfspaces is None else as_halfspaces(halfspaces)
         if field is not None:
             field = as_vector(field, "field", 2 if self.kind == "planar" else 3)
@@ -177,6 +178,16 @@ class IKSolver:
         """Solve with ``alpha * common``, adding Proposition 4's then Remark 2's forces if needed."""
         o = self.options
         m, d = prob.shape.n_nodes, prob.shape.dim
+        if target is not None and prob.shape.target == "equal" and prob.shape.base == "fixed":
+            # The relaxation accepts slack strings inside the inner region; a chain does not.
+            inner = max(0.0, 2 * prob.lengths.max() - prob.lengths.sum())
+            dist = float(np.linalg.norm(target - base))
+            if dist < inner - self.eps:
+                from .problem import NodeSolution
+
+                return NodeSolution("infeasible", None, None, np.nan, np.nan, 0.0, "geometry",
+                                    f"target node {dist:.6g} from the base, inside the "
+                                    f"unreachable inner region of radius {inner:.6g}"), 0.0, 0
         cf = o.alpha * common_field(m, common)
         tgt = target if target is not None else base + unit(-common) * prob.lengths.sum()
         stages = [auxiliary_forces(m, base, tgt, common, prob.lengths)]
@@ -340,15 +351,49 @@ class IKSolver:
             sol, beta, solves = self._admissible(prob, common, S, position,
                                                  soft_weight=o.soft_weight)
         res = self._from_solution(sol, beta, solves, prev)
-        if res is not None:
+        if res is None:
+            # Held nodes are exact by definition; the solver only meets them to its tolerance.
+            E = sol.nodes[1]
+            W = dec.wrist_point(position, rotation) if rotation is not None else sol.nodes[2]
+            tip = position if rotation is not None or o.target_mode == "equal" else sol.nodes[3]
+            res = self._srs_decode(E, W, tip, position, rotation, prev, sol, beta, solves,
+                                   local is None)
+        if res.success or rotation is not None or local is not None or o.target_mode != "equal":
             return res
-        # Held nodes are exact by definition; the solver only meets them to its tolerance.
-        E = sol.nodes[1]
-        W = dec.wrist_point(position, rotation) if rotation is not None else sol.nodes[2]
-        tip = position if rotation is not None or o.target_mode == "equal" else sol.nodes[3]
+        # Position only: the wrist's place on its sphere around the tip is redundant. When the
+        # field's choice is slack or out of limits, fix the wrist on a few directions and solve the
+        # one-free-node (elbow circle) problem, as for a full pose.
+        shape3 = ProblemShape(3, tuple(s.link_lengths[:2]), n_halfspaces=_slots(len(hs)))
+        prob3 = self.problem(shape3)
+        self._set_constraints(prob3, None, hs_n, hs_o)
+        r3 = s.link_lengths[2]
+        dirs = [unit(S - position), unit(position - S)]
+        if sol.nodes is not None:
+            dirs.insert(0, unit(sol.nodes[2] - position))
+        ref_axis = np.cross(dirs[-1], [0.0, 0.0, 1.0])
+        if np.linalg.norm(ref_axis) < 1e-6:
+            ref_axis = np.array([1.0, 0.0, 0.0])
+        for ang in np.deg2rad([30, 60, 90, 120, 150]):
+            for sgn in (1, -1):
+                dirs.append(rot(unit(ref_axis), sgn * ang) @ dirs[-2 if len(dirs) < 3 else 1])
+        for dvec in dirs:
+            W = position + r3 * unit(dvec)
+            sol3, beta3, solves3 = self._admissible(prob3, common, S, W)
+            solves += solves3
+            if sol3.status != "optimal" or np.max(sol3.link_slack) > self.eps:
+                continue
+            out = self._srs_decode(sol3.nodes[1], W, position, position, None, prev, sol3,
+                                   beta3, solves, "coarse")
+            if out.success:
+                out.extras["wrist_fixed"] = True
+                return out
+        return res
+
+    def _srs_decode(self, E, W, tip, position, rotation, prev, sol, beta, solves, may_turn):
+        S = self.srs.S
         nodes = np.array([S, E, W, tip])
         ref = prev if prev is not None else np.clip(self.zero.q0, self.lo, self.hi)
-        best, psi = self._srs_search(E, W, tip, rotation, ref, local is None)
+        best, psi = self._srs_search(E, W, tip, rotation, ref, may_turn)
         if best is None:
             cands = self.srs.candidates(E, W, tip=tip, rotation=rotation, prev=ref)
             if not cands:
@@ -357,8 +402,6 @@ class IKSolver:
             angles = min(cands, key=lambda a: np.abs(a - ref).sum())
             out = self._finish(angles, prev, nodes, position, rotation, sol, beta, solves,
                                limits=False)
-            if out.success or out.status == st.SUCCESS:
-                pass
             out.success, out.status = False, st.JOINT_LIMITS
             out.message = ("no configuration inside the joint limits on the elbow circle "
                            "and the 8 decoding branches")
@@ -390,7 +433,15 @@ class IKSolver:
         a = best_at(0.0)
         if a is not None or not may_turn:
             return a, 0.0
-        for step in (np.deg2rad(5.0), np.deg2rad(0.5)):
+        if check:
+            # Joint 4 depends on |W - S| only: if no value of it is inside its limits, turning the
+            # elbow cannot help.
+            q4s = dec.elbow_angles(float(np.linalg.norm(W - dec.S)))
+            q4s = [nearest_equivalent(np.array([v]), ref[3:4], lo[3:4], hi[3:4])[0] for v in q4s]
+            if not any(lo[3] - 1e-9 <= v <= hi[3] + 1e-9 for v in q4s):
+                return None, 0.0
+        steps = (np.deg2rad(5.0),) if may_turn == "coarse" else (np.deg2rad(5.0), np.deg2rad(1.0))
+        for step in steps:
             k = int(round(np.pi / step))
             for i in range(1, k + 1):
                 for psi in (i * step, -i * step):
@@ -416,7 +467,9 @@ class IKSolver:
                     centre = plane.to_plane(centre)
                     offset = offset - normal @ plane.origin
                     normal = np.stack([normal @ plane.ex, normal @ plane.ey], axis=-1)
-                prob.set_local(centre, local.ball_radius, normal, offset)
+                m = prob.shape.n_nodes  # a full-pose S-R-S problem stops at the wrist
+                prob.set_local(centre[:m], np.asarray(local.ball_radius)[:m], normal[:m],
+                               offset[:m])
 
     def _from_solution(self, sol, beta, solves, prev):
         """A failed node solve as a result, or None when it has an admissible solution."""

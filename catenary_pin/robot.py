@@ -137,15 +137,15 @@ class Robot:
         return self.data.oMf[self.ee_frame_id].copy()
 
     # --- joint-space helpers --------------------------------------------------------------------
-    def check_q(self, q) -> np.ndarray:
+    def check_q(self, q, name: str = "q") -> np.ndarray:
         try:
             q = np.asarray(q, dtype=float)
         except (TypeError, ValueError) as e:
-            raise InvalidArgumentError("q", f"not a numeric vector ({e})") from None
+            raise InvalidArgumentError(name, f"not a numeric vector ({e})") from None
         if q.shape != (self.model.nq,):
-            raise InvalidArgumentError("q", f"expected shape ({self.model.nq},), got {q.shape}")
+            raise InvalidArgumentError(name, f"expected shape ({self.model.nq},), got {q.shape}")
         if not np.all(np.isfinite(q)):
-            raise InvalidArgumentError("q", "contains NaN or infinite values")
+            raise InvalidArgumentError(name, "contains NaN or infinite values")
         return q
 
     def chain_angles(self, q: np.ndarray) -> np.ndarray:

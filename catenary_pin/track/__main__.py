@@ -1,0 +1,100 @@
+"""Command line: ``python -m catenary_pin.track SCENARIO [options]`` (also ``catenary-track``).
+
+Prints a summary table on stdout; ``--out`` (JSON), ``--csv`` and ``--plot`` (PNG) write the run,
+atomically, also when some steps failed. Exit status: 0 when every step succeeded, 1 when some
+failed (stderr names how many and the first failure), 2 for bad arguments or a
+:class:`catenary_pin.CatenaryError` raised on the input (message only, no traceback).
+
+The flags ``--viz`` and ``--html FILE`` are reserved for the viewer, which takes the
+:class:`~catenary_pin.track.TrackResult` that :func:`run` returns.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from ..errors import CatenaryError
+from .output import format_summary, write_csv, write_json
+from .result import TrackResult
+from .scenarios import available_scenarios, run_scenario
+
+COMMON = ("scenario", "out", "csv", "plot", "poses", "quiet")
+"""Destinations of the options every scenario shares (the rest go to the scenario)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    g = common.add_argument_group("output (every scenario)")
+    g.add_argument("--out", metavar="FILE.json", help="write the run as JSON")
+    g.add_argument("--csv", metavar="FILE", help="write one CSV row per sample")
+    g.add_argument("--plot", metavar="FILE.png", help="write a stroboscopic figure (PNG)")
+    g.add_argument("--poses", type=int, default=16, metavar="K",
+                   help="poses drawn in the figure (default 16)")
+    g.add_argument("--quiet", action="store_true", help="no progress bar")
+    # Reserved for the viewer (another module): --viz, --html FILE.
+    parser = argparse.ArgumentParser(
+        prog="python -m catenary_pin.track",
+        description="Tracking scenarios of the catenary IK paper (Section 4), on Pinocchio.",
+        epilog="Exit status: 0 all steps succeeded, 1 some failed, 2 bad arguments.")
+    sub = parser.add_subparsers(dest="scenario", metavar="SCENARIO", required=True)
+    for sc in available_scenarios().values():
+        p = sub.add_parser(sc.name, help=sc.help, description=sc.help, parents=[common],
+                           formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        if sc.add_arguments is not None:
+            sc.add_arguments(p)
+    return parser
+
+
+def run(args: argparse.Namespace) -> TrackResult:
+    """The scenario of parsed ``args`` (progress bar unless ``--quiet``)."""
+    options = {k: v for k, v in vars(args).items() if k not in COMMON}
+    params = inspect.signature(available_scenarios()[args.scenario].run).parameters
+    if "progress" in params or any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        options["progress"] = not args.quiet
+    return run_scenario(args.scenario, **options)
+
+
+def write_outputs(result: TrackResult, args: argparse.Namespace) -> None:
+    if args.out:
+        write_json(result, args.out)
+    if args.csv:
+        write_csv(result, args.csv)
+    if args.plot:
+        from .plot import write_plot
+
+        write_plot(result, args.plot, poses=args.poses)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)  # exits with status 2 on bad arguments
+    if args.poses < 2:
+        parser.error("--poses must be >= 2")
+    for flag in ("out", "csv", "plot"):
+        path = getattr(args, flag)
+        if path is not None and not Path(path).resolve().parent.is_dir():
+            parser.error(f"--{flag} {path}: folder {Path(path).parent} does not exist")
+    try:
+        result = run(args)
+    except CatenaryError as e:
+        print(f"{parser.prog} {args.scenario}: error: {e}", file=sys.stderr)
+        return 2
+    print(format_summary(result), flush=True)
+    try:
+        write_outputs(result, args)
+    except OSError as e:
+        print(f"{parser.prog} {args.scenario}: error: cannot write output: {e}", file=sys.stderr)
+        return 2
+    if not result.ok:
+        print(f"{parser.prog} {args.scenario}: error: {result.failure_message()}",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,211 @@
+"""The FK/IK consistency suite and the paper's results as properties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import robot
+from hypothesis import given, settings
+from hypothesis import strategies as hs
+
+import catenary_pin as cp
+from catenary_pin.problem import NodeProblem, ProblemShape
+
+N_TARGETS = 1000
+FULL_POSE = ["dlr7", "pa10", "iiwa14", "iiwa14_drake.urdf", "iiwa7_iiwa_stack.urdf"]
+POSITION = ["planar7", "cart9", "asr_twodof", "double_pendulum", "pa10", "iiwa14"]
+
+
+def _consistency(name, full_pose, n=N_TARGETS, seed=0):
+    r = robot(name)
+    solver = cp.IKSolver(r)
+    rng = np.random.default_rng(seed)
+    tol = 1e-6 * max(1.0, r.reach)  # metres, or relative to reach for unit-free robots
+    lo, hi = r.chain_limits()
+    failures = []
+    worst_p = worst_r = 0.0
+    for _ in range(n):
+        q = r.random_configuration(rng)
+        M = r.ee_pose(q)
+        res = solver.solve(M.translation, M.rotation if full_pose else None)
+        if not res.success:
+            failures.append((res.status, res.message))
+            continue
+        # FK again, independently of the result's own numbers.
+        M2 = r.ee_pose(res.q)
+        worst_p = max(worst_p, np.linalg.norm(M2.translation - M.translation))
+        if full_pose:
+            import pinocchio as pin
+
+            worst_r = max(worst_r, np.linalg.norm(pin.log3(M2.rotation.T @ M.rotation)))
+        a = r.chain_angles(res.q)
+        assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
+    print(f"{name} {'pose' if full_pose else 'position'}: {n} targets, {len(failures)} failures, "
+          f"max position error {worst_p:.2e}, max orientation error {worst_r:.2e}, "
+          f"problems built {solver.problems_built}")
+    assert not failures, failures[:3]
+    assert worst_p <= tol
+    assert worst_r <= 1e-6
+    return solver
+
+
+@pytest.mark.parametrize("name", FULL_POSE)
+def test_full_pose_consistency(name):
+    _consistency(name, True)
+
+
+@pytest.mark.parametrize("name", POSITION)
+def test_position_consistency(name):
+    _consistency(name, False)
+
+
+@pytest.mark.parametrize("name", ["planar7", "pa10"])
+def test_beyond_reach_is_infeasible(name):
+    r = robot(name)
+    solver = cp.IKSolver(r)
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        d = rng.normal(size=3)
+        if r.kind == "planar":
+            d[2] = 0
+        d /= np.linalg.norm(d)
+        target = r.nodes(r.neutral())[0] + d * r.reach * rng.uniform(1.001, 3)
+        res = solver.solve(target, np.eye(3) if r.kind == "srs" else None)
+        assert not res.success
+        assert res.status == "infeasible", res.message
+
+
+def test_inner_unreachable_region_is_infeasible():
+    r = robot("asr_twodof")  # links 0.089 and 0.122: nothing within 0.033 of the base
+    base = r.nodes(r.neutral())[0]
+    res = cp.solve_ik(r, base + np.array([0.02, 0.0, 0.0]))
+    assert not res.success and res.status == "infeasible"
+
+
+def test_boundary_and_near_singular_targets():
+    r = robot("planar7")
+    solver = cp.IKSolver(r)
+    for rho in (69.999, 69.9, 0.5, 1e-3):  # nearly stretched, and nearly folded onto the base
+        for ang in np.linspace(0, 2 * np.pi, 7, endpoint=False):
+            res = solver.solve([rho * np.cos(ang), rho * np.sin(ang)])
+            assert res.success, (rho, ang, res.status, res.message)
+            assert res.position_error < 1e-6 * r.reach
+    pa10 = robot("pa10")
+    s = cp.IKSolver(pa10)
+    q = pa10.configuration(np.zeros(7))  # fully stretched, vertical: S, E, W aligned
+    M = pa10.ee_pose(q)
+    res = s.solve(M.translation, M.rotation, q_prev=q)
+    assert res.success and res.position_error < 1e-9
+    # Elbow almost straight: continuity with the previous configuration.
+    q1 = pa10.configuration([0.2, 0.3, 0.1, 1e-4, 0.2, 0.3, 0.1])
+    M1 = pa10.ee_pose(q1)
+    res = s.solve(M1.translation, M1.rotation, q_prev=q1)
+    assert res.success
+
+
+def test_problem_not_rebuilt_per_solve():
+    r = robot("planar7")
+    solver = cp.IKSolver(r)
+    before = NodeProblem.builds
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        solver.solve(r.ee_pose(r.random_configuration(rng)).translation)
+    assert NodeProblem.builds - before == 1
+    assert solver.problems_built == 1
+
+
+def test_statuses_and_result_fields():
+    r = robot("pa10")
+    res = cp.solve_ik(r, [0.3, 0.2, 0.6])
+    assert res.success and res.status == "success"
+    assert res.q.shape == (r.nq,)
+    assert res.nodes.shape == (4, 3)
+    assert res.link_slack.shape == (3,) and np.all(np.abs(res.link_slack) <= 1e-5)
+    assert res.solve_time > 0
+    assert res.error_bound == pytest.approx(3 * 1e-5 * 0.5)
+
+
+def test_joint_limits_status_when_none_exists():
+    """A target only reachable with the elbow bent beyond the PA-10's 137 degrees."""
+    r = robot("pa10")
+    S = r.nodes(r.neutral())[0]
+    # Wrist 0.1 m from the shoulder needs the elbow folded to about 168 degrees.
+    R = np.eye(3)
+    W = S + np.array([0.1, 0, 0])
+    p = W + R @ np.array([0, 0, 0.08])
+    res = cp.solve_ik(r, p, R)
+    assert not res.success
+    assert res.status == "joint_limits"
+
+
+def test_bad_input():
+    r = robot("pa10")
+    with pytest.raises(cp.InvalidArgumentError, match="position"):
+        cp.solve_ik(r, [np.nan, 0, 0])
+    with pytest.raises(cp.InvalidArgumentError, match="rotation"):
+        cp.solve_ik(r, [0.3, 0, 0.5], np.diag([1, 1, -1.0]))
+    with pytest.raises(cp.InvalidArgumentError, match="rotation"):
+        cp.solve_ik(r, [0.3, 0, 0.5], np.ones((3, 3)))
+    with pytest.raises(cp.InvalidArgumentError, match="position"):
+        cp.solve_ik(r, [0.3, 0])
+    with pytest.raises(cp.UnknownBackendError):
+        cp.solve_ik(r, [0.3, 0, 0.5], backend="gurobi")
+    with pytest.raises(cp.InvalidArgumentError, match="beta_step"):
+        cp.IKSolver(r, beta_step=0)
+    with pytest.raises(cp.InvalidArgumentError, match="no_such_option"):
+        cp.IKSolver(r, no_such_option=1)
+    with pytest.raises(cp.InvalidArgumentError, match="robot"):
+        cp.IKSolver("pa10")
+    with pytest.raises(cp.InvalidArgumentError, match="q_prev"):
+        cp.solve_ik(r, [0.3, 0, 0.5], q_prev=np.zeros(3))
+
+
+# --- the paper's results as properties (hypothesis) ------------------------------------------
+
+def _planar_problem(n, target):
+    return NodeProblem(ProblemShape(2, tuple([1.0] * n), target=target))
+
+
+@settings(max_examples=40, deadline=None)
+@given(theta=hs.floats(0, 2 * np.pi), n=hs.integers(2, 7))
+def test_lemma1_free_end_stretched_along_gravity(theta, n):
+    prob = _planar_problem(n, "free")
+    c = np.array([np.cos(theta), np.sin(theta)])
+    sol = prob.solve(np.tile(c, (n + 1, 1)), np.zeros(2))
+    assert sol.status == "optimal"
+    assert np.max(np.abs(sol.link_slack)) < 1e-6
+    d = np.diff(sol.nodes, axis=0)
+    np.testing.assert_allclose(d, np.tile(-c, (n, 1)), atol=1e-5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(theta=hs.floats(0, 2 * np.pi), rho=hs.floats(0.05, 4.95), ang=hs.floats(0, 2 * np.pi))
+def test_proposition2_at_most_one_slack_link(theta, rho, ang):
+    prob = _planar_problem(5, "equal")
+    c = np.array([np.cos(theta), np.sin(theta)])
+    sol = prob.solve(np.tile(c, (6, 1)), np.zeros(2), rho * np.array([np.cos(ang), np.sin(ang)]))
+    assert sol.status == "optimal"
+    assert np.sum(sol.link_slack > 1e-5) <= 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(x=hs.floats(1.05, 4.9), y=hs.floats(-3, 3), sign=hs.sampled_from([-1, 1]))
+def test_proposition3_projection_longer_than_links(x, y, sign):
+    """Gravity along y (theta = pi/2) and |x_n| > largest link: no slack link."""
+    if np.hypot(x, y) > 4.95:
+        return
+    prob = _planar_problem(5, "equal")
+    c = np.array([0.0, 1.0])
+    sol = prob.solve(np.tile(c, (6, 1)), np.zeros(2), np.array([sign * x, y]))
+    assert sol.status == "optimal"
+    assert np.max(sol.link_slack) < 1e-5
+
+
+@settings(max_examples=60, deadline=None)
+@given(theta=hs.floats(0, 2 * np.pi), rho=hs.floats(0.01, 69.9), ang=hs.floats(0, 2 * np.pi))
+def test_proposition4_auxiliary_forces_make_it_admissible(theta, rho, ang):
+    r = robot("planar7")
+    solver = cp.IKSolver(r, theta=theta)
+    res = solver.solve([rho * np.cos(ang), rho * np.sin(ang)])
+    assert res.success, (res.status, res.message)
+    assert np.max(res.link_slack) <= solver.eps

@@ -2,7 +2,8 @@
 
 Everything is written in product-of-exponentials form about the joint axes at the neutral
 configuration :math:`q^0` (read from Pinocchio), so any URDF with the right structure decodes the
-same way, whatever its joint frames: :math:`T(q) = e^{\\hat\\xi_1 q_1}\\cdots e^{\\hat\\xi_n q_n} T(q^0)`.
+same way, whatever its joint frames:
+:math:`T(q) = e^{\\hat\\xi_1 q_1}\\cdots e^{\\hat\\xi_n q_n} T(q^0)`.
 
 * Planar chain: link :math:`i` turns by the sum of the joints before it, so
   :math:`q_i = s_i[(\\varphi_i - \\varphi^0_i) - (\\varphi_{i-1} - \\varphi^0_{i-1})]`, with
@@ -35,7 +36,7 @@ def wrap(a):
 
 
 def _sincos_solve(A: float, B: float, C: float) -> list[float]:
-    """Solutions of ``A cos x + B sin x = C`` (clamped at tangency so that noise does not lose one)."""
+    """Solutions of ``A cos x + B sin x = C`` (clamped at tangency: noise must not lose one)."""
     rho = np.hypot(A, B)
     if rho < 1e-12:
         return []

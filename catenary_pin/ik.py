@@ -6,7 +6,8 @@ problem shape), the decoders and the options; ``solve`` changes Parameter values
 Flow of a solve:
 
 1. Build the node targets: the end-effector point; for an S-R-S arm with an attitude, also the
-   wrist point :math:`W = p + R\\,w_{ee}` (Section 2.4), which leaves the elbow as the only free node.
+   wrist point :math:`W = p + R\\,w_{ee}` (Section 2.4), which leaves the elbow as the only free
+   node.
 2. Solve the relaxed problem with the common field (weight ``alpha``). If a link is slack by more
    than ``eps``, add the auxiliary forces of Proposition 4 with weight ``beta``, raised by
    ``beta_step`` up to ``beta_max``, then Remark 2's pair (the paper's pseudocode). An infeasible
@@ -60,7 +61,8 @@ class IKOptions:
         eps: link activity tolerance (default ``1e-5`` times the longest link); the end-effector
             error before polishing is at most ``n * eps`` (the FK check and Gauss-Newton polish
             then bring it under ``position_tolerance``).
-        backend: ``"clarabel"`` (cvxpy + Clarabel, default), ``"scs"``; both fall back on each other.
+        backend: ``"clarabel"`` (cvxpy + Clarabel, default) or ``"scs"``; each falls back on
+            the other.
         joint_limits: enforce the URDF limits (search S-R-S redundancy and branches).
         refine: polish the decoded configuration with Gauss-Newton steps under Pinocchio FK.
         position_tolerance, orientation_tolerance: success thresholds for the FK check
@@ -98,7 +100,8 @@ class IKSolver:
 
     def __init__(self, robot: Robot, **options):
         if not isinstance(robot, Robot):
-            raise InvalidArgumentError("robot", f"expected a catenary_pin Robot, got {type(robot)!r}")
+            raise InvalidArgumentError("robot",
+                                       f"expected a catenary_pin Robot, got {type(robot)!r}")
         self.robot = robot
         self.options = _check_options(robot, IKOptions(**_known(options)))
         s = robot.structure
@@ -175,9 +178,9 @@ class IKSolver:
 
     # --- admissibility loop -------------------------------------------------------------------
     def _admissible(self, prob: NodeProblem, common: np.ndarray, base, target, **kw):
-        """Solve with ``alpha * common``, adding Proposition 4's then Remark 2's forces if needed."""
+        """Solve with ``alpha * common``; add Proposition 4's, then Remark 2's forces if needed."""
         o = self.options
-        m, d = prob.shape.n_nodes, prob.shape.dim
+        m = prob.shape.n_nodes
         if target is not None and prob.shape.target == "equal" and prob.shape.base == "fixed":
             # The relaxation accepts slack strings inside the inner region; a chain does not.
             inner = max(0.0, 2 * prob.lengths.max() - prob.lengths.sum())
@@ -505,7 +508,8 @@ class IKSolver:
         q = r.configuration(angles)
         pos_err, rot_err = self._fk_errors(q, position, rotation)
         refined = False
-        if self.options.refine and (pos_err > self.pos_tol or rot_err > self.options.orientation_tolerance):
+        rot_tol = self.options.orientation_tolerance
+        if self.options.refine and (pos_err > self.pos_tol or rot_err > rot_tol):
             q2 = refine(r, q, position, rotation)
             e2 = self._fk_errors(q2, position, rotation)
             if e2[0] / self.pos_tol + e2[1] / self.options.orientation_tolerance < (
@@ -540,8 +544,9 @@ class IKSolver:
         if len(position) == 2:
             position = self.robot.structure.plane.to_world(position)
         pos_err = float(np.linalg.norm(M.translation - position))
-        rot_err = float(np.linalg.norm(pin.log3(M.rotation.T @ rotation))) if rotation is not None else np.nan
-        return pos_err, (rot_err if rotation is not None else 0.0)
+        if rotation is None:
+            return pos_err, 0.0
+        return pos_err, float(np.linalg.norm(pin.log3(M.rotation.T @ rotation)))
 
 
 def refine(robot: Robot, q: np.ndarray, position, rotation=None, iterations: int = 8) -> np.ndarray:
@@ -612,7 +617,8 @@ def _check_options(robot: Robot, o: IKOptions) -> IKOptions:
         if v is not None and (not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0):
             raise InvalidArgumentError(name, f"must be a positive finite number, got {v!r}")
     if o.target_mode not in ("equal", "soft"):
-        raise InvalidArgumentError("target_mode", f"must be 'equal' or 'soft', got {o.target_mode!r}")
+        raise InvalidArgumentError("target_mode",
+                                   f"must be 'equal' or 'soft', got {o.target_mode!r}")
     if o.horizontal not in ("forward", "none", "backward"):
         raise InvalidArgumentError("horizontal", "must be 'forward', 'none' or 'backward'")
     if not isinstance(o.vertical, (int, float)) or not np.isfinite(o.vertical):

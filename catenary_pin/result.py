@@ -8,7 +8,7 @@ import numpy as np
 
 SUCCESS = "success"
 INFEASIBLE = "infeasible"  # the relaxation has no solution: no configuration reaches the target
-INADMISSIBLE = "inadmissible"  # feasible, but no stretched (admissible) solution within beta's range
+INADMISSIBLE = "inadmissible"  # feasible, no stretched (admissible) solution in beta's range
 JOINT_LIMITS = "joint_limits"  # admissible node solutions exist, none decodes inside the limits
 SOLVER_ERROR = "solver_error"  # every backend failed numerically
 FK_MISMATCH = "fk_mismatch"  # decoding did not reproduce the target under Pinocchio FK

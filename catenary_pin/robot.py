@@ -19,7 +19,8 @@ BUNDLED = ("planar7", "cart9", "dlr7", "pa10", "iiwa14")
 # example-robot-data ships URDFs only; these names map to the files users expect.
 _ERD_ALIASES = {
     "double_pendulum": "double_pendulum_description/urdf/double_pendulum.urdf",
-    "double_pendulum_continuous": "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
+    "double_pendulum_continuous":
+        "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
     "double_pendulum_simple": "double_pendulum_description/urdf/double_pendulum_simple.urdf",
     "asr_twodof": "asr_twodof_description/urdf/TwoDofs.urdf",
     "panda": "panda_description/urdf/panda.urdf",
@@ -338,7 +339,7 @@ def _unset_limits(model: pin.Model, chain: list[int], notes: list[str]) -> None:
     """URDF exporters write lower = upper = 0 for 'no limit'; such a joint could not move."""
     for j in chain:
         jm = model.joints[j]
-        if jm.nq != 1 or not model.joints[j].shortname().startswith(("JointModelR", "JointModelRevolute")):
+        if jm.nq != 1 or not jm.shortname().startswith(("JointModelR", "JointModelRevolute")):
             continue
         i = jm.idx_q
         if model.lowerPositionLimit[i] == model.upperPositionLimit[i]:

@@ -154,20 +154,23 @@ def concurrent_point(lines: list[AxisLine]) -> tuple[np.ndarray, float]:
 
 
 def sample_configurations(model: pin.Model, count: int, seed: int = 0) -> list[np.ndarray]:
-    """Neutral configuration plus ``count - 1`` random ones inside the (finite) limits."""
+    """Neutral configuration plus ``count - 1`` random ones inside the limits (``[-pi, pi]``
+    where a limit is missing); continuous joints get ``(cos, sin)`` of a random angle."""
     rng = np.random.default_rng(seed)
-    lo = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
-    hi = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
-    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
     qs = [pin.neutral(model)]
-    m2 = model.copy()
-    m2.lowerPositionLimit, m2.upperPositionLimit = lo, hi
-    state = np.random.get_state()
-    np.random.seed(int(rng.integers(2**31)))
-    try:
-        qs += [pin.randomConfiguration(m2) for _ in range(count - 1)]
-    finally:
-        np.random.set_state(state)
+    for _ in range(count - 1):
+        q = pin.neutral(model)
+        for jm in model.joints[1:]:
+            i = jm.idx_q
+            if jm.nq == 1:
+                lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+                lo = max(lo, -np.pi) if np.isfinite(lo) else -np.pi
+                hi = min(hi, np.pi) if np.isfinite(hi) else np.pi
+                q[i] = rng.uniform(lo, hi) if hi > lo else lo
+            elif jm.nq == 2 and jm.nv == 1:
+                a = rng.uniform(-np.pi, np.pi)
+                q[i], q[i + 1] = np.cos(a), np.sin(a)
+        qs.append(q)
     return qs
 
 

@@ -30,7 +30,8 @@ def as_position(value, name: str, planar_dim: int) -> np.ndarray:
 def as_rotation(value, name: str, tol: float = 1e-6) -> np.ndarray:
     """A proper rotation matrix (orthonormal to ``tol``, determinant +1)."""
     if isinstance(value, (str, bytes)) or value is None:
-        raise InvalidArgumentError(name, f"expected a 3x3 rotation matrix, got {type(value).__name__}")
+        raise InvalidArgumentError(name,
+                                   f"expected a 3x3 rotation matrix, got {type(value).__name__}")
     try:
         R = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as e:
@@ -62,7 +63,8 @@ def as_halfspaces(value) -> list[tuple[np.ndarray, float]]:
             try:
                 n, o = h
             except (TypeError, ValueError):
-                raise InvalidArgumentError(f"halfspaces[{k}]", "expected (normal, offset)") from None
+                raise InvalidArgumentError(f"halfspaces[{k}]",
+                                           "expected (normal, offset)") from None
         n = as_vector(n, f"halfspaces[{k}].normal", 2, 3)
         norm = np.linalg.norm(n)
         if norm < 1e-12:

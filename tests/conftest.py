@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -21,7 +21,7 @@ def real_robot(name: str) -> Path:
     return path
 
 
-@lru_cache(maxsize=None)
+@cache
 def robot(name: str, tolerance: float | None = None) -> cp.Robot:
     if name.endswith(".urdf"):
         return cp.load_robot(real_robot(name), tolerance=tolerance)

@@ -10,13 +10,18 @@ import pytest
 import catenary_pin as cp
 from catenary_pin import collision as col
 from catenary_pin.problem import NodeProblem
-from catenary_pin.scenarios_planar import (
+from catenary_pin.track.planar import (
     DEFAULT_MOVES,
     default_scene,
     parse_moves,
     plot_planar,
-    run_planar,
 )
+from catenary_pin.track.planar import run as run_track
+from catenary_pin.tracking import SafeTracker
+
+
+def run_planar(**kw):
+    return run_track(**kw).to_dict()
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +34,8 @@ def test_default_scenario_is_collision_free(result):
     s = result["summary"]
     assert 60 <= s["steps"] == len(DEFAULT_MOVES) <= 120
     assert s["failed"] == 0
-    assert s["succeeded"] + s["partial"] == s["steps"]
+    assert s["succeeded"] == s["steps"]  # every step safe: reached (success) or partial
+    assert sum(st["status"] == "success" for st in result["steps"]) + s["partial"] == s["steps"]
     assert s["min_obstacle_distance"] > 0
     assert s["min_interpolated_distance"] > 0
     assert s["max_halfspace_violation"] <= 1e-9
@@ -78,7 +84,7 @@ def test_moves_file(tmp_path):
     f = tmp_path / "moves.txt"
     f.write_text("# a script\nE\nstand by\nne\n\nSW  # back\n")
     assert parse_moves(moves_file=f) == ["E", "stand by", "NE", "SW"]
-    with pytest.raises(ValueError):
+    with pytest.raises(cp.InvalidArgumentError, match="moves"):
         parse_moves(["UP"])
     out = run_planar(moves_file=f)
     assert [s["move"] for s in out["steps"]] == ["E", "stand by", "NE", "SW"]
@@ -118,21 +124,18 @@ def test_step_into_obstacle_is_partial():
 
 
 def test_no_rebuild_per_step():
-    robot = cp.load_robot("planar7")
-    boxes, hs = default_scene()
-    solver = cp.IKSolver(robot, theta=5 * np.pi / 8, halfspaces=hs)
-    run_planar(moves=["E"], solver=solver)
-    builds, built = NodeProblem.builds, solver.problems_built
-    run_planar(moves=list(DEFAULT_MOVES[:30]), solver=solver)
-    assert NodeProblem.builds == builds
-    assert solver.problems_built == built
+    """The number of compiled problems does not depend on the number of steps."""
+    counts = []
+    for moves in (list(DEFAULT_MOVES[:3]), list(DEFAULT_MOVES[:30])):
+        before = NodeProblem.builds
+        out = run_planar(moves=moves)
+        counts.append((NodeProblem.builds - before, out["summary"]["problems_built"]))
+    assert counts[0] == counts[1] == (2, 2)  # start point without and steps with obstacle slots
 
 
-@pytest.mark.xfail(raises=ValueError, strict=False, reason=(
-    "IKSolver._solve_srs with a rotation builds a 3-node problem (S, E, W) but local "
-    "constraints from robot.nodes(q) have 4 nodes (S, E, W, T): cvxpy rejects the (4, 3) "
-    "ball centres for the (3, 3) Parameter"))
 def test_pa10_box_full_pose():
+    """Section 3.2 in 3-D: a box where the unconstrained elbow passes; the arm goes around it
+    (under it) keeping the end-effector pose, with zero collisions along the whole motion."""
     robot = cp.load_robot("pa10")
     solver = cp.IKSolver(robot)
     lo, hi = robot.chain_limits()
@@ -140,20 +143,31 @@ def test_pa10_box_full_pose():
     M = robot.ee_pose(q)
     R, p0 = M.rotation, M.translation.copy()
     q = solver.solve(p0, R, q_prev=q).q
-    path = [p0 + np.array([0, 0.015 * k, -0.005 * k]) for k in range(20)]
+    path = [p0 + np.array([-0.008 * k, 0.0, 0.0]) for k in range(40)]
     qq, free = q, []
     for p in path:
         res = solver.solve(p, R, q_prev=qq)
+        assert res.success
         qq = res.q
         free.append(res.nodes)
-    box = col.Box(free[16][1], [0.02, 0.02, 0.02])
-    assert col.min_distance(free[0], 0.05, [box])[0] > 0
-    assert min(col.min_distance(n, 0.05, [box])[0] for n in free) < 0
-    qq = q
-    for p in path:
-        lc = col.local_constraints(robot.nodes(qq), 0.05, [box], 0.2, fixed=(0, 2, 3))
-        res = solver.solve(p, R, q_prev=qq, local=lc)
-        assert res.success
+    box = col.Box(free[25][1] + np.array([0, 0, 0.05]), [0.02, 0.02, 0.02])
+    assert col.min_distance(free[0], 0.05, [box])[0] > 0.1
+    assert min(col.min_distance(n, 0.05, [box])[0] for n in free) < 0  # the free arm hits it
+    tracker = SafeTracker(solver, [box], link_radius=0.05, activation_distance=0.2)
+    qq, deviation, partial = q, 0.0, 0
+    for p, nodes_free in zip(path, free, strict=True):
+        for _ in range(20):  # partial steps (Proposition 5) until the waypoint is reached
+            o = tracker.step(qq, p, R)
+            assert o.min_distance > 0 and o.interpolated_min_distance > 0
+            qq = o.q
+            if o.status == "success":
+                break
+            partial += 1
+            assert o.reached_fraction > 0, "blocked"
+        assert o.status == "success", (o.status, o.reached_fraction)
+        res = o.result
         assert res.position_error <= 1e-6 and res.orientation_error <= 1e-6
-        assert col.min_distance(res.nodes, 0.05, [box])[0] > 0
-        qq = res.q
+        deviation = max(deviation, np.linalg.norm(res.nodes[1] - nodes_free[1]))
+    print(f"3-D box: {len(path)} waypoints, {partial} partial steps, elbow deviation "
+          f"{deviation:.3f} m")
+    assert deviation > 0.03  # the elbow left the unconstrained path to go around the box

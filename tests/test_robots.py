@@ -165,7 +165,8 @@ def test_mounted_base_and_extra_frames(tmp_path):
     text = (ROOT / "robots" / "pa10.urdf").read_text()
     text = text.replace('<link name="base_link">', '<link name="world"/>\n  <joint name="mount" '
                         'type="fixed"><parent link="world"/><child link="base_link"/>'
-                        '<origin xyz="0.5 -0.2 0.1" rpy="0 0 0.7"/></joint>\n  <link name="base_link">')
+                        '<origin xyz="0.5 -0.2 0.1" rpy="0 0 0.7"/></joint>\n'
+                        '  <link name="base_link">')
     text = text.replace("</robot>", '  <link name="camera"/><joint name="cam" type="fixed">'
                         '<parent link="flange"/><child link="camera"/><origin xyz="0 0.05 0"/>'
                         "</joint>\n</robot>")

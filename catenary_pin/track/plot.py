@@ -201,7 +201,12 @@ def write_plot(result: TrackResult, path: str | os.PathLike, poses: int = 16) ->
     """Draw :func:`plot_result` into a PNG file, atomically."""
     import matplotlib.pyplot as plt
 
-    fig = plot_result(result, poses=poses)
+    if result.scenario == "planar":  # obstacles, half-planes and the constraint lines
+        from .planar import planar_figure
+
+        fig = planar_figure(result, constraints_step=_busiest_step(result))
+    else:
+        fig = plot_result(result, poses=poses)
     buf = io.BytesIO()
     try:
         fig.savefig(buf, format="png")
@@ -209,3 +214,12 @@ def write_plot(result: TrackResult, path: str | os.PathLike, poses: int = 16) ->
         plt.close(fig)
     data = buf.getvalue()
     return atomic_write(path, lambda f: f.write(data), binary=True)
+
+
+def _busiest_step(result: TrackResult) -> int | None:
+    """The last step with the most plane constraints (the one Figure 19 shows)."""
+    counts = [sum(c["kind"] == "plane" for c in s.get("active_constraints", []))
+              for s in result.steps]
+    if not counts or max(counts) == 0:
+        return None
+    return len(counts) - 1 - int(np.argmax(counts[::-1]))

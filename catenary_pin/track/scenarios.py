@@ -40,16 +40,14 @@
     the analytic position.
 
 ``planar``
-    Registered only when a planar scenario module is installed (see :func:`_register_planar`).
+    Section 4.1 (Figures 18, 19): see :mod:`catenary_pin.track.planar`.
 """
 
 from __future__ import annotations
 
-import importlib
 import inspect
 import math
 import sys
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -661,27 +659,9 @@ register(Scenario("delta", run_delta,
                   _delta_args))
 
 
-PLANAR_MODULES = ("catenary_pin.scenarios_planar", "catenary_pin.track.planar")
-"""Where the planar scenario (Section 4.1) may live. It is registered only when one of these
-modules exists; it must define ``run(**options) -> TrackResult`` and may define
-``add_arguments(parser)`` and ``HELP``."""
-
-
 def _register_planar() -> None:
-    for name in PLANAR_MODULES:
-        try:
-            mod = importlib.import_module(name)
-        except ModuleNotFoundError as e:
-            if e.name == name:
-                continue
-            warnings.warn(f"planar scenario module {name} does not import: {e}", stacklevel=2)
-            continue
-        except Exception as e:  # a broken optional module must not break the CLI
-            warnings.warn(f"planar scenario module {name} does not import: {e}", stacklevel=2)
-            continue
-        run = getattr(mod, "run", None)
-        if callable(run):
-            register(Scenario("planar", run, getattr(mod, "HELP", "planar robot (Section 4.1)"),
-                              getattr(mod, "add_arguments", None)))
-            return
+    # Imported late: the planar module builds on this one (robot_info, TrackResult).
+    from . import planar
+
+    register(Scenario("planar", planar.run, planar.HELP, planar.add_arguments))
 

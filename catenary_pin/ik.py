@@ -62,7 +62,9 @@ class IKOptions:
             error before polishing is at most ``n * eps`` (the FK check and Gauss-Newton polish
             then bring it under ``position_tolerance``).
         backend: ``"clarabel"`` (cvxpy + Clarabel, default) or ``"scs"``; each falls back on
-            the other.
+            the other. ``"closed_form"``: for full-pose S-R-S targets without workspace
+            constraints, the elbow in closed form (:func:`elbow_closed_form`), no cvxpy; other
+            problems then use Clarabel.
         joint_limits: enforce the URDF limits (search S-R-S redundancy and branches).
         refine: polish the decoded configuration with Gauss-Newton steps under Pinocchio FK.
         position_tolerance, orientation_tolerance: success thresholds for the FK check
@@ -192,6 +194,7 @@ class IKSolver:
                                     f"target node {dist:.6g} from the base, inside the "
                                     f"unreachable inner region of radius {inner:.6g}"), 0.0, 0
         cf = o.alpha * common_field(m, common)
+        backend = "clarabel" if o.backend == "closed_form" else o.backend
         tgt = target if target is not None else base + unit(-common) * prob.lengths.sum()
         stages = [auxiliary_forces(m, base, tgt, common, prob.lengths)]
         r2 = remark2_forces(m, base, tgt)
@@ -201,7 +204,7 @@ class IKSolver:
         for k, aux in enumerate(stages):
             beta = 0.0 if k == 0 else o.beta_step
             while beta <= o.beta_max + 1e-12:
-                sol = prob.solve(cf + beta * o.alpha * aux, base, target, backend=o.backend, **kw)
+                sol = prob.solve(cf + beta * o.alpha * aux, base, target, backend=backend, **kw)
                 solves += 1
                 if sol.status != "optimal":
                     return sol, beta, solves
@@ -339,7 +342,13 @@ class IKSolver:
         )
         hs_n = np.array([np.pad(n, (0, 3 - len(n))) for n, _ in hs]).reshape(-1, 3)
         hs_o = np.array([off for _, off in hs])
-        if rotation is not None:
+        closed = o.backend == "closed_form" and not hs and local is None
+        if rotation is not None and closed:
+            W = dec.wrist_point(position, rotation)
+            sol, beta, solves = elbow_closed_form(S, W, s.link_lengths[:2], common, prev_elbow=(
+                self.robot.nodes(self.robot.configuration(prev))[1] if prev is not None else None)
+            ), 0.0, 0
+        elif rotation is not None:
             W = dec.wrist_point(position, rotation)
             shape = ProblemShape(3, tuple(s.link_lengths[:2]), n_halfspaces=_slots(len(hs)),
                                  obstacle_slots=local is not None)
@@ -505,6 +514,13 @@ class IKSolver:
         ref = prev if prev is not None else self.zero.q0
         if self.options.joint_limits:
             angles = nearest_equivalent(angles, ref, self.lo, self.hi, self.revolute)
+            # A track bound active in the node problem comes back a rounding error outside.
+            slack = 1e-7 * max(1.0, r.structure.reach)
+            pr = ~self.revolute
+            angles[pr] = np.where((angles[pr] > self.hi[pr]) & (angles[pr] < self.hi[pr] + slack),
+                                  self.hi[pr], angles[pr])
+            angles[pr] = np.where((angles[pr] < self.lo[pr]) & (angles[pr] > self.lo[pr] - slack),
+                                  self.lo[pr], angles[pr])
         q = r.configuration(angles)
         pos_err, rot_err = self._fk_errors(q, position, rotation)
         refined = False
@@ -547,6 +563,43 @@ class IKSolver:
         if rotation is None:
             return pos_err, 0.0
         return pos_err, float(np.linalg.norm(pin.log3(M.rotation.T @ rotation)))
+
+
+def elbow_closed_form(S, W, lengths, field, prev_elbow=None):
+    """The full-pose S-R-S node problem in closed form (backend ``"closed_form"``).
+
+    With S and W held, the admissible elbows form the circle where the spheres
+    :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet: centre :math:`S + h z`, radius
+    :math:`\\rho`, with :math:`z = (W - S)/d`, :math:`h = (r_1^2 - r_2^2 + d^2)/(2d)`. The minimiser
+    of the linear field :math:`c^\\top E` over it is :math:`S + h z - \\rho\\,c_\\perp/|c_\\perp|`,
+    with :math:`c_\\perp` the part of :math:`c` orthogonal to :math:`z` (the same point the convex
+    problem reaches once the auxiliary force has made it admissible). A field parallel to
+    :math:`z` leaves the elbow undetermined: it keeps the previous elbow's direction.
+    """
+    from .problem import NodeSolution
+
+    r1, r2 = float(lengths[0]), float(lengths[1])
+    z = W - S
+    d = float(np.linalg.norm(z))
+    if d > r1 + r2 or d < abs(r1 - r2):
+        where = "beyond the reach" if d > r1 + r2 else "inside the unreachable inner region"
+        return NodeSolution("infeasible", None, None, np.nan, np.nan, 0.0, "closed_form",
+                            f"wrist {d:.6g} from the shoulder: {where} "
+                            f"[{abs(r1 - r2):.6g}, {r1 + r2:.6g}]")
+    z = z / d
+    h = (r1**2 - r2**2 + d**2) / (2 * d)
+    rho = np.sqrt(max(r1**2 - h**2, 0.0))
+    c = np.asarray(field, dtype=float)
+    cp_ = c - (c @ z) * z
+    if np.linalg.norm(cp_) < 1e-12:
+        cp_ = -(prev_elbow - S) if prev_elbow is not None else np.cross(z, [1.0, 0, 0])
+        cp_ = cp_ - (cp_ @ z) * z
+        if np.linalg.norm(cp_) < 1e-12:
+            cp_ = np.cross(z, [0, 1.0, 0])
+    E = S + h * z - rho * cp_ / np.linalg.norm(cp_)
+    nodes = np.array([S, E, W])
+    slack = np.array(lengths[:2]) - np.linalg.norm(np.diff(nodes, axis=0), axis=1)
+    return NodeSolution("optimal", nodes, slack, 0.0, float(c @ E), 0.0, "closed_form")
 
 
 def refine(robot: Robot, q: np.ndarray, position, rotation=None, iterations: int = 8) -> np.ndarray:
@@ -602,8 +655,9 @@ def _check_options(robot: Robot, o: IKOptions) -> IKOptions:
     from .backends import _BACKENDS
     from .errors import UnknownBackendError
 
-    if o.backend not in _BACKENDS:
-        raise UnknownBackendError(f"unknown backend {o.backend!r}; available: {sorted(_BACKENDS)}")
+    names = sorted(_BACKENDS) + ["closed_form"]
+    if o.backend not in names:
+        raise UnknownBackendError(f"unknown backend {o.backend!r}; available: {names}")
     for name in ("alpha", "beta_step", "soft_weight", "horizontal_weight"):
         v = getattr(o, name)
         if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:

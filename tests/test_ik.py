@@ -209,3 +209,20 @@ def test_proposition4_auxiliary_forces_make_it_admissible(theta, rho, ang):
     res = solver.solve([rho * np.cos(ang), rho * np.sin(ang)])
     assert res.success, (res.status, res.message)
     assert np.max(res.link_slack) <= solver.eps
+
+
+@pytest.mark.parametrize("name", ["pa10", "iiwa14_drake.urdf"])
+def test_closed_form_backend_matches_the_convex_program(name):
+    """The closed-form elbow is the minimiser the SOCP reaches: same configurations."""
+    r = robot(name)
+    convex, closed = cp.IKSolver(r), cp.IKSolver(r, backend="closed_form")
+    rng = np.random.default_rng(11)
+    for _ in range(100):
+        M = r.ee_pose(r.random_configuration(rng))
+        a = convex.solve(M.translation, M.rotation)
+        b = closed.solve(M.translation, M.rotation)
+        assert a.success and b.success
+        assert b.solves == 0  # no cvxpy solve at all
+        assert np.max(np.abs(a.q - b.q)) < 1e-5
+    far = closed.solve(r.nodes(r.neutral())[0] + [2 * r.reach, 0, 0], np.eye(3))
+    assert far.status == "infeasible" and not far.success

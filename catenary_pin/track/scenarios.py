@@ -347,7 +347,7 @@ def cart_shape(nodes, up, normal) -> dict:
 def run_cart(robot="cart9", horizontal: str = "none", concavity: str = "up", mode: str = "step",
              steps: int = 50, centring: float = 0.1, horizontal_weight: float = 0.5,
              soft: bool = False, soft_radius: float | None = None, start=CART_START,
-             target=CART_TARGET, tolerance: float | None = None,
+             target=CART_TARGET, tolerance: float | None = None, floor: bool = False,
              progress: bool = False) -> TrackResult:
     """Section 4.2.1's arm on a cart from ``start`` to ``target`` (see the module docstring).
 
@@ -361,6 +361,9 @@ def run_cart(robot="cart9", horizontal: str = "none", concavity: str = "up", mod
         soft: solve far targets with the soft target first (Remark 5).
         soft_radius: distance under which targets are exact (default 0.1 * reach).
         start, target: end-effector start point and target.
+        floor: keep every node above the track's plane, the paper's (18) ``z_i >= 0`` (a
+            half-space on the free nodes). Off by default: with the concavity up, the chain
+            then lies on the floor, slack, for part of the path (reported as inadmissible).
     """
     horizontal = _choice("horizontal", horizontal, ("forward", "none", "backward"))
     concavity = _choice("concavity", concavity, ("up", "down"))
@@ -377,6 +380,9 @@ def run_cart(robot="cart9", horizontal: str = "none", concavity: str = "up", mod
     radius = 0.1 * r.reach if soft_radius is None else _float("soft_radius", soft_radius)
     opts = {"vertical": 1.0 if concavity == "up" else -1.0, "horizontal": horizontal,
             "horizontal_weight": horizontal_weight, "centring": centring}
+    if floor:
+        up = r.structure.turn_axis
+        opts["halfspaces"] = (((-up).tolist(), 0.0),)  # -up . x <= 0: above the track
     solver = IKSolver(r, **opts)
     soft_solver = IKSolver(r, target_mode="soft", **opts) if soft else None
 
@@ -638,6 +644,8 @@ def _cart_args(p) -> None:
                    metavar=("X", "Y", "Z"), help="start point (default 30 0 10)")
     p.add_argument("--target", type=float, nargs=3, default=list(CART_TARGET),
                    metavar=("X", "Y", "Z"), help="target point (default 20 20 30)")
+    p.add_argument("--floor", action="store_true",
+                   help="keep the nodes above the track plane (the paper's z_i >= 0)")
 
 
 def _delta_args(p) -> None:

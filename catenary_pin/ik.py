@@ -174,8 +174,11 @@ class IKSolver:
         else:
             res = self._solve_cart(position, prev, field, local, hs)
         res.solve_time = time.perf_counter() - t0
-        if not res.success and q_prev is not None and res.status != st.FK_MISMATCH:
+        if not res.success and q_prev is not None:
+            # A tracking run holds its last good configuration; the attempt stays inspectable.
+            res.extras["attempt"] = res.q
             res.q = np.array(q_prev, dtype=float)
+            res.nodes = r.nodes(res.q)
         return res
 
     # --- admissibility loop -------------------------------------------------------------------

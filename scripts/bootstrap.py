@@ -1,16 +1,20 @@
 """Create (or reuse) the project's virtual environment in .venv and install the package into it.
 
-    python3 scripts/bootstrap.py          # runtime + test dependencies
-    python3 scripts/bootstrap.py --bench  # also the benchmark peers (pin-pink, ikpy)
+    python3 scripts/bootstrap.py             # runtime, test and benchmark dependencies
+    python3 scripts/bootstrap.py --no-system # skip the Debian packages (chromium)
 
-Only python3 with venv and pip is needed. The install is skipped when pyproject.toml has not
-changed since the last successful one (a hash stamp in .venv).
+Only python3 with venv and pip is needed. The Python install is skipped when pyproject.toml has
+not changed since the last successful one (a hash stamp in .venv). The visualisation tests drive
+Debian's chromium; when it is missing and we are root on a Debian-like system, it is installed
+with apt-get (otherwise those tests skip and say why).
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -23,9 +27,12 @@ PY = VENV / "bin" / "python"
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--bench", action="store_true", help="install the benchmark peers too")
+    parser.add_argument("--no-system", action="store_true",
+                        help="do not apt-get install chromium for the browser tests")
     args = parser.parse_args()
-    extras = "test,bench" if args.bench else "test"
+    if not args.no_system:
+        install_chromium()
+    extras = "test,bench"
     if not PY.exists():
         print(f"creating {VENV}", flush=True)
         venv.EnvBuilder(with_pip=True).create(VENV)
@@ -39,6 +46,19 @@ def main() -> int:
     stamp.write_text(digest)
     print("environment ready: .venv", flush=True)
     return 0
+
+
+def install_chromium() -> None:
+    """Debian's chromium for the real-browser tests (best effort: a failure only warns)."""
+    if shutil.which("chromium") or not shutil.which("apt-get") or os.geteuid() != 0:
+        return
+    print("installing Debian's chromium for the visualisation tests", flush=True)
+    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+    for cmd in (["apt-get", "update", "-q"],
+                ["apt-get", "install", "-y", "-q", "--no-install-recommends", "chromium"]):
+        if subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL).returncode != 0:
+            print(f"warning: {' '.join(cmd)} failed; browser tests will be skipped", flush=True)
+            return
 
 
 if __name__ == "__main__":

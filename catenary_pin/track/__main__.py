@@ -5,8 +5,11 @@ atomically, also when some steps failed. Exit status: 0 when every step succeede
 failed (stderr names how many and the first failure), 2 for bad arguments or a
 :class:`catenary_pin.CatenaryError` raised on the input (message only, no traceback).
 
-The flags ``--viz`` and ``--html FILE`` are reserved for the viewer, which takes the
-:class:`~catenary_pin.track.TrackResult` that :func:`run` returns.
+``--viz`` shows the run in meshcat (:mod:`catenary_pin.viz`): it connects to the server of
+``--zmq-url`` or of the environment variable ``CATENARY_MESHCAT_URL``, else starts one, prints
+the viewer's URL and plays the animation; when standard input is a terminal it then waits for
+Enter (or Ctrl-C) before exiting (the server it started stops with it). ``--html FILE`` writes a
+self-contained HTML page of the animation (no server needed to open it).
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from .output import format_summary, write_csv, write_json
 from .result import TrackResult
 from .scenarios import available_scenarios, run_scenario
 
-COMMON = ("scenario", "out", "csv", "plot", "poses", "quiet")
+COMMON = ("scenario", "out", "csv", "plot", "poses", "quiet", "viz", "html", "zmq_url")
 """Destinations of the options every scenario shares (the rest go to the scenario)."""
 
 
@@ -35,7 +38,13 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--poses", type=int, default=16, metavar="K",
                    help="poses drawn in the figure (default 16)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
-    # Reserved for the viewer (another module): --viz, --html FILE.
+    g.add_argument("--viz", action="store_true",
+                   help="play the run in a meshcat viewer (prints its URL)")
+    g.add_argument("--zmq-url", dest="zmq_url", default=None, metavar="URL",
+                   help="with --viz: meshcat server to connect to (default: "
+                        "$CATENARY_MESHCAT_URL, else start one)")
+    g.add_argument("--html", metavar="FILE.html",
+                   help="write a self-contained HTML page of the animation")
     parser = argparse.ArgumentParser(
         prog="python -m catenary_pin.track",
         description="Tracking scenarios of the catenary IK paper (Section 4), on Pinocchio.",
@@ -67,6 +76,27 @@ def write_outputs(result: TrackResult, args: argparse.Namespace) -> None:
         from .plot import write_plot
 
         write_plot(result, args.plot, poses=args.poses)
+    if args.html:
+        from ..viz import export_html
+
+        export_html(result, args.html, ghosts=args.poses)
+
+
+def show_viz(result: TrackResult, args: argparse.Namespace) -> None:
+    """``--viz``: play ``result`` in meshcat; wait for Enter only when stdin is a terminal."""
+    from ..viz import Viewer
+
+    viewer = Viewer(args.zmq_url)
+    try:
+        viewer.show_result(result, ghosts=args.poses)
+        print(f"meshcat viewer: {viewer.url()}", flush=True)
+        if sys.stdin is not None and sys.stdin.isatty():
+            try:
+                input("Press Enter to quit. ")
+            except (EOFError, KeyboardInterrupt):
+                print()
+    finally:
+        viewer.close()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -74,7 +104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)  # exits with status 2 on bad arguments
     if args.poses < 2:
         parser.error("--poses must be >= 2")
-    for flag in ("out", "csv", "plot"):
+    for flag in ("out", "csv", "plot", "html"):
         path = getattr(args, flag)
         if path is not None and not Path(path).resolve().parent.is_dir():
             parser.error(f"--{flag} {path}: folder {Path(path).parent} does not exist")
@@ -89,6 +119,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as e:
         print(f"{parser.prog} {args.scenario}: error: cannot write output: {e}", file=sys.stderr)
         return 2
+    if args.viz:
+        try:
+            show_viz(result, args)
+        except Exception as e:  # noqa: BLE001 - no server, zmq error: say so, keep the status
+            print(f"{parser.prog} {args.scenario}: error: viewer: {e}", file=sys.stderr)
+            return 2
     if not result.ok:
         print(f"{parser.prog} {args.scenario}: error: {result.failure_message()}",
               file=sys.stderr)

@@ -1,0 +1,575 @@
+#!/usr/bin/env python
+"""Benchmark catenary_pin against other IK solvers on the same seeded targets.
+
+Usage::
+
+    python scripts/benchmark.py                      # 200 targets per case
+    python scripts/benchmark.py --short --json b.json  # CI: 10 targets per case, no time checks
+
+Cases: for each robot (``--robots``, default ``pa10 iiwa14``) a full-pose case and a
+position-only case, on the same targets: the Pinocchio FK poses of configurations drawn uniformly
+inside the URDF joint limits (``Robot.random_configuration``, seeded by ``--seed``), so that a
+solution inside the limits exists for every target. Plus the planar obstacle scenario of
+``catenary_pin.track.planar`` (per-step solve times of catenary_pin only; no peers).
+
+Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by name by
+:func:`solve`):
+
+* ``catenary-clarabel``, ``catenary-scs``: :class:`catenary_pin.IKSolver` with each backend, one
+  solver per robot, mode and backend, built (and warmed up on two targets drawn from another
+  seed, so that every problem shape is compiled) before timing; the build time is reported
+  separately. ``q_init`` is not used (the method needs no initial guess).
+* ``pink``: ``pink.FrameTask`` on the end-effector frame (position cost 1, orientation cost 1 for
+  a full pose, 0 for position only), ``pink.solve_ik`` with the configuration limits only (no
+  velocity limits: this is IK, not control), ``dt = 1`` and the QP solver picked from
+  ``qpsolvers.available_solvers`` (proxqp, else daqp, quadprog, osqp...), integrated until the
+  FK error is below the success tolerances or ``--max-iter`` steps.
+* ``clik``: Pinocchio's damped least squares (the example of Pinocchio's documentation:
+  ``log6`` error in the LOCAL frame, ``J = -Jlog6(iMd^-1) J_local``,
+  ``v = -J^T (J J^T + damp I)^-1 err``; translation only with the LOCAL_WORLD_ALIGNED Jacobian for
+  position targets), step ``DT``, each iterate clipped into the joint limits (projected CLIK),
+  until the tolerances or ``--max-iter`` steps.
+* ``ikpy``: an ``ikpy.chain.Chain`` from the robot's URDF (fixed links inactive),
+  ``inverse_kinematics(position, rotation, orientation_mode="all")`` (``None`` for position
+  only), joint vector mapped to the Pinocchio ``q`` by joint name.
+
+Every iterative peer starts from the same configuration: the neutral configuration (all zeros)
+clipped into the joint limits. Every answer is judged by the same function, :func:`judge`:
+Pinocchio FK of the returned ``q`` against the target, position error at most ``1e-6`` m,
+orientation error (``|log3(R_target^T R)|``) at most ``1e-6`` rad for a full pose, and every joint
+inside the URDF limits (``1e-9`` rad of slack for round-off). Times are wall times
+(``time.perf_counter``) of the solve call only; median and 95th percentile are taken over the
+solved targets. The ratio is the peer's median over catenary-clarabel's median on the same case.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata as md
+import json
+import logging
+import os
+import platform
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # run as a script from a checkout
+    sys.path.insert(0, str(ROOT))
+
+from catenary_pin import IKSolver, load_robot  # noqa: E402
+
+POS_TOL = 1e-6  # m
+ROT_TOL = 1e-6  # rad
+LIMIT_SLACK = 1e-9
+MAX_ITER = 1000
+CLIK_DT = 1.0
+CLIK_DAMP = 1e-6
+PINK_DT = 1.0
+PINK_LM_DAMPING = 1e-6
+REFERENCE = "catenary-clarabel"
+PEER_NAMES = ("catenary-clarabel", "catenary-scs", "pink", "clik", "ikpy")
+PUBLISHED = [
+    "TRAC-IK on iiwa14 (published, not measured here): 99.84% success, 0.31 ms mean solve time",
+    "Catenary method paper (published, not measured here): ~100 ms per solve with CVX",
+]
+
+
+class UnknownPeerError(ValueError):
+    """A peer name that :func:`solve` does not know."""
+
+
+class PeerUnavailable(RuntimeError):
+    """The peer cannot run here (not installed, or cannot load the robot)."""
+
+    def __init__(self, reason: str, status: str = "skipped"):
+        super().__init__(reason)
+        self.reason = reason
+        self.status = status
+
+
+# --- targets and judging ----------------------------------------------------------------------
+class Target:
+    """A target: a world pose, used in full (``full=True``) or by its position only."""
+
+    def __init__(self, pose: pin.SE3, full: bool):
+        self.pose = pose
+        self.full = full
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.pose.translation
+
+    @property
+    def rotation(self) -> np.ndarray | None:
+        return self.pose.rotation if self.full else None
+
+
+def make_targets(robot, n: int, seed: int) -> list[pin.SE3]:
+    rng = np.random.default_rng(seed)
+    return [robot.ee_pose(robot.random_configuration(rng)) for _ in range(n)]
+
+
+def fk_errors(robot, q, target: Target) -> tuple[float, float]:
+    """Position error (m) and orientation error (rad) of ``q`` by Pinocchio FK."""
+    M = robot.ee_pose(q)
+    e_p = float(np.linalg.norm(M.translation - target.position))
+    e_r = float(np.linalg.norm(pin.log3(target.pose.rotation.T @ M.rotation))) if target.full \
+        else 0.0
+    return e_p, e_r
+
+
+def limits(robot) -> tuple[np.ndarray, np.ndarray]:
+    return robot.model.lowerPositionLimit.copy(), robot.model.upperPositionLimit.copy()
+
+
+def judge(robot, q, target: Target) -> tuple[bool, str]:
+    """The one success test of every peer: FK errors within tolerance and inside the limits."""
+    if q is None:
+        return False, "no configuration returned"
+    q = np.asarray(q, dtype=float)
+    if q.shape != (robot.model.nq,) or not np.all(np.isfinite(q)):
+        return False, "invalid configuration"
+    lo, hi = limits(robot)
+    if np.any(q < lo - LIMIT_SLACK) or np.any(q > hi + LIMIT_SLACK):
+        return False, "outside the joint limits"
+    e_p, e_r = fk_errors(robot, q, target)
+    if e_p > POS_TOL:
+        return False, "position error above 1e-6 m"
+    if e_r > ROT_TOL:
+        return False, "orientation error above 1e-6 rad"
+    return True, "ok"
+
+
+def initial_configuration(robot) -> np.ndarray:
+    lo, hi = limits(robot)
+    return np.clip(pin.neutral(robot.model), lo, hi)
+
+
+def _converged(robot, q, target: Target) -> bool:
+    # Slightly tighter than the judge, so that a converged answer passes it.
+    e_p, e_r = fk_errors(robot, q, target)
+    return e_p <= 0.5 * POS_TOL and e_r <= 0.5 * ROT_TOL
+
+
+# --- peers ------------------------------------------------------------------------------------
+_CACHE: dict = {}
+
+
+def _catenary_solver(robot, backend: str, full: bool) -> IKSolver:
+    key = ("catenary", robot.name, backend, full)
+    if key not in _CACHE:
+        _CACHE[key] = IKSolver(robot, backend=backend, joint_limits=True)
+    return _CACHE[key]
+
+
+def _solve_catenary(robot, target: Target, q_init, backend: str):
+    solver = _catenary_solver(robot, backend, target.full)
+    t0 = time.perf_counter()
+    res = solver.solve(target.position, target.rotation)
+    dt = time.perf_counter() - t0
+    return (None if res.q is None else np.asarray(res.q, dtype=float)), dt
+
+
+def solve_catenary_clarabel(robot, target: Target, q_init):
+    return _solve_catenary(robot, target, q_init, "clarabel")
+
+
+def solve_catenary_scs(robot, target: Target, q_init):
+    return _solve_catenary(robot, target, q_init, "scs")
+
+
+def pink_qp_solver() -> str:
+    import qpsolvers
+
+    for name in ("proxqp", "daqp", "quadprog", "osqp", "clarabel", "highs", "scs"):
+        if name in qpsolvers.available_solvers:
+            return name
+    raise PeerUnavailable(f"no QP solver in qpsolvers.available_solvers "
+                          f"({qpsolvers.available_solvers})")
+
+
+def _pink_setup(robot, full: bool):
+    key = ("pink", robot.name, full)
+    if key not in _CACHE:
+        try:
+            import pink
+            from pink.limits import ConfigurationLimit
+            from pink.tasks import FrameTask
+        except ImportError as e:
+            raise PeerUnavailable(f"pink not installed (pip install pin-pink): {e}") from None
+        model = robot.model
+        task = FrameTask(robot.ee_frame, position_cost=1.0,
+                         orientation_cost=1.0 if full else 0.0, lm_damping=PINK_LM_DAMPING)
+        _CACHE[key] = (pink, task, [ConfigurationLimit(model)], pink_qp_solver(),
+                       model.createData())
+    return _CACHE[key]
+
+
+def solve_pink(robot, target: Target, q_init):
+    pink, task, lims, qp, data = _pink_setup(robot, target.full)
+    from pink.exceptions import PinkError
+
+    t0 = time.perf_counter()
+    task.set_target(target.pose)
+    conf = pink.Configuration(robot.model, data, np.array(q_init, dtype=float))
+    q = conf.q
+    # pink logs a warning on every step taken from slightly outside the limits (safety_break
+    # False); the judge counts such an answer as a failure, the log would only cost time.
+    logging.disable(logging.WARNING)
+    try:
+        for _ in range(MAX_ITER):
+            if _converged(robot, q, target):
+                break
+            try:
+                v = pink.solve_ik(conf, [task], PINK_DT, solver=qp, limits=lims,
+                                  safety_break=False)
+            except PinkError:
+                break
+            conf.integrate_inplace(v, PINK_DT)
+            q = conf.q
+    finally:
+        logging.disable(logging.NOTSET)
+    return np.array(q), time.perf_counter() - t0
+
+
+def solve_clik(robot, target: Target, q_init):
+    model, data, fid = robot.model, robot.model.createData(), robot.ee_frame_id
+    lo, hi = limits(robot)
+    t0 = time.perf_counter()
+    q = np.array(q_init, dtype=float)
+    oMdes = target.pose
+    for _ in range(MAX_ITER):
+        pin.framesForwardKinematics(model, data, q)
+        oMf = data.oMf[fid]
+        if target.full:
+            iMd = oMf.actInv(oMdes)
+            err = pin.log6(iMd).vector
+            if (np.linalg.norm(err[:3]) <= 0.5 * POS_TOL
+                    and np.linalg.norm(err[3:]) <= 0.5 * ROT_TOL):
+                break
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
+            J = -pin.Jlog6(iMd.inverse()) @ J
+        else:
+            err = oMf.translation - oMdes.translation
+            if np.linalg.norm(err) <= 0.5 * POS_TOL:
+                break
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        v = -J.T @ np.linalg.solve(J @ J.T + CLIK_DAMP * np.eye(len(err)), err)
+        q = np.clip(pin.integrate(model, q, v * CLIK_DT), lo, hi)
+    return q, time.perf_counter() - t0
+
+
+def _urdf_root_link(path: Path) -> str:
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    links = [ln.get("name") for ln in root.findall("link")]
+    children = {j.find("child").get("link") for j in root.findall("joint")}
+    roots = [ln for ln in links if ln not in children]
+    if len(roots) != 1:
+        raise PeerUnavailable(f"URDF has {len(roots)} root links", "n/a")
+    return roots[0]
+
+
+def _ikpy_setup(robot):
+    key = ("ikpy", robot.name)
+    if key not in _CACHE:
+        try:
+            from ikpy.chain import Chain
+        except ImportError as e:
+            _CACHE[key] = PeerUnavailable(f"ikpy not installed (pip install ikpy): {e}")
+        else:
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    base = _urdf_root_link(robot.urdf)
+                    chain = Chain.from_urdf_file(str(robot.urdf), base_elements=[base])
+                    mask = [getattr(ln, "joint_type", "fixed") not in ("fixed",)
+                            and ln.name != "Base link" for ln in chain.links]
+                    chain = Chain.from_urdf_file(str(robot.urdf), base_elements=[base],
+                                                 active_links_mask=mask)
+                idx = []
+                for i, ln in enumerate(chain.links):
+                    if mask[i]:
+                        if not robot.model.existJointName(ln.name):
+                            raise PeerUnavailable(f"ikpy joint {ln.name!r} not in the model", "n/a")
+                        jm = robot.model.joints[robot.model.getJointId(ln.name)]
+                        if jm.nq != 1:
+                            raise PeerUnavailable(f"joint {ln.name!r} has nq={jm.nq}", "n/a")
+                        idx.append((i, jm.idx_q))
+                if len(idx) != robot.model.nq:
+                    raise PeerUnavailable(f"ikpy chain has {len(idx)} active joints, "
+                                          f"the model {robot.model.nq}", "n/a")
+                # The chain must end at the end-effector frame: compare FK at a random q.
+                qt = robot.random_configuration(np.random.default_rng(1))
+                full = np.zeros(len(chain.links))
+                for i, k in idx:
+                    full[i] = qt[k]
+                T = chain.forward_kinematics(full)
+                M = robot.ee_pose(qt)
+                if np.linalg.norm(T[:3, 3] - M.translation) > 1e-9 or \
+                        np.linalg.norm(T[:3, :3] - M.rotation) > 1e-9:
+                    raise PeerUnavailable("ikpy chain's last frame is not the end-effector "
+                                          f"frame {robot.ee_frame!r}", "n/a")
+                _CACHE[key] = (chain, idx)
+            except PeerUnavailable as e:
+                _CACHE[key] = e
+            except Exception as e:  # ikpy's URDF parser
+                _CACHE[key] = PeerUnavailable(f"ikpy cannot load {robot.urdf.name}: "
+                                              f"{type(e).__name__}: {e}", "n/a")
+    got = _CACHE[key]
+    if isinstance(got, PeerUnavailable):
+        raise got
+    return got
+
+
+def solve_ikpy(robot, target: Target, q_init):
+    chain, idx = _ikpy_setup(robot)
+    x0 = np.zeros(len(chain.links))
+    for i, k in idx:
+        x0[i] = q_init[k]
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = chain.inverse_kinematics(target.position, target.rotation,
+                                       orientation_mode="all" if target.full else None,
+                                       initial_position=x0)
+    dt = time.perf_counter() - t0
+    q = np.array(q_init, dtype=float)
+    for i, k in idx:
+        q[k] = sol[i]
+    return q, dt
+
+
+PEERS = {
+    "catenary-clarabel": solve_catenary_clarabel,
+    "catenary-scs": solve_catenary_scs,
+    "pink": solve_pink,
+    "clik": solve_clik,
+    "ikpy": solve_ikpy,
+}
+
+
+def get_peer(name: str):
+    try:
+        return PEERS[name]
+    except KeyError:
+        raise UnknownPeerError(f"unknown peer {name!r}; known peers: {', '.join(PEERS)}") from None
+
+
+def solve(peer: str, robot, target: Target, q_init):
+    """Dispatch to ``solve_<peer>`` by name (qpsolvers style)."""
+    return get_peer(peer)(robot, target, q_init)
+
+
+def prepare(peer: str, robot, full: bool, seed: int) -> float:
+    """Build (and warm up) a peer for a robot and mode; returns the seconds it took."""
+    t0 = time.perf_counter()
+    warm = [Target(M, full) for M in make_targets(robot, 2, seed + 7919)]
+    q0 = initial_configuration(robot)
+    if peer.startswith("catenary"):
+        _catenary_solver(robot, peer.split("-", 1)[1], full)
+    elif peer == "pink":
+        _pink_setup(robot, full)
+    elif peer == "ikpy":
+        _ikpy_setup(robot)
+    for t in warm:
+        solve(peer, robot, t, q0)
+    return time.perf_counter() - t0
+
+
+# --- running ----------------------------------------------------------------------------------
+def _stats(times_ms):
+    if not times_ms:
+        return None, None
+    a = np.asarray(times_ms)
+    return float(np.median(a)), float(np.percentile(a, 95))
+
+
+def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
+    full = mode == "pose"
+    targets = [Target(M, full) for M in poses]
+    q0 = initial_configuration(robot)
+    rows = []
+    for peer in peers:
+        row = {"case": f"{robot.name}/{mode}", "robot": robot.name, "mode": mode, "peer": peer,
+               "n_targets": len(targets), "status": "ok", "reason": ""}
+        try:
+            row["build_s"] = prepare(peer, robot, full, seed)
+        except PeerUnavailable as e:
+            row.update(status=e.status, reason=e.reason, n_success=0, success_rate=None,
+                       median_ms=None, p95_ms=None, ratio=None, build_s=None, failures={})
+            rows.append(row)
+            continue
+        times, fails, n_ok, errs = [], {}, 0, []
+        for t in targets:
+            try:
+                q, sec = solve(peer, robot, t, q0)
+                ok, why = judge(robot, q, t)
+            except PeerUnavailable:
+                raise
+            except Exception as e:  # a peer that raises on a target fails that target
+                ok, why, q = False, f"raised {type(e).__name__}", None
+            if ok:
+                n_ok += 1
+                times.append(1e3 * sec)
+            else:
+                fails[why] = fails.get(why, 0) + 1
+            if q is not None and np.all(np.isfinite(q)) and q.shape == (robot.model.nq,):
+                errs.append(fk_errors(robot, q, t))
+        med, p95 = _stats(times)
+        e = np.array(errs) if errs else np.zeros((0, 2))
+        row.update(n_success=n_ok, success_rate=100.0 * n_ok / len(targets), median_ms=med,
+                   p95_ms=p95, ratio=None, failures=fails,
+                   median_position_error=float(np.median(e[:, 0])) if len(e) else None,
+                   median_orientation_error=float(np.median(e[:, 1])) if len(e) and full
+                   else None)
+        rows.append(row)
+    ref = next((r for r in rows if r["peer"] == REFERENCE and r["median_ms"]), None)
+    for r in rows:
+        if ref is not None and r["median_ms"] is not None:
+            r["ratio"] = r["median_ms"] / ref["median_ms"]
+    return rows
+
+
+def run_planar(short: bool) -> dict:
+    from catenary_pin.track import planar
+
+    moves = list(planar.DEFAULT_MOVES[:10]) if short else None
+    t0 = time.perf_counter()
+    res = planar.run(moves=moves)
+    total = time.perf_counter() - t0
+    times = [1e3 * s["solve_time_s"] for s in res.steps]
+    solved = [1e3 * s["solve_time_s"] for s in res.steps if s["success"]]
+    med, p95 = _stats(times)
+    return {"case": "planar7/obstacles", "robot": "planar7", "mode": "scenario",
+            "peer": REFERENCE, "status": "ok", "reason": "", "n_targets": len(res.steps),
+            "steps": len(res.steps), "n_success": len(solved),
+            "success_rate": 100.0 * len(solved) / max(1, len(res.steps)),
+            "median_ms": med, "p95_ms": p95, "ratio": 1.0 if med else None,
+            "build_s": None, "total_s": total, "failures": {},
+            "note": "per-step times (all steps, Proposition 5 retries included); "
+                    "success = step safe and reached (status partial counts as not)"}
+
+
+def _version(dist: str) -> str | None:
+    try:
+        return md.version(dist)
+    except md.PackageNotFoundError:
+        return None
+
+
+def machine() -> dict:
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = f"{cpu} ({line.split(':', 1)[1].strip()})" if cpu else \
+                    line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    libs = {d: _version(d) for d in ("catenary_pin", "pin", "numpy", "cvxpy", "clarabel", "scs",
+                                     "pin-pink", "qpsolvers", "proxsuite", "ikpy", "scipy")}
+    return {"processor": cpu, "cpu_count": os.cpu_count(), "platform": platform.platform(),
+            "python": platform.python_version(), "libraries": libs}
+
+
+def _fmt(x, spec):
+    return "-" if x is None else format(x, spec)
+
+
+def format_table(rows) -> str:
+    head = f"{'case':<20} {'peer':<18} {'success %':>9} {'median ms':>10} {'p95 ms':>10} " \
+           f"{'ratio':>8}  note"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        if r["status"] != "ok":
+            lines.append(f"{r['case']:<20} {r['peer']:<18} {r['status']:>9} {'':>10} {'':>10} "
+                         f"{'':>8}  {r['reason']}")
+            continue
+        note = ", ".join(f"{k}: {v}" for k, v in r.get("failures", {}).items())
+        if "steps" in r:
+            note = f"{r['steps']} steps (per-step solve)"
+        lines.append(f"{r['case']:<20} {r['peer']:<18} {r['success_rate']:>9.1f} "
+                     f"{_fmt(r['median_ms'], '10.3f')} {_fmt(r['p95_ms'], '10.3f')} "
+                     f"{_fmt(r['ratio'], '8.2f')}  {note}")
+    return "\n".join(lines)
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--targets", type=int, default=200, help="targets per case (default 200)")
+    p.add_argument("--short", action="store_true",
+                   help="CI mode: 10 targets per case and a 10-move planar scenario")
+    p.add_argument("--json", metavar="FILE", default=None, help="write the results as JSON")
+    p.add_argument("--robots", nargs="+", default=["pa10", "iiwa14"])
+    p.add_argument("--peers", nargs="+", default=list(PEER_NAMES),
+                   help=f"peers to run (default: {' '.join(PEER_NAMES)})")
+    p.add_argument("--modes", nargs="+", default=["pose", "position"],
+                   choices=["pose", "position"])
+    p.add_argument("--no-planar", action="store_true", help="skip the planar obstacle scenario")
+    p.add_argument("--seed", type=int, default=0)
+    a = p.parse_args(argv)
+    if a.targets < 1:
+        p.error("--targets must be at least 1")
+    for name in a.peers:
+        if name not in PEERS:
+            p.error(f"unknown peer {name!r}; known peers: {', '.join(PEERS)}")
+    if a.short:
+        a.targets = min(a.targets, 10)
+    return a
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    rows = []
+    for name in a.robots:
+        robot = load_robot(name)
+        poses = make_targets(robot, a.targets, a.seed)
+        for mode in a.modes:
+            print(f"[{name}/{mode}] {a.targets} targets ...", file=sys.stderr, flush=True)
+            rows.extend(run_case(robot, mode, poses, a.peers, a.seed))
+    if not a.no_planar:
+        print("[planar7/obstacles] ...", file=sys.stderr, flush=True)
+        rows.append(run_planar(a.short))
+    m = machine()
+    print(format_table(rows))
+    print()
+    print("build + warm-up (2 targets) seconds: " + ", ".join(
+        f"{r['case']}:{r['peer']}={r['build_s']:.2f}" for r in rows if r.get("build_s")))
+    print(f"machine: {m['processor']}, {m['cpu_count']} CPUs, {m['platform']}, "
+          f"Python {m['python']}")
+    print("libraries: " + ", ".join(f"{k} {v}" for k, v in m["libraries"].items() if v))
+    print(f"success: FK position <= {POS_TOL:g} m, orientation <= {ROT_TOL:g} rad (pose), "
+          "inside the URDF limits; times: median / p95 over solved targets; "
+          f"ratio: median / {REFERENCE} median on the same case")
+    for line in PUBLISHED:
+        print("reference, " + line)
+    out = {
+        "machine": m,
+        "config": {"targets": a.targets, "short": a.short, "seed": a.seed, "robots": a.robots,
+                   "modes": a.modes, "peers": a.peers, "position_tolerance": POS_TOL,
+                   "orientation_tolerance": ROT_TOL, "max_iter": MAX_ITER,
+                   "clik": {"dt": CLIK_DT, "damping": CLIK_DAMP, "limits": "clipped each step"},
+                   "pink": {"dt": PINK_DT, "lm_damping": PINK_LM_DAMPING,
+                            "limits": "configuration"},
+                   "initial_configuration": "neutral clipped into the joint limits",
+                   "reference_peer": REFERENCE},
+        "rows": rows,
+        "published_reference": PUBLISHED,
+    }
+    if a.json:
+        Path(a.json).write_text(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,164 @@
+"""The meshcat viewer, tested for real: a meshcat server on loopback and headless Chromium.
+
+The screenshots are checked on their pixels: enough pixels of the skeleton's orange
+(:data:`catenary_pin.viz.ROBOT_COLOR`) inside the box where the camera projects the robot's nodes,
+and few outside it. Chromium is Debian's ``chromium`` package (``apt-get install -y chromium``);
+without it the browser tests are skipped.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = shutil.which("chromium")
+NO_CHROMIUM = "headless Chromium not installed (Debian: apt-get install -y chromium)"
+W, H = 800, 600
+
+
+def test_import_does_not_load_meshcat():
+    code = ("import catenary_pin, catenary_pin.track, catenary_pin.viz, sys; "
+            "assert 'meshcat' not in sys.modules, 'meshcat imported'")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=60)
+
+
+def screenshot(url: str, out: Path, budget_ms: int = 1500) -> np.ndarray:
+    """RGB array of ``url`` rendered by headless Chromium (software WebGL) at W x H."""
+    from PIL import Image
+
+    with tempfile.TemporaryDirectory() as profile:
+        cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+               "--no-first-run", "--disable-background-networking",
+               "--disable-component-update", "--disable-sync", f"--user-data-dir={profile}",
+               "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+               f"--window-size={W},{H}", f"--virtual-time-budget={budget_ms}",
+               "--hide-scrollbars", f"--screenshot={out}", url]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert out.is_file(), f"no screenshot (rc {proc.returncode}): {proc.stderr[-2000:]}"
+    return np.asarray(Image.open(out).convert("RGB")).astype(int)
+
+
+def orange_mask(img: np.ndarray) -> np.ndarray:
+    """Pixels of the skeleton's orange (0xff8000 shaded by the lights, or seen through the
+    translucent URDF visuals): red high, green about half of red, blue low."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (r > 150) & (r - b > 90) & (g > 0.3 * r) & (g < 0.8 * r)
+
+
+def expected_box(points, camera, margin: int = 40) -> tuple[int, int, int, int]:
+    from catenary_pin.viz import project
+
+    uv = project(points, camera, W, H)
+    assert np.all(np.isfinite(uv)), "robot behind the camera"
+    (u0, v0), (u1, v1) = uv.min(axis=0), uv.max(axis=0)
+    return (max(0, int(u0) - margin), max(0, int(v0) - margin),
+            min(W, int(u1) + margin), min(H, int(v1) + margin))
+
+
+def check_robot_pixels(img, box, minimum: int) -> tuple[int, int]:
+    mask = orange_mask(img)
+    u0, v0, u1, v1 = box
+    inside = int(mask[v0:v1, u0:u1].sum())
+    total = int(mask.sum())
+    assert img.shape[:2] == (H, W)
+    assert img.reshape(-1, 3).std(axis=0).max() > 5, "empty canvas"
+    assert inside >= minimum, f"only {inside} robot-coloured pixels in {box} (total {total})"
+    assert inside >= 0.9 * total, f"robot pixels outside the expected box: {total - inside}"
+    return inside, total
+
+
+@pytest.fixture(scope="module")
+def ellipse():
+    from catenary_pin.track.scenarios import run_scenario
+
+    return run_scenario("ellipse", samples=12)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
+def test_server_viewer_screenshot(tmp_path):
+    import catenary_pin as cp
+    from catenary_pin.viz import Viewer
+
+    robot = cp.load_robot("pa10")
+    q = robot.configuration(np.array([0.3, 0.7, 0.0, 1.2, 0.0, 0.6, 0.0]))
+    with Viewer() as v:
+        assert v.started_server
+        url = v.url()
+        assert url.startswith("http://127.0.0.1:"), url
+        nodes = v.show(robot, q, field=[0.0, 0.0, -1.0])
+        img = screenshot(url, tmp_path / "server.png")
+    shutil.copy(tmp_path / "server.png", Path(tempfile.gettempdir()) / "catenary_viz_server.png")
+    inside, total = check_robot_pixels(img, expected_box(nodes, v.camera), minimum=1500)
+    print(f"server screenshot: {inside} robot pixels in the expected box, {total} in all")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
+def test_exported_html_screenshot(tmp_path, ellipse):
+    from catenary_pin.viz import Viewer, _result_points, export_html
+
+    out = export_html(ellipse, tmp_path / "ellipse.html")
+    assert out.is_file() and not list(tmp_path.glob(".*.tmp"))
+    html = out.read_text(encoding="utf-8")
+    assert html.count("viewer.handle_command_bytearray") == 1
+    img = screenshot(out.as_uri(), tmp_path / "html.png")
+    shutil.copy(tmp_path / "html.png", Path(tempfile.gettempdir()) / "catenary_viz_html.png")
+    cam = Viewer(record=True).frame(_result_points(ellipse))  # the camera export_html used
+    nodes = np.vstack([s["nodes"] for s in ellipse.steps])
+    inside, total = check_robot_pixels(img, expected_box(nodes, cam), minimum=800)
+    print(f"html screenshot: {inside} robot pixels in the expected box, {total} in all")
+
+
+def test_cli_html_is_self_contained(tmp_path):
+    out = tmp_path / "out.html"
+    proc = subprocess.run(
+        [sys.executable, "-m", "catenary_pin.track", "ellipse", "--samples", "12", "--quiet",
+         "--html", str(out)], capture_output=True, text=True, cwd=tmp_path, timeout=120,
+        env={**os.environ, "CATENARY_MESHCAT_URL": ""})
+    assert proc.returncode == 0, proc.stderr
+    html = out.read_text(encoding="utf-8")
+    assert html.startswith("<!DOCTYPE html>") and "MeshCat.Viewer" in html
+    assert len(html) > 500_000  # meshcat's viewer inlined
+    assert not re.search(r"<script[^>]*\bsrc\s*=", html, re.I), "external script"
+    assert not re.search(r"<link[^>]*\bhref\s*=", html, re.I), "external stylesheet"
+    hosts = set(re.findall(r"https?://([A-Za-z0-9.-]+)", html))
+    assert hosts <= {"www.w3.org"}, f"network URLs in the page: {sorted(hosts)}"  # XML namespaces
+
+
+def test_cli_viz_connects_and_returns(tmp_path):
+    """--viz with stdin not a terminal: prints the URL, sends the scene and returns."""
+    from catenary_pin.viz import Viewer
+
+    with Viewer() as server:
+        proc = subprocess.run(
+            [sys.executable, "-m", "catenary_pin.track", "ellipse", "--samples", "6",
+             "--quiet", "--viz", "--zmq-url", server.zmq_url], capture_output=True, text=True,
+            cwd=tmp_path, timeout=120, stdin=subprocess.DEVNULL)
+        assert proc.returncode == 0, proc.stderr
+        assert f"meshcat viewer: {server.url()}" in proc.stdout
+        scene = server.static_html()
+    assert len(scene) > len(Viewer(record=True).static_html()) + 10_000  # scene and animation
+
+
+def test_delta_and_planar_scenes():
+    from catenary_pin.track.scenarios import available_scenarios, run_scenario
+    from catenary_pin.viz import Viewer
+
+    delta = run_scenario("delta", n=2)
+    v = Viewer(record=True)
+    v.show_result(delta, ghosts=3)
+    assert any(p.startswith("robot/platform") for p in v._created)
+    if "planar" in available_scenarios():
+        planar = run_scenario("planar", moves=["N", "E"])
+        w = Viewer(record=True)
+        w.show_result(planar)
+        assert any(p.startswith("obstacles/") for p in w._created)
+        assert any(p.startswith("halfspaces/") for p in w._created)

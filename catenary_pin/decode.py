@@ -17,6 +17,7 @@ same way, whatever its joint frames:
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +26,16 @@ import pinocchio as pin
 from .structure import axis_lines
 
 TWO_PI = 2 * np.pi
+
+
+def cross(a, b) -> np.ndarray:
+    """Cross product of two 3-vectors (numpy's general ``cross`` costs ~10x more here)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def norm(v) -> float:
+    return math.sqrt(float(v @ v))
 
 
 def rot(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -51,9 +62,9 @@ def _angle_about(axis: np.ndarray, v: np.ndarray, t: np.ndarray) -> float | None
     """Angle that turns ``v`` onto ``t`` about ``axis`` (Paden-Kahan subproblem 1)."""
     vp = v - (v @ axis) * axis
     tp = t - (t @ axis) * axis
-    if np.linalg.norm(vp) < 1e-9 or np.linalg.norm(tp) < 1e-9:
+    if norm(vp) < 1e-9 or norm(tp) < 1e-9:
         return None
-    return float(np.arctan2(axis @ np.cross(vp, tp), vp @ tp))
+    return float(np.arctan2(axis @ cross(vp, tp), vp @ tp))
 
 
 def split_rotation(R: np.ndarray, w1, w2, w3, prev: tuple[float, float, float]):
@@ -66,7 +77,7 @@ def split_rotation(R: np.ndarray, w1, w2, w3, prev: tuple[float, float, float]):
     par = (w3 @ w2) * w2
     perp = w3 - par
     A = w1 @ perp
-    B = w1 @ np.cross(w2, w3)
+    B = w1 @ cross(w2, w3)
     C = w1 @ R @ w3 - w1 @ par
     out = []
     for b in _sincos_solve(A, B, C):
@@ -75,10 +86,10 @@ def split_rotation(R: np.ndarray, w1, w2, w3, prev: tuple[float, float, float]):
         if a is None:  # gimbal lock
             a = prev[0]
         R3 = (rot(w1, a) @ rot(w2, b)).T @ R
-        x = np.cross(w3, [1.0, 0, 0])
-        if np.linalg.norm(x) < 0.5:
-            x = np.cross(w3, [0, 1.0, 0])
-        x /= np.linalg.norm(x)
+        x = cross(w3, [1.0, 0, 0])
+        if norm(x) < 0.5:
+            x = cross(w3, [0, 1.0, 0])
+        x /= norm(x)
         c = _angle_about(w3, x, R3 @ x)
         out.append((a, b, 0.0 if c is None else c))
     return out
@@ -88,19 +99,17 @@ def nearest_equivalent(angles, ref, lo, hi, revolute=None):
     """Shift each angle by multiples of 2 pi: inside the limits if possible, nearest to ``ref``.
 
     Entries where ``revolute`` is False (prismatic joints) are left as they are."""
-    out = np.array(angles, dtype=float)
-    for i, a in enumerate(out):
-        if revolute is not None and not revolute[i]:
-            continue
-        k0 = np.round((ref[i] - a) / TWO_PI)
-        best = None
-        for k in (k0 - 1, k0, k0 + 1):
-            c = a + k * TWO_PI
-            inside = lo[i] - 1e-9 <= c <= hi[i] + 1e-9
-            key = (not inside, abs(c - ref[i]))
-            if best is None or key < best[0]:
-                best = (key, c)
-        out[i] = best[1]
+    a = np.asarray(angles, dtype=float)  # (n,) or a stack (k, n)
+    ref = np.asarray(ref, dtype=float)
+    k0 = np.round((ref - a) / TWO_PI)
+    shifts = np.array([-1.0, 0.0, 1.0]).reshape((3,) + (1,) * a.ndim)
+    c = a[None] + (k0[None] + shifts) * TWO_PI
+    inside = (c >= lo - 1e-9) & (c <= hi + 1e-9)
+    # Prefer inside the limits, then nearest to ref.
+    key = np.where(inside, 0.0, 1e9) + np.abs(c - ref)
+    out = np.take_along_axis(c, np.argmin(key, axis=0)[None], axis=0)[0]
+    if revolute is not None:
+        out = np.where(revolute, out, a)
     return out
 
 
@@ -171,7 +180,7 @@ class SRSDecoder:
         bpar = (self.b @ w4) * w4
         bperp = self.b - bpar
         A = 2 * (self.a @ bperp)
-        B = 2 * (self.a @ np.cross(w4, self.b))
+        B = 2 * (self.a @ cross(w4, self.b))
         C = dist_sw**2 - self.a @ self.a - self.b @ self.b - 2 * (self.a @ bpar)
         return _sincos_solve(A, B, C)
 
@@ -192,18 +201,18 @@ class SRSDecoder:
 
         The node solver meets the link constraints to its tolerance only; decoding from the exact
         circle makes the joint angles reproduce W and the attitude to rounding error."""
-        r1, r2 = np.linalg.norm(self.a), np.linalg.norm(self.b)
+        r1, r2 = norm(self.a), norm(self.b)
         z = W - self.S
-        d = np.linalg.norm(z)
+        d = norm(z)
         if d < 1e-12 or d > r1 + r2 or d < abs(r1 - r2):
             return E
         z = z / d
         h = (r1**2 - r2**2 + d**2) / (2 * d)
         rho = np.sqrt(max(r1**2 - h**2, 0.0))
         radial = (E - self.S) - ((E - self.S) @ z) * z
-        if np.linalg.norm(radial) < 1e-12:
+        if norm(radial) < 1e-12:
             return E
-        return self.S + h * z + rho * radial / np.linalg.norm(radial)
+        return self.S + h * z + rho * radial / norm(radial)
 
     def candidates(self, E, W, tip=None, rotation=None, prev=None):
         """All joint vectors (chain order) that put the nodes at S, E, W and the tip/attitude."""
@@ -211,7 +220,7 @@ class SRSDecoder:
         E = self.project_elbow(E, W)
         R_prev = rot(self.w[0], prev[0]) @ rot(self.w[1], prev[1]) @ rot(self.w[2], prev[2])
         out = []
-        for q4 in self.elbow_angles(float(np.linalg.norm(W - self.S))):
+        for q4 in self.elbow_angles(float(norm(W - self.S))):
             R123 = self.shoulder_rotation(q4, E, W, R_prev)
             R4 = rot(self.w[3], q4)
             sh = split_rotation(R123, self.w[0], self.w[1], self.w[2], tuple(prev[:3]))
@@ -231,7 +240,7 @@ class SRSDecoder:
         t = R14.T @ (tip - W)
         par = (t0 @ w6) * w6
         A = w5 @ (t0 - par)
-        B = w5 @ np.cross(w6, t0)
+        B = w5 @ cross(w6, t0)
         C = w5 @ t - w5 @ par
         out = []
         for q6 in _sincos_solve(A, B, C):
@@ -243,10 +252,10 @@ class SRSDecoder:
 
 def _frame(u: np.ndarray, v: np.ndarray):
     """Orthonormal frame with first axis along u and u, v spanning its first two axes."""
-    e1 = u / np.linalg.norm(u)
+    e1 = u / norm(u)
     v2 = v - (v @ e1) * e1
-    n = np.linalg.norm(v2)
-    ok = n > 1e-9 * max(1.0, np.linalg.norm(v))
-    e2 = v2 / n if ok else np.cross(e1, [1.0, 0, 0] if abs(e1[0]) < 0.9 else [0, 1.0, 0])
-    e2 /= np.linalg.norm(e2)
-    return np.column_stack([e1, e2, np.cross(e1, e2)]), ok
+    n = norm(v2)
+    ok = n > 1e-9 * max(1.0, norm(v))
+    e2 = v2 / n if ok else cross(e1, [1.0, 0, 0] if abs(e1[0]) < 0.9 else [0, 1.0, 0])
+    e2 /= norm(e2)
+    return np.column_stack([e1, e2, cross(e1, e2)]), ok

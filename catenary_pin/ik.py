@@ -438,12 +438,15 @@ class IKSolver:
         def best_at(psi):
             Ep = dec.S + rot(axis, psi) @ (E - dec.S)
             cands = dec.candidates(Ep, W, tip=tip, rotation=rotation, prev=ref)
-            good = []
-            for a in cands:
-                a = nearest_equivalent(a, ref, lo, hi, self.revolute) if check else a
-                if not check or within(a, lo, hi):
-                    good.append(a)
-            return min(good, key=lambda a: np.abs(a - ref).sum()) if good else None
+            if not cands:
+                return None
+            a = np.array(cands)
+            if check:
+                a = nearest_equivalent(a, ref, lo, hi, self.revolute)
+                a = a[np.all((a >= lo - 1e-9) & (a <= hi + 1e-9), axis=1)]
+            if not len(a):
+                return None
+            return a[np.argmin(np.abs(a - ref).sum(axis=1))]
 
         a = best_at(0.0)
         if a is not None or not may_turn:

@@ -62,9 +62,11 @@ class IKOptions:
             error before polishing is at most ``n * eps`` (the FK check and Gauss-Newton polish
             then bring it under ``position_tolerance``).
         backend: ``"clarabel"`` (cvxpy + Clarabel, default) or ``"scs"``; each falls back on
-            the other. ``"closed_form"``: for full-pose S-R-S targets without workspace
-            constraints, the elbow in closed form (:func:`elbow_closed_form`), no cvxpy; other
-            problems then use Clarabel.
+            the other. ``"clarabel_direct"``: the same SOCP assembled for Clarabel without cvxpy
+            (:mod:`catenary_pin.problem_direct`, data updated in place: ~10x faster), falling
+            back on the cvxpy problem. ``"closed_form"``: for full-pose S-R-S targets without
+            workspace constraints, the elbow in closed form (:func:`elbow_closed_form`), no cvxpy;
+            other problems then use Clarabel.
         joint_limits: enforce the URDF limits (search S-R-S redundancy and branches).
         refine: polish the decoded configuration with Gauss-Newton steps under Pinocchio FK.
         position_tolerance, orientation_tolerance: success thresholds for the FK check
@@ -132,7 +134,8 @@ class IKSolver:
         """The compiled problem of ``shape``, built on first use only."""
         p = self._problems.get(shape)
         if p is None:
-            p = self._problems[shape] = NodeProblem(shape)
+            direct = self.options.backend == "clarabel_direct"
+            p = self._problems[shape] = DirectWithFallback(shape) if direct else NodeProblem(shape)
         return p
 
     @property
@@ -197,7 +200,7 @@ class IKSolver:
                                     f"target node {dist:.6g} from the base, inside the "
                                     f"unreachable inner region of radius {inner:.6g}"), 0.0, 0
         cf = o.alpha * common_field(m, common)
-        backend = "clarabel" if o.backend == "closed_form" else o.backend
+        backend = {"closed_form": "clarabel"}.get(o.backend, o.backend)
         tgt = target if target is not None else base + unit(-common) * prob.lengths.sum()
         stages = [auxiliary_forces(m, base, tgt, common, prob.lengths)]
         r2 = remark2_forces(m, base, tgt)
@@ -571,6 +574,48 @@ class IKSolver:
         return pos_err, float(np.linalg.norm(pin.log3(M.rotation.T @ rotation)))
 
 
+class DirectWithFallback:
+    """:class:`~catenary_pin.problem_direct.DirectNodeProblem` (Clarabel without cvxpy), with the
+    cvxpy problem of the same shape as a fallback, compiled only if the direct solve fails."""
+
+    def __init__(self, shape: ProblemShape):
+        from .problem_direct import DirectNodeProblem
+
+        self.shape = shape
+        self.direct = DirectNodeProblem(shape)
+        self.lengths = self.direct.lengths
+        self.fallback: NodeProblem | None = None
+        self._calls: dict[str, tuple] = {}
+
+    def _record(self, name, args):
+        if name == "reset_constraints":
+            self._calls.clear()
+        self._calls[name] = args
+        getattr(self.direct, name)(*args)
+
+    def reset_constraints(self):
+        self._record("reset_constraints", ())
+
+    def set_halfspaces(self, normals, offsets):
+        self._record("set_halfspaces", (normals, offsets))
+
+    def set_local(self, *args):
+        self._record("set_local", args)
+
+    def solve(self, *args, backend="clarabel_direct", **kw):
+        sol = self.direct.solve(*args, **kw)
+        if sol.status != "solver_error":
+            return sol
+        if self.fallback is None:
+            self.fallback = NodeProblem(self.shape)
+        for name in ("reset_constraints", "set_halfspaces", "set_local"):
+            if name in self._calls:
+                getattr(self.fallback, name)(*self._calls[name])
+        sol2 = self.fallback.solve(*args, backend="clarabel", **kw)
+        sol2.message = f"{sol.message}; fallback cvxpy: {sol2.message or sol2.status}"
+        return sol2
+
+
 def elbow_closed_form(S, W, lengths, field, prev_elbow=None):
     """The full-pose S-R-S node problem in closed form (backend ``"closed_form"``).
 
@@ -661,7 +706,7 @@ def _check_options(robot: Robot, o: IKOptions) -> IKOptions:
     from .backends import _BACKENDS
     from .errors import UnknownBackendError
 
-    names = sorted(_BACKENDS) + ["closed_form"]
+    names = sorted(_BACKENDS) + ["clarabel_direct", "closed_form"]
     if o.backend not in names:
         raise UnknownBackendError(f"unknown backend {o.backend!r}; available: {names}")
     for name in ("alpha", "beta_step", "soft_weight", "horizontal_weight"):

@@ -226,3 +226,19 @@ def test_closed_form_backend_matches_the_convex_program(name):
         assert np.max(np.abs(a.q - b.q)) < 1e-5
     far = closed.solve(r.nodes(r.neutral())[0] + [2 * r.reach, 0, 0], np.eye(3))
     assert far.status == "infeasible" and not far.success
+
+
+@pytest.mark.parametrize("name, full_pose", [("planar7", False), ("cart9", False),
+                                             ("pa10", False), ("iiwa14", True)])
+def test_direct_clarabel_backend_consistency(name, full_pose):
+    """The SOCP assembled for Clarabel without cvxpy: same guarantees, 300 targets."""
+    r = robot(name)
+    solver = cp.IKSolver(r, backend="clarabel_direct")
+    rng = np.random.default_rng(21)
+    for _ in range(300):
+        M = r.ee_pose(r.random_configuration(rng))
+        res = solver.solve(M.translation, M.rotation if full_pose else None)
+        assert res.success, (res.status, res.message)
+        M2 = r.ee_pose(res.q)
+        assert np.linalg.norm(M2.translation - M.translation) <= 1e-6 * max(1.0, r.reach)
+    assert all(p.fallback is None for p in solver._problems.values())  # cvxpy never needed

@@ -1,0 +1,52 @@
+"""The vectorised full-pose S-R-S batch agrees with the scalar solver and is FK-confirmed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import robot
+
+import catenary_pin as cp
+from catenary_pin.batch import solve_srs_batch
+
+
+@pytest.mark.parametrize("name", ["pa10", "iiwa14", "iiwa14_drake.urdf"])
+def test_batch_matches_scalar_and_fk(name):
+    r = robot(name)
+    rng = np.random.default_rng(4)
+    poses = [r.ee_pose(r.random_configuration(rng)) for _ in range(600)]
+    P = np.array([M.translation for M in poses])
+    R = np.array([M.rotation for M in poses])
+    solver = cp.IKSolver(r, backend="closed_form")
+    res = solve_srs_batch(r, P, R, solver=solver)
+    print(f"{name}: {len(P)} targets, {res.rate:.0f} targets/s, {res.fallback.sum()} settled "
+          "one by one")
+    assert res.success.all()
+    lo, hi = r.chain_limits()
+    for i in range(0, len(P), 7):
+        M = r.ee_pose(res.q[i])
+        assert np.linalg.norm(M.translation - P[i]) <= 1e-6
+        assert np.linalg.norm(pin.log3(M.rotation.T @ R[i])) <= 1e-6
+        a = r.chain_angles(res.q[i])
+        assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
+        np.testing.assert_allclose(res.q[i], solver.solve(P[i], R[i]).q, atol=1e-9)
+
+
+def test_batch_reports_unreachable():
+    r = robot("pa10")
+    S = r.nodes(r.neutral())[0]
+    P = np.array([S + [5.0, 0, 0], S + [0.3, 0.2, 0.3]])
+    R = np.tile(np.eye(3), (2, 1, 1))
+    res = solve_srs_batch(r, P, R)
+    assert not res.success[0] and res.status[0] == "infeasible"
+
+
+def test_batch_bad_input():
+    r = robot("pa10")
+    with pytest.raises(cp.InvalidArgumentError, match="positions"):
+        solve_srs_batch(r, np.zeros((3, 2)), np.tile(np.eye(3), (3, 1, 1)))
+    with pytest.raises(cp.InvalidArgumentError, match="rotations"):
+        solve_srs_batch(r, np.zeros((2, 3)), np.ones((2, 3, 3)))
+    with pytest.raises(cp.UnsupportedStructureError):
+        solve_srs_batch(robot("planar7"), np.zeros((1, 3)), np.eye(3)[None])

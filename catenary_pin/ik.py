@@ -374,8 +374,9 @@ class IKSolver:
             E = sol.nodes[1]
             W = dec.wrist_point(position, rotation) if rotation is not None else sol.nodes[2]
             tip = position if rotation is not None or o.target_mode == "equal" else sol.nodes[3]
-            res = self._srs_decode(E, W, tip, position, rotation, prev, sol, beta, solves,
-                                   local is None)
+            # Position only: a coarse turn of the elbow first; the wrist directions come next.
+            turn = (True if rotation is not None else "coarse") if local is None else False
+            res = self._srs_decode(E, W, tip, position, rotation, prev, sol, beta, solves, turn)
         if res.success or rotation is not None or local is not None or o.target_mode != "equal":
             return res
         # Position only: the wrist's place on its sphere around the tip is redundant. When the
@@ -396,7 +397,10 @@ class IKSolver:
                 dirs.append(rot(unit(ref_axis), sgn * ang) @ dirs[-2 if len(dirs) < 3 else 1])
         for dvec in dirs:
             W = position + r3 * unit(dvec)
-            sol3, beta3, solves3 = self._admissible(prob3, common, S, W)
+            if hs:
+                sol3, beta3, solves3 = self._admissible(prob3, common, S, W)
+            else:  # the same optimum in closed form: no convex solve needed
+                sol3, beta3, solves3 = elbow_closed_form(S, W, s.link_lengths[:2], common), 0, 0
             solves += solves3
             if sol3.status != "optimal" or np.max(sol3.link_slack) > self.eps:
                 continue
@@ -462,6 +466,24 @@ class IKSolver:
             if not any(lo[3] - 1e-9 <= v <= hi[3] + 1e-9 for v in q4s):
                 return None, 0.0
         steps = (np.deg2rad(5.0),) if may_turn == "coarse" else (np.deg2rad(5.0), np.deg2rad(1.0))
+        if rotation is not None:  # full pose: scan the whole circle at once, vectorised
+            from .batch import _decode
+
+            d = float(np.linalg.norm(W - dec.S))
+            for step in steps:
+                k = int(round(np.pi / step))
+                psis = step * np.repeat(np.arange(1, k + 1), 2) * np.tile([1.0, -1.0], k)
+                Ez = E - dec.S
+                c, s_ = np.cos(psis)[:, None], np.sin(psis)[:, None]
+                Er = dec.S + Ez * c + np.cross(axis, Ez) * s_ + np.outer(1 - c[:, 0], axis) * (
+                    axis @ Ez)
+                n = len(psis)
+                a2, f2 = _decode(dec, Er, np.tile(W, (n, 1)), np.tile(rotation, (n, 1, 1)),
+                                 np.full(n, d), lo, hi, ref)
+                if f2.any():
+                    i = int(np.argmax(f2))
+                    return a2[i], float(psis[i])
+            return None, 0.0
         for step in steps:
             k = int(round(np.pi / step))
             for i in range(1, k + 1):

@@ -15,10 +15,14 @@ solution inside the limits exists for every target. Plus the planar obstacle sce
 Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by name by
 :func:`solve`):
 
-* ``catenary-clarabel``, ``catenary-scs``: :class:`catenary_pin.IKSolver` with each backend, one
+* ``catenary-clarabel``, ``catenary-direct`` (Clarabel without cvxpy), ``catenary-closed`` (the
+  closed-form elbow for full poses), ``catenary-scs``: :class:`catenary_pin.IKSolver` with each
+  backend, one
   solver per robot, mode and backend, built (and warmed up on two targets drawn from another
   seed, so that every problem shape is compiled) before timing; the build time is reported
   separately. ``q_init`` is not used (the method needs no initial guess).
+* ``catenary-batch`` (full-pose S-R-S cases): :func:`catenary_pin.batch.solve_srs_batch` on all
+  targets in one call, FK verification included; its time is the call's time per target.
 * ``pink``: ``pink.FrameTask`` on the end-effector frame (position cost 1, orientation cost 1 for
   a full pose, 0 for position only), ``pink.solve_ik`` with the configuration limits only (no
   velocity limits: this is IK, not control), ``dt = 1`` and the QP solver picked from
@@ -73,7 +77,10 @@ CLIK_DAMP = 1e-6
 PINK_DT = 1.0
 PINK_LM_DAMPING = 1e-6
 REFERENCE = "catenary-clarabel"
-PEER_NAMES = ("catenary-clarabel", "catenary-scs", "pink", "clik", "ikpy")
+CATENARY_BACKENDS = {"catenary-clarabel": "clarabel", "catenary-scs": "scs",
+                     "catenary-direct": "clarabel_direct", "catenary-closed": "closed_form"}
+PEER_NAMES = ("catenary-clarabel", "catenary-direct", "catenary-closed", "catenary-scs", "pink",
+              "clik", "ikpy")
 PUBLISHED = [
     "TRAC-IK on iiwa14 (published, not measured here): 99.84% success, 0.31 ms mean solve time",
     "Catenary method paper (published, not measured here): ~100 ms per solve with CVX",
@@ -182,6 +189,14 @@ def solve_catenary_clarabel(robot, target: Target, q_init):
 
 def solve_catenary_scs(robot, target: Target, q_init):
     return _solve_catenary(robot, target, q_init, "scs")
+
+
+def solve_catenary_direct(robot, target: Target, q_init):
+    return _solve_catenary(robot, target, q_init, "clarabel_direct")
+
+
+def solve_catenary_closed(robot, target: Target, q_init):
+    return _solve_catenary(robot, target, q_init, "closed_form")
 
 
 def pink_qp_solver() -> str:
@@ -350,6 +365,8 @@ def solve_ikpy(robot, target: Target, q_init):
 PEERS = {
     "catenary-clarabel": solve_catenary_clarabel,
     "catenary-scs": solve_catenary_scs,
+    "catenary-direct": solve_catenary_direct,
+    "catenary-closed": solve_catenary_closed,
     "pink": solve_pink,
     "clik": solve_clik,
     "ikpy": solve_ikpy,
@@ -374,7 +391,7 @@ def prepare(peer: str, robot, full: bool, seed: int) -> float:
     warm = [Target(M, full) for M in make_targets(robot, 2, seed + 7919)]
     q0 = initial_configuration(robot)
     if peer.startswith("catenary"):
-        _catenary_solver(robot, peer.split("-", 1)[1], full)
+        _catenary_solver(robot, CATENARY_BACKENDS[peer], full)
     elif peer == "pink":
         _pink_setup(robot, full)
     elif peer == "ikpy":
@@ -431,11 +448,41 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
                    median_orientation_error=float(np.median(e[:, 1])) if len(e) and full
                    else None)
         rows.append(row)
+    if full and robot.kind == "srs":
+        rows.append(run_batch(robot, targets))
     ref = next((r for r in rows if r["peer"] == REFERENCE and r["median_ms"]), None)
     for r in rows:
         if ref is not None and r["median_ms"] is not None:
             r["ratio"] = r["median_ms"] / ref["median_ms"]
     return rows
+
+
+def run_batch(robot, targets) -> dict:
+    """catenary_pin.batch.solve_srs_batch on all targets in one call (FK check included);
+    the time per target is the call's time over the number of targets."""
+    from catenary_pin.batch import solve_srs_batch
+
+    P = np.array([t.position for t in targets])
+    R = np.array([t.rotation for t in targets])
+    solver = IKSolver(robot, backend="closed_form")
+    solve_srs_batch(robot, P[:2], R[:2], solver=solver)  # warm-up
+    t0 = time.perf_counter()
+    res = solve_srs_batch(robot, P, R, solver=solver)
+    total = time.perf_counter() - t0
+    fails: dict = {}
+    n_ok = 0
+    for q, t in zip(res.q, targets, strict=True):
+        ok, why = judge(robot, q, t)
+        n_ok += ok
+        if not ok:
+            fails[why] = fails.get(why, 0) + 1
+    per = 1e3 * total / max(1, len(targets))
+    return {"case": f"{robot.name}/pose", "robot": robot.name, "mode": "pose",
+            "peer": "catenary-batch", "n_targets": len(targets), "status": "ok", "reason": "",
+            "build_s": None, "n_success": n_ok, "success_rate": 100.0 * n_ok / len(targets),
+            "median_ms": per, "p95_ms": None, "ratio": None, "failures": fails,
+            "targets_per_s": len(targets) / total if total > 0 else None,
+            "note": "one vectorised call; time per target = call time / targets"}
 
 
 def run_planar(short: bool) -> dict:

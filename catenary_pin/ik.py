@@ -115,6 +115,10 @@ class IKSolver:
         self.revolute = np.array([ln for ln in _revolute_mask(robot)])
         self._problems: dict[ProblemShape, NodeProblem] = {}
         self.eps = self.options.eps or 1e-5 * float(np.max(s.link_lengths))
+        # An approximate structure's node lengths are right only up to its residual: widen the
+        # balls by a few residuals so that reachable targets stay feasible; the FK polish then
+        # removes the error (and infeasibility is a certificate only up to that margin).
+        self.lengths = s.link_lengths + (4 * s.residual if s.approximate else 0.0)
         self.pos_tol = self.options.position_tolerance or 1e-7 * max(1.0, s.reach)
         if self.kind == "srs":
             self.srs = SRSDecoder(robot)
@@ -244,7 +248,7 @@ class IKSolver:
         common = self._planar_field(field)
         base = np.zeros(2)
         o = self.options
-        shape = ProblemShape(2, tuple(s.link_lengths), target=o.target_mode,
+        shape = ProblemShape(2, tuple(self.lengths), target=o.target_mode,
                              n_halfspaces=_slots(len(hs)), obstacle_slots=local is not None)
         prob = self.problem(shape)
         self._set_constraints(prob, local, *self._plane_halfspaces(plane, hs), plane=plane)
@@ -289,7 +293,7 @@ class IKSolver:
         horiz = horiz - (horiz @ w) * w
         direction = unit(horiz) if np.linalg.norm(horiz) > 1e-9 else unit(z.nodes[-1] - z.nodes[0])
         common = field if field is not None else self.cart_field(direction)
-        lengths = tuple(s.link_lengths)
+        lengths = tuple(self.lengths)
         hs_n = np.array([np.pad(n, (0, 3 - len(n))) for n, _ in hs]).reshape(-1, 3)
         hs_o = np.array([off for _, off in hs])
         # Stage 1: the 3-D relaxation with the cart free on its track chooses the cart position.
@@ -339,7 +343,6 @@ class IKSolver:
 
     # --- S-R-S arms ---------------------------------------------------------------------------
     def _solve_srs(self, position, rotation, prev, field, local, hs) -> IKResult:
-        s = self.robot.structure
         o = self.options
         dec = self.srs
         S = dec.S
@@ -351,18 +354,18 @@ class IKSolver:
         closed = o.backend == "closed_form" and not hs and local is None
         if rotation is not None and closed:
             W = dec.wrist_point(position, rotation)
-            sol, beta, solves = elbow_closed_form(S, W, s.link_lengths[:2], common, prev_elbow=(
+            sol, beta, solves = elbow_closed_form(S, W, self.lengths[:2], common, prev_elbow=(
                 self.robot.nodes(self.robot.configuration(prev))[1] if prev is not None else None)
             ), 0.0, 0
         elif rotation is not None:
             W = dec.wrist_point(position, rotation)
-            shape = ProblemShape(3, tuple(s.link_lengths[:2]), n_halfspaces=_slots(len(hs)),
+            shape = ProblemShape(3, tuple(self.lengths[:2]), n_halfspaces=_slots(len(hs)),
                                  obstacle_slots=local is not None)
             prob = self.problem(shape)
             self._set_constraints(prob, local, hs_n, hs_o)
             sol, beta, solves = self._admissible(prob, common, S, W)
         else:
-            shape = ProblemShape(3, tuple(s.link_lengths), target=o.target_mode,
+            shape = ProblemShape(3, tuple(self.lengths), target=o.target_mode,
                                  n_halfspaces=_slots(len(hs)), obstacle_slots=local is not None)
             prob = self.problem(shape)
             self._set_constraints(prob, local, hs_n, hs_o)
@@ -382,10 +385,10 @@ class IKSolver:
         # Position only: the wrist's place on its sphere around the tip is redundant. When the
         # field's choice is slack or out of limits, fix the wrist on a few directions and solve the
         # one-free-node (elbow circle) problem, as for a full pose.
-        shape3 = ProblemShape(3, tuple(s.link_lengths[:2]), n_halfspaces=_slots(len(hs)))
+        shape3 = ProblemShape(3, tuple(self.lengths[:2]), n_halfspaces=_slots(len(hs)))
         prob3 = self.problem(shape3)
         self._set_constraints(prob3, None, hs_n, hs_o)
-        r3 = s.link_lengths[2]
+        r3 = self.lengths[2]
         dirs = [unit(S - position), unit(position - S)]
         if sol.nodes is not None:
             dirs.insert(0, unit(sol.nodes[2] - position))
@@ -400,7 +403,7 @@ class IKSolver:
             if hs:
                 sol3, beta3, solves3 = self._admissible(prob3, common, S, W)
             else:  # the same optimum in closed form: no convex solve needed
-                sol3, beta3, solves3 = elbow_closed_form(S, W, s.link_lengths[:2], common), 0, 0
+                sol3, beta3, solves3 = elbow_closed_form(S, W, self.lengths[:2], common), 0, 0
             solves += solves3
             if sol3.status != "optimal" or np.max(sol3.link_slack) > self.eps:
                 continue
@@ -517,9 +520,12 @@ class IKSolver:
     def _from_solution(self, sol, beta, solves, prev):
         """A failed node solve as a result, or None when it has an admissible solution."""
         if sol.status == "infeasible":
+            margin = 4 * self.robot.structure.residual
+            approx = (f"; approximate structure: certain up to {margin:.3g}"
+                      if self.robot.approximate else "")
             return self._fail(st.INFEASIBLE, "the relaxed problem is infeasible: no "
-                              f"configuration reaches the target ({sol.message})", prev, sol,
-                              beta, solves)
+                              f"configuration reaches the target ({sol.message}){approx}", prev,
+                              sol, beta, solves)
         if sol.status != "optimal":
             return self._fail(st.SOLVER_ERROR, sol.message, prev, sol, beta, solves)
         if np.max(sol.link_slack) > self.eps:
@@ -675,28 +681,60 @@ def elbow_closed_form(S, W, lengths, field, prev_elbow=None):
     return NodeSolution("optimal", nodes, slack, 0.0, float(c @ E), 0.0, "closed_form")
 
 
-def refine(robot: Robot, q: np.ndarray, position, rotation=None, iterations: int = 8) -> np.ndarray:
-    """Gauss-Newton steps on the chain joints towards the target (used to polish, not to solve)."""
+def refine(robot: Robot, q: np.ndarray, position, rotation=None,
+           iterations: int = 30) -> np.ndarray:
+    """Polish ``q`` towards the target with Gauss-Newton steps kept inside the joint limits.
+
+    Each step is the box-constrained least-squares problem
+    :math:`\\min_{\\delta} \\|J\\delta - e\\|^2` s.t.
+    :math:`q_{lo} - q \\le \\delta \\le q_{hi} - q`
+    on the chain joints, solved by ProxSuite's dense QP (the box is why a QP, not a pseudo-inverse,
+    is the right tool). Used when the activity tolerance or an approximate structure left an error
+    above the tolerance; the catenary solution is the warm start.
+    """
+    from proxsuite import proxqp
+
     model, data = robot.model, robot.data
     fid = robot.ee_frame_id
     q = q.copy()
     if len(position) == 2:
         position = robot.structure.plane.to_world(position)
     target = pin.SE3(rotation if rotation is not None else np.eye(3), np.asarray(position))
+    vidx = np.array([model.joints[j].idx_v for j in robot.structure.joints])
+    lo, hi = robot.chain_limits()
+    lo = np.where(np.isfinite(lo), lo, -1e20)
+    hi = np.where(np.isfinite(hi), hi, 1e20)
+    n = len(vidx)
+    qp = proxqp.dense.QP(n, 0, 0, True)
+    qp.settings.eps_abs = 1e-12
+    qp.settings.verbose = False
+    initialised = False
     for _ in range(iterations):
         pin.framesForwardKinematics(model, data, q)
         pin.computeJointJacobians(model, data, q)
         M = data.oMf[fid]
         if rotation is not None:
             err = pin.log6(M.actInv(target)).vector
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:, vidx]
         else:
             err = target.translation - M.translation
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, vidx]
         if np.linalg.norm(err) < 1e-14:
             break
-        dq = np.linalg.lstsq(J, err, rcond=1e-10)[0]
-        q = pin.integrate(model, q, dq)
+        a = robot.chain_angles(q)
+        # Levenberg-Marquardt damping, small once close: near a stretched arm J is singular.
+        H = J.T @ J + min(1e-3, float(err @ err)) * np.eye(n) + 1e-12 * np.eye(n)
+        g = -J.T @ err
+        box_lo, box_hi = np.minimum(lo - a, 0.0), np.maximum(hi - a, 0.0)
+        if initialised:
+            qp.update(H, g, None, None, None, None, None, box_lo, box_hi)
+        else:
+            qp.init(H, g, None, None, None, None, None, box_lo, box_hi)
+            initialised = True
+        qp.solve()
+        dv = np.zeros(model.nv)
+        dv[vidx] = np.clip(qp.results.x, box_lo, box_hi)
+        q = pin.integrate(model, q, dv)
     return q
 
 

@@ -242,3 +242,30 @@ def test_direct_clarabel_backend_consistency(name, full_pose):
         M2 = r.ee_pose(res.q)
         assert np.linalg.norm(M2.translation - M.translation) <= 1e-6 * max(1.0, r.reach)
     assert all(p.fallback is None for p in solver._problems.values())  # cvxpy never needed
+
+
+@pytest.mark.parametrize("name, tol", [("lbr_iiwa_14_r820_rosi.urdf", 1e-3),
+                                       ("pa10_openhrp3.urdf", 5e-3)])
+def test_approximate_structures_polished_by_fk(name, tol):
+    """Near-S-R-S robots: the catenary solution seeds a limit-respecting ProxSuite polish; every
+    reported success is exact under Pinocchio FK, every other answer says why."""
+    r = robot(name, tolerance=tol)
+    solver = cp.IKSolver(r)
+    rng = np.random.default_rng(0)
+    n, ok, polished = 300, 0, 0
+    lo, hi = r.chain_limits()
+    for _ in range(n):
+        M = r.ee_pose(r.random_configuration(rng))
+        res = solver.solve(M.translation, M.rotation)
+        if res.success:
+            ok += 1
+            polished += res.refined
+            M2 = r.ee_pose(res.q)
+            assert np.linalg.norm(M2.translation - M.translation) <= 1e-6
+            a = r.chain_angles(res.q)
+            assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
+        else:
+            assert res.status in ("fk_mismatch", "joint_limits", "infeasible") and res.message
+    print(f"{name}: {ok}/{n} succeeded, {polished} polished")
+    assert ok >= 0.98 * n
+    assert polished > 0

@@ -173,13 +173,14 @@ def _frozen(arr: NDArray[np.float64]) -> NDArray[np.float64]:
     return arr
 
 
-def _points(value: Any, argument: str) -> NDArray[np.float64]:
-    """An ``(m, dim)`` array of points, dim 2 or 3."""
+def _points(value: Any, argument: str, minimum: int = 1) -> NDArray[np.float64]:
+    """An ``(m, dim)`` array of at least ``minimum`` points, dim 2 or 3."""
     arr = _array(value, argument, (None, None))
     if arr.shape[1] not in (2, 3):
         raise InvalidArgumentError(argument, f"points must be 2-D or 3-D, got dim {arr.shape[1]}")
-    if arr.shape[0] < 1:
-        raise InvalidArgumentError(argument, "needs at least one point")
+    if arr.shape[0] < minimum:
+        what = "one point" if minimum == 1 else f"{minimum} points (a chain with a link)"
+        raise InvalidArgumentError(argument, f"needs at least {what}, got {arr.shape[0]}")
     return arr
 
 
@@ -665,7 +666,12 @@ def _link_radii(link_radius: float | ArrayLike, n_links: int) -> NDArray[np.floa
 def _obstacle_list(obstacles: Iterable[Obstacle]) -> list[Obstacle]:
     if isinstance(obstacles, _ObstacleBase):
         raise InvalidArgumentError("obstacles", "expected a list of obstacles, got one obstacle")
-    out = list(obstacles)
+    try:
+        out = list(obstacles)
+    except TypeError:
+        raise InvalidArgumentError(
+            "obstacles", f"expected a list of obstacles, got {type(obstacles).__name__}"
+        ) from None
     for obstacle in out:
         _check_obstacle(obstacle, "obstacles")
     return out
@@ -811,7 +817,7 @@ def local_constraints(
     was at distance :math:`d` from an obstacle stays clear of it. The plane argument (why one rule
     covers both cases of Figure 17 in 2-D and extends to 3-D) is in the module docstring.
     """
-    P = _points(nodes, "nodes")
+    P = _points(nodes, "nodes", minimum=2)
     m, dim = P.shape
     radii = _link_radii(link_radius, m - 1)
     obs = _obstacle_list(obstacles)

@@ -173,7 +173,14 @@ class IKSolver:
         hs = self.options.halfspaces if halfspaces is None else as_halfspaces(halfspaces)
         if field is not None:
             field = as_vector(field, "field", 2 if self.kind == "planar" else 3)
+        if local is not None:
+            self._check_local(local)
         prev = r.chain_angles(q_prev) if q_prev is not None else None
+        outside = self._outside_workspace(position, rotation, hs)
+        if outside:
+            res = self._fail(st.INFEASIBLE, outside, prev)
+            res.solve_time = time.perf_counter() - t0
+            return res
         if self.kind == "srs":
             res = self._solve_srs(position, rotation, prev, field, local, hs)
         elif self.kind == "planar":
@@ -187,6 +194,41 @@ class IKSolver:
             res.q = np.array(q_prev, dtype=float)
             res.nodes = r.nodes(res.q)
         return res
+
+    def _check_local(self, local) -> None:
+        names = ("ball_center", "ball_radius", "plane_normal", "plane_offset")
+        if not all(hasattr(local, n) for n in names):
+            raise InvalidArgumentError(
+                "local", f"expected LocalConstraints (with {', '.join(names)}), got "
+                f"{type(local).__name__}")
+        m = self.robot.structure.n_nodes
+        centre = np.asarray(local.ball_center, dtype=float)
+        dims = (2, 3) if self.kind == "planar" else (3,)
+        if centre.ndim != 2 or centre.shape[0] != m or centre.shape[1] not in dims:
+            raise InvalidArgumentError(
+                "local", f"constraints for {centre.shape} nodes; this robot has {m} nodes of "
+                f"dimension {' or '.join(map(str, dims))}")
+        for n in names:
+            if not np.all(np.isfinite(np.asarray(getattr(local, n), dtype=float))):
+                raise InvalidArgumentError("local", f"{n} contains NaN or infinite values")
+
+    def _outside_workspace(self, position, rotation, hs) -> str:
+        """Held nodes (the target; a full pose's wrist) outside a half-space: no solve needed."""
+        if not hs:
+            return ""
+        p = position
+        if len(p) == 2:
+            p = self.robot.structure.plane.to_world(p)
+        held = {"target": p}
+        if self.kind == "srs" and rotation is not None:
+            held["wrist point"] = self.srs.wrist_point(position, rotation)
+        for what, x in held.items():
+            for k, (n, o) in enumerate(hs):
+                v = float(np.pad(n, (0, 3 - len(n))) @ x - o)
+                if v > self.pos_tol:
+                    return (f"{what} outside the admissible workspace: half-space {k} violated by "
+                            f"{v:.4g}; no configuration reaches it")
+        return ""
 
     # --- admissibility loop -------------------------------------------------------------------
     def _admissible(self, prob: NodeProblem, common: np.ndarray, base, target, **kw):
@@ -660,7 +702,14 @@ def elbow_closed_form(S, W, lengths, field, prev_elbow=None):
     r1, r2 = float(lengths[0]), float(lengths[1])
     z = W - S
     d = float(np.linalg.norm(z))
-    if d > r1 + r2 or d < abs(r1 - r2):
+    if d < 1e-12 and abs(r1 - r2) <= 1e-12 * max(r1, 1.0):
+        # Wrist on the shoulder with equal links: the arm folds; the field picks the elbow.
+        c = np.asarray(field, dtype=float)
+        u = -c / np.linalg.norm(c) if np.linalg.norm(c) > 0 else np.array([0.0, 0.0, 1.0])
+        E = S + r1 * u
+        return NodeSolution("optimal", np.array([S, E, W]), np.zeros(2), 0.0, float(c @ E), 0.0,
+                            "closed_form")
+    if d < 1e-12 or d > r1 + r2 or d < abs(r1 - r2):
         where = "beyond the reach" if d > r1 + r2 else "inside the unreachable inner region"
         return NodeSolution("infeasible", None, None, np.nan, np.nan, 0.0, "closed_form",
                             f"wrist {d:.6g} from the shoulder: {where} "
@@ -777,6 +826,13 @@ def _check_options(robot: Robot, o: IKOptions) -> IKOptions:
         v = getattr(o, name)
         if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
             raise InvalidArgumentError(name, f"must be a non-negative finite number, got {v!r}")
+    for name in ("joint_limits", "refine"):
+        if not isinstance(getattr(o, name), bool):
+            raise InvalidArgumentError(name, f"must be True or False, got {getattr(o, name)!r}")
+    ot = o.orientation_tolerance
+    if not isinstance(ot, (int, float)) or isinstance(ot, bool) or not np.isfinite(ot) or ot <= 0:
+        raise InvalidArgumentError("orientation_tolerance",
+                                   f"must be a positive finite number, got {ot!r}")
     for name in ("eps", "position_tolerance"):
         v = getattr(o, name)
         if v is not None and (not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0):
@@ -816,4 +872,8 @@ def _hashable(v):
         return tuple(v.ravel().tolist())
     if isinstance(v, (list, tuple)):
         return tuple(_hashable(x) for x in v)
+    try:
+        hash(v)
+    except TypeError:
+        return ("unhashable", type(v).__name__, repr(v))  # IKSolver will reject or accept it
     return v

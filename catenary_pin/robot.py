@@ -273,7 +273,10 @@ def load_robot(
         fid = model.getFrameId(ee_frame)
     notes: list[str] = []
     if tip_offset is not None:
-        off = np.asarray(tip_offset, dtype=float)
+        try:
+            off = np.asarray(tip_offset, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidArgumentError("tip_offset", "must be 3 finite numbers") from None
         if off.shape != (3,) or not np.all(np.isfinite(off)):
             raise InvalidArgumentError("tip_offset", "must be 3 finite numbers")
         fid = _add_tip(model, fid, off)

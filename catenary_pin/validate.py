@@ -55,8 +55,16 @@ def as_halfspaces(value) -> list[tuple[np.ndarray, float]]:
 
     Accepts objects with ``normal`` and ``offset`` attributes, or pairs.
     """
+    if value is None:
+        return []
+    if hasattr(value, "normal") and hasattr(value, "offset"):
+        raise InvalidArgumentError("halfspaces", "expected a list of half-spaces, got one "
+                                   "half-space (wrap it in a list)")
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise InvalidArgumentError("halfspaces", f"expected a list of (normal, offset), got "
+                                   f"{type(value).__name__}")
     out = []
-    for k, h in enumerate(value or ()):
+    for k, h in enumerate(value):
         if hasattr(h, "normal") and hasattr(h, "offset"):
             n, o = h.normal, h.offset
         else:

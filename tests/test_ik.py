@@ -269,3 +269,23 @@ def test_approximate_structures_polished_by_fk(name, tol):
     print(f"{name}: {ok}/{n} succeeded, {polished} polished")
     assert ok >= 0.98 * n
     assert polished > 0
+
+
+def test_target_outside_the_workspace_is_infeasible():
+    r = robot("planar7")
+    res = cp.IKSolver(r, halfspaces=[((1.0, 0.0, 0.0), 0.0)]).solve([10.0, 0.0, 0.0])
+    assert not res.success and res.status == "infeasible" and "workspace" in res.message
+    pa10 = robot("pa10")
+    M = pa10.ee_pose(pa10.configuration([0.3, 0.5, 0.0, 1.0, 0.0, 0.5, 0.0]))
+    y = M.translation[1]
+    res = cp.IKSolver(pa10, halfspaces=[((0.0, 1.0, 0.0), y - 0.01)]).solve(M.translation,
+                                                                            M.rotation)
+    assert res.status == "infeasible"
+
+
+def test_wrist_on_the_shoulder_with_equal_links():
+    r = robot("dlr7")  # links 2 and 2: the wrist can sit on the shoulder, folded
+    res = cp.IKSolver(r).solve(r.nodes(r.neutral())[0])
+    assert not res.success and res.status in ("joint_limits", "infeasible")
+    res = cp.IKSolver(r, backend="closed_form").solve(r.nodes(r.neutral())[0])
+    assert not res.success and res.message

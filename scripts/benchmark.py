@@ -79,8 +79,9 @@ PINK_LM_DAMPING = 1e-6
 REFERENCE = "catenary-clarabel"
 CATENARY_BACKENDS = {"catenary-clarabel": "clarabel", "catenary-scs": "scs",
                      "catenary-direct": "clarabel_direct", "catenary-closed": "closed_form"}
-PEER_NAMES = ("catenary-clarabel", "catenary-direct", "catenary-closed", "catenary-scs", "pink",
-              "clik", "ikpy")
+PEER_NAMES = ("catenary-clarabel", "catenary-direct", "catenary-closed", "catenary-scs",
+              "catenary-batch", "pink", "clik", "ikpy")
+BATCH = "catenary-batch"  # one vectorised call for all targets, not a per-target solver
 PUBLISHED = [
     "TRAC-IK on iiwa14 (published, not measured here): 99.84% success, 0.31 ms mean solve time",
     "Catenary method paper (published, not measured here): ~100 ms per solve with CVX",
@@ -415,6 +416,10 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
     q0 = initial_configuration(robot)
     rows = []
     for peer in peers:
+        if peer == BATCH:
+            if full and robot.kind == "srs":
+                rows.append(run_batch(robot, targets))
+            continue
         row = {"case": f"{robot.name}/{mode}", "robot": robot.name, "mode": mode, "peer": peer,
                "n_targets": len(targets), "status": "ok", "reason": ""}
         try:
@@ -448,8 +453,6 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
                    median_orientation_error=float(np.median(e[:, 1])) if len(e) and full
                    else None)
         rows.append(row)
-    if full and robot.kind == "srs":
-        rows.append(run_batch(robot, targets))
     ref = next((r for r in rows if r["peer"] == REFERENCE and r["median_ms"]), None)
     for r in rows:
         if ref is not None and r["median_ms"] is not None:
@@ -480,9 +483,9 @@ def run_batch(robot, targets) -> dict:
     return {"case": f"{robot.name}/pose", "robot": robot.name, "mode": "pose",
             "peer": "catenary-batch", "n_targets": len(targets), "status": "ok", "reason": "",
             "build_s": None, "n_success": n_ok, "success_rate": 100.0 * n_ok / len(targets),
-            "median_ms": per, "p95_ms": None, "ratio": None, "failures": fails,
+            "median_ms": per, "p95_ms": per, "ratio": None, "failures": fails,
             "targets_per_s": len(targets) / total if total > 0 else None,
-            "note": "one vectorised call; time per target = call time / targets"}
+            "note": "one vectorised call: median and p95 are the call time / targets"}
 
 
 def run_planar(short: bool) -> dict:
@@ -568,8 +571,8 @@ def parse_args(argv=None):
     if a.targets < 1:
         p.error("--targets must be at least 1")
     for name in a.peers:
-        if name not in PEERS:
-            p.error(f"unknown peer {name!r}; known peers: {', '.join(PEERS)}")
+        if name not in PEERS and name != BATCH:
+            p.error(f"unknown peer {name!r}; known peers: {', '.join(PEER_NAMES)}")
     if a.short:
         a.targets = min(a.targets, 10)
     return a

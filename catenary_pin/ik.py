@@ -483,6 +483,7 @@ class IKSolver:
         With obstacles the elbow must stay where the constraints put it (``may_turn`` False).
         """
         dec = self.srs
+        E = dec.project_elbow(E, W)  # exactly on the circle, so that every turn decodes exactly
         axis = unit(W - dec.S)
         lo, hi = self.lo, self.hi
         check = self.options.joint_limits

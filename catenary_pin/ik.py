@@ -38,9 +38,10 @@ from .decode import (
 )
 from .errors import InvalidArgumentError
 from .fields import auxiliary_forces, common_field, remark2_forces, unit
-from .problem import NodeProblem, ProblemShape
+from .problem import NodeProblem, NodeSolution, ProblemShape
 from .result import IKResult
 from .robot import Robot
+from .structure import Plane
 from .validate import as_halfspaces, as_position, as_rotation, as_vector
 
 
@@ -240,8 +241,6 @@ class IKSolver:
             inner = max(0.0, 2 * prob.lengths.max() - prob.lengths.sum())
             dist = float(np.linalg.norm(target - base))
             if dist < inner - self.eps:
-                from .problem import NodeSolution
-
                 return NodeSolution("infeasible", None, None, np.nan, np.nan, 0.0, "geometry",
                                     f"target node {dist:.6g} from the base, inside the "
                                     f"unreachable inner region of radius {inner:.6g}"), 0.0, 0
@@ -359,8 +358,6 @@ class IKSolver:
             turn = prev[1] if prev is not None else z.q0[1]
             u = rot(w, turn - z.q0[1]) @ s.plane.ex
         u = unit(u)
-        from .structure import Plane
-
         plane = Plane(node0, u, w, np.cross(u, w))
         target2 = plane.to_plane(goal)
         c2 = np.array([common @ u, common @ w])
@@ -698,8 +695,6 @@ def elbow_closed_form(S, W, lengths, field, prev_elbow=None):
     problem reaches once the auxiliary force has made it admissible). A field parallel to
     :math:`z` leaves the elbow undetermined: it keeps the previous elbow's direction.
     """
-    from .problem import NodeSolution
-
     r1, r2 = float(lengths[0]), float(lengths[1])
     z = W - S
     d = float(np.linalg.norm(z))

@@ -57,11 +57,13 @@ class ProblemShape:
 
     @property
     def free(self) -> tuple[int, ...]:
-        held = {0, *self.fixed}
+        """Nodes the solver moves: all but a fixed base, the held nodes and an equality target."""
+        held = set(self.fixed)
+        if self.base == "fixed":
+            held.add(0)
         if self.target == "equal":
             held.add(self.n_nodes - 1)
-        return tuple(i for i in range(self.n_nodes) if i not in held or (i == 0 and
-                                                                          self.base == "track"))
+        return tuple(i for i in range(self.n_nodes) if i not in held)
 
 
 @dataclass

@@ -165,10 +165,9 @@ class IKSolver:
         position = as_position(position, "position", 2 if self.kind == "planar" else 3)
         if rotation is not None:
             rotation = as_rotation(rotation, "rotation")
-            if self.kind != "srs":
-                raise InvalidArgumentError(
-                    "rotation", f"a {self.kind} chain takes position targets only"
-                )
+            if self.kind == "cart":
+                raise InvalidArgumentError("rotation", "the arm on a cart takes position targets "
+                                           "only")
         if q_prev is not None:
             q_prev = r.check_q(q_prev, "q_prev")
         hs = self.options.halfspaces if halfspaces is None else as_halfspaces(halfspaces)
@@ -185,7 +184,7 @@ class IKSolver:
         if self.kind == "srs":
             res = self._solve_srs(position, rotation, prev, field, local, hs)
         elif self.kind == "planar":
-            res = self._solve_planar(position, prev, field, local, hs)
+            res = self._solve_planar(position, rotation, prev, field, local, hs)
         else:
             res = self._solve_cart(position, prev, field, local, hs)
         res.solve_time = time.perf_counter() - t0
@@ -275,7 +274,20 @@ class IKSolver:
             out_o.append(o - n3 @ plane.origin)
         return np.array(out_n).reshape(-1, 2), np.array(out_o)
 
-    def _solve_planar(self, position, prev, field, local, hs) -> IKResult:
+    def _planar_last_node(self, target, rotation):
+        """Remark 4: an attitude fixes the last link, hence the last-but-one node (plane coords).
+
+        A planar chain can only turn its end effector about the plane normal: ``rotation`` must
+        be the neutral attitude turned about it; returns None when it is not."""
+        plane = self.robot.structure.plane
+        rel = rotation @ self.zero.ee.rotation.T
+        if np.linalg.norm(rel @ plane.normal - plane.normal) > self.options.orientation_tolerance:
+            return None
+        d0 = self.zero.nodes[-1] - self.zero.nodes[-2]
+        d = rel @ d0
+        return target - np.array([d @ plane.ex, d @ plane.ey])
+
+    def _solve_planar(self, position, rotation, prev, field, local, hs) -> IKResult:
         s = self.robot.structure
         plane = s.plane
         if len(position) == 3:
@@ -289,12 +301,23 @@ class IKSolver:
         common = self._planar_field(field)
         base = np.zeros(2)
         o = self.options
-        shape = ProblemShape(2, tuple(self.lengths), target=o.target_mode,
+        m = s.n_nodes
+        fixed = {}
+        if rotation is not None:
+            if o.target_mode != "equal" or m < 3:
+                raise InvalidArgumentError("rotation", "a planar attitude needs an exact target "
+                                           "and at least two links")
+            last = self._planar_last_node(target, rotation)
+            if last is None:
+                return self._fail(st.INFEASIBLE, "attitude is not a rotation about the motion "
+                                  "plane's normal: no planar configuration has it", prev)
+            fixed = {m - 2: last}
+        shape = ProblemShape(2, tuple(self.lengths), target=o.target_mode, fixed=tuple(fixed),
                              n_halfspaces=_slots(len(hs)), obstacle_slots=local is not None)
         prob = self.problem(shape)
         self._set_constraints(prob, local, *self._plane_halfspaces(plane, hs), plane=plane)
         sol, beta, solves = self._admissible(prob, common, base, target,
-                                             soft_weight=o.soft_weight)
+                                             soft_weight=o.soft_weight, fixed=fixed)
         res = self._from_solution(sol, beta, solves, prev)
         if res is not None:
             return res
@@ -303,7 +326,7 @@ class IKSolver:
         angles = planar_angles(sol.nodes, self.phi0, self.signs)
         nodes_w = plane.to_world(sol.nodes)
         goal = plane.to_world(sol.nodes[-1]) if o.target_mode == "soft" else plane.to_world(target)
-        return self._finish(angles, prev, nodes_w, goal, None, sol, beta, solves)
+        return self._finish(angles, prev, nodes_w, goal, rotation, sol, beta, solves)
 
     def _planar_field(self, field):
         o = self.options

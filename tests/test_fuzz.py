@@ -199,7 +199,8 @@ def test_bad_rotation(name):
     p = _ref_position(r)
 
     @INVALID
-    @given(st.one_of(bad_rotations, rotations) if r.kind != "srs" else bad_rotations)
+    # Valid rotations are targets for S-R-S arms and (Remark 4) planar chains, not for the cart.
+    @given(st.one_of(bad_rotations, rotations) if r.kind == "cart" else bad_rotations)
     def inner(rotation):
         COUNTS[f"bad rotation [{name}]"] += 1
         expect_error(lambda: solver.solve(p, rotation), "rotation")

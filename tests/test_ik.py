@@ -289,3 +289,22 @@ def test_wrist_on_the_shoulder_with_equal_links():
     assert not res.success and res.status in ("joint_limits", "infeasible")
     res = cp.IKSolver(r, backend="closed_form").solve(r.nodes(r.neutral())[0])
     assert not res.success and res.message
+
+
+@pytest.mark.parametrize("name", ["planar7", "asr_twodof", "double_pendulum"])
+def test_planar_attitude_remark4(name):
+    """Remark 4: a planar attitude fixes the last link, so the last-but-one node is held."""
+    import pinocchio as pin
+
+    r = robot(name)
+    solver = cp.IKSolver(r)
+    rng = np.random.default_rng(8)
+    for _ in range(300):
+        M = r.ee_pose(r.random_configuration(rng))
+        res = solver.solve(M.translation, M.rotation)
+        assert res.success, (res.status, res.message)
+        M2 = r.ee_pose(res.q)
+        assert np.linalg.norm(M2.translation - M.translation) <= 1e-6 * max(1.0, r.reach)
+        assert np.linalg.norm(pin.log3(M2.rotation.T @ M.rotation)) <= 1e-6
+    tilted = pin.exp3(np.array([0.3, 0.2, 0.0])) @ M.rotation  # out of the motion plane
+    assert solver.solve(M.translation, tilted).status == "infeasible"

@@ -149,7 +149,9 @@ arches above), its horizontal component (`forward`, `none`, `backward`) leans th
 weight $\\gamma_K$ keeps the cart near the centre of its track.
 
 `run_scenario('cart', ...)` moves the end effector from $(30, 0, 10)$ to $(20, 20, 30)$ in 50
-steps, one convex solve per step."""),
+steps, one convex solve per step. By default the nodes stay above the track plane (the paper's
+(18), $z_i \\ge 0$); a sagging chain would then lie on that floor, slack, so the `up` runs here
+are made with `floor=False` to show the shape the field gives."""),
     ("code", SHOW),
     ("code", """\
 import time
@@ -162,7 +164,7 @@ runs = {}
 t0 = time.perf_counter()
 for h in MODES:
     for c in CONCAVITIES:
-        runs[h, c] = run_scenario("cart", horizontal=h, concavity=c)
+        runs[h, c] = run_scenario("cart", horizontal=h, concavity=c, floor=(c == "down"))
 print(f"6 runs of {len(runs['none', 'up'].steps)} steps in {time.perf_counter() - t0:.1f} s")"""),
     ("md", """\
 ## Shape numbers of the final poses

@@ -344,10 +344,10 @@ def cart_shape(nodes, up, normal) -> dict:
     return {"signed_area": area, "mean_offset": mean}
 
 
-def run_cart(robot="cart9", horizontal: str = "none", concavity: str = "up", mode: str = "step",
+def run_cart(robot="cart9", horizontal: str = "none", concavity: str = "down", mode: str = "step",
              steps: int = 50, centring: float = 0.1, horizontal_weight: float = 0.5,
              soft: bool = False, soft_radius: float | None = None, start=CART_START,
-             target=CART_TARGET, tolerance: float | None = None, floor: bool = False,
+             target=CART_TARGET, tolerance: float | None = None, floor: bool = True,
              progress: bool = False) -> TrackResult:
     """Section 4.2.1's arm on a cart from ``start`` to ``target`` (see the module docstring).
 
@@ -362,8 +362,9 @@ def run_cart(robot="cart9", horizontal: str = "none", concavity: str = "up", mod
         soft_radius: distance under which targets are exact (default 0.1 * reach).
         start, target: end-effector start point and target.
         floor: keep every node above the track's plane, the paper's (18) ``z_i >= 0`` (a
-            half-space on the free nodes). Off by default: with the concavity up, the chain
-            then lies on the floor, slack, for part of the path (reported as inadmissible).
+            half-space on the free nodes; on by default). With the concavity up and no
+            horizontal field the chain then lies on the floor, slack, for part of the path,
+            which is reported as inadmissible; ``floor=False`` lets it sag through.
     """
     horizontal = _choice("horizontal", horizontal, ("forward", "none", "backward"))
     concavity = _choice("concavity", concavity, ("up", "down"))
@@ -624,7 +625,7 @@ def _cart_args(p) -> None:
                    help="arm on a cart (default cart9)")
     p.add_argument("--horizontal", default="none", choices=("forward", "none", "backward"),
                    help="horizontal field (default none)")
-    p.add_argument("--concavity", default="up", choices=("up", "down"),
+    p.add_argument("--concavity", default="down", choices=("up", "down"),
                    help="up: the chain sags (vertical weight +1); down: it arches (-1)")
     p.add_argument("--mode", default="step", choices=("step", "fast"),
                    help="step: one solve per step; fast: one solve at the target and joint "
@@ -644,8 +645,8 @@ def _cart_args(p) -> None:
                    metavar=("X", "Y", "Z"), help="start point (default 30 0 10)")
     p.add_argument("--target", type=float, nargs=3, default=list(CART_TARGET),
                    metavar=("X", "Y", "Z"), help="target point (default 20 20 30)")
-    p.add_argument("--floor", action="store_true",
-                   help="keep the nodes above the track plane (the paper's z_i >= 0)")
+    p.add_argument("--no-floor", dest="floor", action="store_false",
+                   help="let the nodes go below the track plane (default: the paper's z_i >= 0)")
 
 
 def _delta_args(p) -> None:

@@ -871,18 +871,18 @@ def _check_options(robot: Robot, o: IKOptions) -> IKOptions:
     return replace(o, halfspaces=tuple(as_halfspaces(o.halfspaces)))
 
 
-_SOLVERS: dict = {}
-
-
 def solve_ik(robot: Robot, position, rotation=None, q_prev=None, **options) -> IKResult:
     """One-call IK: ``solve_ik(robot, position, rotation=None, q_prev=None, **IKOptions)``.
 
-    Solvers are cached per robot and option set, so repeated calls re-solve compiled problems.
+    Solvers are cached on the robot per option set (and go with it), so repeated calls re-solve
+    compiled problems.
     """
-    key = (id(robot), tuple(sorted((k, _hashable(v)) for k, v in options.items())))
-    solver = _SOLVERS.get(key)
-    if solver is None or solver.robot is not robot:
-        solver = _SOLVERS[key] = IKSolver(robot, **options)
+    if not isinstance(robot, Robot):
+        raise InvalidArgumentError("robot", f"expected a catenary_pin Robot, got {type(robot)!r}")
+    key = tuple(sorted((k, _hashable(v)) for k, v in options.items()))
+    solver = robot.solvers.get(key)
+    if solver is None:
+        solver = robot.solvers[key] = IKSolver(robot, **options)
     return solver.solve(position, rotation, q_prev=q_prev)
 
 

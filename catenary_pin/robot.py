@@ -92,6 +92,7 @@ class Robot:
     ee_frame_id: int
     structure: NodeStructure
     notes: list[str] = field(default_factory=list)
+    solvers: dict = field(default_factory=dict, repr=False, compare=False)  # solve_ik's cache
 
     @property
     def kind(self) -> str:

@@ -124,10 +124,28 @@ def _rotation_angle(R: np.ndarray) -> np.ndarray:
     return np.arctan2(s, c)
 
 
-def _decode(dec, E, W, Rt, d, lo, hi, ref):
+def _wrist_for_tip(dec, R14, W, tip, q7):
+    """Joints 5 and 6 pointing the last link at ``tip`` (joint 7 held at ``q7``), vectorised:
+    ``rot(w5, a) rot(w6, b) t0 = R14^T (tip - W)``; arrays ``(n, 2, 2)`` and a validity mask."""
+    w5, w6 = dec.w[4], dec.w[5]
+    t0 = _rot(dec.w[6], np.array(q7)) @ dec.t0
+    t = np.einsum("nkji,nj->nki", R14, tip - W)  # (n, 2, 3): R14^T (tip - W)
+    par = (t0 @ w6) * w6
+    A = w5 @ (t0 - par)
+    B = w5 @ np.cross(w6, t0)
+    C = t @ w5 - w5 @ par
+    b, ok = _sincos(np.full(C.shape, A), np.full(C.shape, B), C)  # (n, 2, 2)
+    v = _rot(w6, b) @ t0  # (n, 2, 2, 3)
+    a, ok_a = _angle_about(w5, v, np.broadcast_to(t[:, :, None, :], v.shape))
+    return a, b, np.full(a.shape, float(q7)), ok[..., None] & ok_a
+
+
+def _decode(dec, E, W, Rt, d, lo, hi, ref, tip=None):
     """Vectorised closed-form decoding: the in-limit branch nearest ``ref`` for each row.
 
-    Returns the joint angles (n, 7) and whether an in-limit, non-singular branch was found."""
+    ``Rt`` is the attitude of each row, or None with ``tip`` (position only: joint 7 keeps
+    ``ref[6]``). Returns the joint angles (n, 7) and whether an in-limit, non-singular branch
+    was found."""
     w = dec.w
     S = dec.S
     n = len(E)
@@ -145,8 +163,11 @@ def _decode(dec, E, W, Rt, d, lo, hi, ref):
     R123 = F1[:, None] @ np.swapaxes(F0, -1, -2)  # (n, 2, 3, 3)
     a1, a2, a3, ok_sh = _split(R123, w[0], w[1], w[2])  # (n, 2, 2)
     R14 = R123 @ R4
-    Rw = np.swapaxes(R14, -1, -2) @ Rt[:, None] @ dec.R_ee0.T
-    a5, a6, a7, ok_wr = _split(Rw, w[4], w[5], w[6])  # (n, 2, 2)
+    if Rt is None:
+        a5, a6, a7, ok_wr = _wrist_for_tip(dec, R14, W, tip, ref[6])
+    else:
+        Rw = np.swapaxes(R14, -1, -2) @ Rt[:, None] @ dec.R_ee0.T
+        a5, a6, a7, ok_wr = _split(Rw, w[4], w[5], w[6])  # (n, 2, 2)
     # Candidates (n, q4 branch, shoulder branch, wrist branch, 7).
     shape = (n, 2, 2, 2)
     cand = np.stack([

@@ -460,6 +460,12 @@ class IKSolver:
         for ang in np.deg2rad([30, 60, 90, 120, 150]):
             for sgn in (1, -1):
                 dirs.append(rot(unit(ref_axis), sgn * ang) @ dirs[-2 if len(dirs) < 3 else 1])
+        # First, the wrist nearest the field's choice whose distance to the shoulder gives an
+        # elbow angle inside joint 4's limits (|W - S| depends on joint 4 only).
+        W0 = sol.nodes[2] if sol.nodes is not None else position + r3 * dirs[0]
+        W1 = self._wrist_in_elbow_range(position, W0)
+        if W1 is not None:
+            dirs.insert(0, W1 - position)
         for dvec in dirs:
             W = position + r3 * unit(dvec)
             if hs:
@@ -475,6 +481,32 @@ class IKSolver:
                 out.extras["wrist_fixed"] = True
                 return out
         return res
+
+    def _wrist_in_elbow_range(self, tip, W0):
+        """The point W with |W - tip| = r3 and |W - S| inside the range joint 4's limits allow,
+        nearest to ``W0`` (None when the two spheres do not meet)."""
+        S = self.srs.S
+        if not hasattr(self, "_sw_range"):
+            lo4, hi4 = self.lo[3], self.hi[3]
+            grid = np.linspace(max(lo4, -np.pi), min(hi4, np.pi), 721)
+            w4, a, b = self.srs.w[3], self.srs.a, self.srs.b
+            d = [np.linalg.norm(a + rot(w4, g) @ b) for g in grid]
+            span = max(d) - min(d)
+            self._sw_range = (min(d) + 0.02 * span, max(d) - 0.02 * span)
+        dmin, dmax = self._sw_range
+        dist = float(np.clip(np.linalg.norm(W0 - S), dmin, dmax))
+        r3 = float(self.lengths[2])
+        z = tip - S
+        L = float(np.linalg.norm(z))
+        if L < 1e-12 or L > dist + r3 or L < abs(dist - r3):
+            return None
+        z = z / L
+        h = (dist**2 - r3**2 + L**2) / (2 * L)
+        rho = np.sqrt(max(dist**2 - h**2, 0.0))
+        radial = (W0 - S) - ((W0 - S) @ z) * z
+        if np.linalg.norm(radial) < 1e-12:
+            radial = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+        return S + h * z + rho * unit(radial)
 
     def _srs_decode(self, E, W, tip, position, rotation, prev, sol, beta, solves, may_turn):
         S = self.srs.S
@@ -532,31 +564,24 @@ class IKSolver:
             if not any(lo[3] - 1e-9 <= v <= hi[3] + 1e-9 for v in q4s):
                 return None, 0.0
         steps = (np.deg2rad(5.0),) if may_turn == "coarse" else (np.deg2rad(5.0), np.deg2rad(1.0))
-        if rotation is not None:  # full pose: scan the whole circle at once, vectorised
-            from .batch import _decode
+        # Scan the whole circle at once, vectorised (attitude, or tip for a position target).
+        from .batch import _decode  # here: catenary_pin.batch builds on this module
 
-            d = float(np.linalg.norm(W - dec.S))
-            for step in steps:
-                k = int(round(np.pi / step))
-                psis = step * np.repeat(np.arange(1, k + 1), 2) * np.tile([1.0, -1.0], k)
-                Ez = E - dec.S
-                c, s_ = np.cos(psis)[:, None], np.sin(psis)[:, None]
-                Er = dec.S + Ez * c + np.cross(axis, Ez) * s_ + np.outer(1 - c[:, 0], axis) * (
-                    axis @ Ez)
-                n = len(psis)
-                a2, f2 = _decode(dec, Er, np.tile(W, (n, 1)), np.tile(rotation, (n, 1, 1)),
-                                 np.full(n, d), lo, hi, ref)
-                if f2.any():
-                    i = int(np.argmax(f2))
-                    return a2[i], float(psis[i])
-            return None, 0.0
+        d = float(np.linalg.norm(W - dec.S))
         for step in steps:
             k = int(round(np.pi / step))
-            for i in range(1, k + 1):
-                for psi in (i * step, -i * step):
-                    a = best_at(psi)
-                    if a is not None:
-                        return a, psi
+            psis = step * np.repeat(np.arange(1, k + 1), 2) * np.tile([1.0, -1.0], k)
+            Ez = E - dec.S
+            c, s_ = np.cos(psis)[:, None], np.sin(psis)[:, None]
+            Er = dec.S + Ez * c + np.cross(axis, Ez) * s_ + np.outer(1 - c[:, 0], axis) * (
+                axis @ Ez)
+            n = len(psis)
+            Rn = None if rotation is None else np.tile(rotation, (n, 1, 1))
+            a2, f2 = _decode(dec, Er, np.tile(W, (n, 1)), Rn, np.full(n, d), lo, hi, ref,
+                             tip=None if rotation is not None else np.tile(tip, (n, 1)))
+            if f2.any():
+                i = int(np.argmax(f2))
+                return a2[i], float(psis[i])
         return None, 0.0
 
     # --- shared tail ----------------------------------------------------------------------------

@@ -123,6 +123,12 @@ class IKSolver:
         self.pos_tol = self.options.position_tolerance or 1e-7 * max(1.0, s.reach)
         if self.kind == "srs":
             self.srs = SRSDecoder(robot)
+            # Shoulder-wrist distances that joint 4's limits allow (|W - S| depends on it only),
+            # kept 2 % inside the range.
+            grid = np.linspace(max(self.lo[3], -np.pi), min(self.hi[3], np.pi), 721)
+            d = [np.linalg.norm(self.srs.a + rot(self.srs.w[3], g) @ self.srs.b) for g in grid]
+            span = max(d) - min(d)
+            self.sw_range = (min(d) + 0.02 * span, max(d) - 0.02 * span)
         else:
             plane = s.plane
             uv0 = plane.to_plane(self.zero.nodes)
@@ -486,14 +492,7 @@ class IKSolver:
         """The point W with |W - tip| = r3 and |W - S| inside the range joint 4's limits allow,
         nearest to ``W0`` (None when the two spheres do not meet)."""
         S = self.srs.S
-        if not hasattr(self, "_sw_range"):
-            lo4, hi4 = self.lo[3], self.hi[3]
-            grid = np.linspace(max(lo4, -np.pi), min(hi4, np.pi), 721)
-            w4, a, b = self.srs.w[3], self.srs.a, self.srs.b
-            d = [np.linalg.norm(a + rot(w4, g) @ b) for g in grid]
-            span = max(d) - min(d)
-            self._sw_range = (min(d) + 0.02 * span, max(d) - 0.02 * span)
-        dmin, dmax = self._sw_range
+        dmin, dmax = self.sw_range
         dist = float(np.clip(np.linalg.norm(W0 - S), dmin, dmax))
         r3 = float(self.lengths[2])
         z = tip - S

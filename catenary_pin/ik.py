@@ -21,8 +21,10 @@ Flow of a solve:
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -36,6 +38,7 @@ from .decode import (
     within,
     zero_geometry,
 )
+from .decode_rows import decode_rows
 from .errors import InvalidArgumentError
 from .fields import auxiliary_forces, common_field, remark2_forces, unit
 from .problem import NodeProblem, NodeSolution, ProblemShape
@@ -62,12 +65,14 @@ class IKOptions:
         eps: link activity tolerance (default ``1e-5`` times the longest link); the end-effector
             error before polishing is at most ``n * eps`` (the FK check and Gauss-Newton polish
             then bring it under ``position_tolerance``).
-        backend: ``"clarabel"`` (cvxpy + Clarabel, default) or ``"scs"``; each falls back on
-            the other. ``"clarabel_direct"``: the same SOCP assembled for Clarabel without cvxpy
-            (:mod:`catenary_pin.problem_direct`, data updated in place: ~10x faster), falling
-            back on the cvxpy problem. ``"closed_form"``: for full-pose S-R-S targets without
-            workspace constraints, the elbow in closed form (:func:`elbow_closed_form`), no cvxpy;
-            other problems then use Clarabel.
+        backend: ``"auto"`` (default): ``"closed_form"`` where it is exact, else
+            ``"clarabel_direct"``. ``"clarabel"`` (cvxpy + Clarabel) or ``"scs"``; each falls
+            back on the other. ``"clarabel_direct"``: the same SOCP assembled for Clarabel without
+            cvxpy (:mod:`catenary_pin.problem_direct`, data updated in place), falling back on
+            the cvxpy problem. ``"closed_form"``: for full-pose S-R-S targets without workspace
+            or obstacle constraints, the elbow in closed form (:func:`elbow_closed_form`) and the
+            compiled decoding of :mod:`catenary_pin.srs_kernel`, no convex solver; other
+            problems then use Clarabel through cvxpy.
         joint_limits: enforce the URDF limits (search S-R-S redundancy and branches).
         refine: polish the decoded configuration with Gauss-Newton steps under Pinocchio FK.
         position_tolerance, orientation_tolerance: success thresholds for the FK check
@@ -86,7 +91,7 @@ class IKOptions:
     beta_step: float = 0.5
     beta_max: float = 1000.0
     eps: float | None = None
-    backend: str = "clarabel"
+    backend: str = "auto"
     joint_limits: bool = True
     refine: bool = True
     position_tolerance: float | None = None
@@ -121,6 +126,7 @@ class IKSolver:
         # removes the error (and infeasibility is a certificate only up to that margin).
         self.lengths = s.link_lengths + (4 * s.residual if s.approximate else 0.0)
         self.pos_tol = self.options.position_tolerance or 1e-7 * max(1.0, s.reach)
+        self._kernel = None
         if self.kind == "srs":
             self.srs = SRSDecoder(robot)
             # Shoulder-wrist distances that joint 4's limits allow (|W - S| depends on it only),
@@ -129,6 +135,14 @@ class IKSolver:
             d = [np.linalg.norm(self.srs.a + rot(self.srs.w[3], g) @ self.srs.b) for g in grid]
             span = max(d) - min(d)
             self.sw_range = (min(d) + 0.02 * span, max(d) - 0.02 * span)
+            # The compiled full-pose path (exact link lengths only: an approximate structure's
+            # widened balls need the general path's polish).
+            if self.options.backend in ("closed_form", "auto") and not robot.approximate:
+                from .srs_kernel import PoseKernel
+
+                c = self.options.field if self.options.field is not None else (0.0, 0.0, -1.0)
+                self._kernel = PoseKernel(robot, self.srs, self.lo, self.hi, c,
+                                          np.clip(self.zero.q0, self.lo, self.hi))
         else:
             plane = s.plane
             uv0 = plane.to_plane(self.zero.nodes)
@@ -145,7 +159,7 @@ class IKSolver:
         """The compiled problem of ``shape``, built on first use only."""
         p = self._problems.get(shape)
         if p is None:
-            direct = self.options.backend == "clarabel_direct"
+            direct = self.options.backend in ("clarabel_direct", "auto")
             p = self._problems[shape] = DirectWithFallback(shape) if direct else NodeProblem(shape)
         return p
 
@@ -167,6 +181,12 @@ class IKSolver:
             halfspaces: workspace half-spaces for this solve (override the option).
         """
         t0 = time.perf_counter()
+        if (rotation is not None and self.kind == "srs" and self._kernel is not None
+                and local is None and halfspaces is None and not self.options.halfspaces):
+            res = self._solve_pose_compiled(position, rotation, q_prev, field)
+            if res is not None:
+                res.solve_time = time.perf_counter() - t0
+                return res
         r = self.robot
         position = as_position(position, "position", 2 if self.kind == "planar" else 3)
         if rotation is not None:
@@ -250,7 +270,7 @@ class IKSolver:
                                     f"target node {dist:.6g} from the base, inside the "
                                     f"unreachable inner region of radius {inner:.6g}"), 0.0, 0
         cf = o.alpha * common_field(m, common)
-        backend = {"closed_form": "clarabel"}.get(o.backend, o.backend)
+        backend = {"closed_form": "clarabel", "auto": "clarabel_direct"}.get(o.backend, o.backend)
         tgt = target if target is not None else base + unit(-common) * prob.lengths.sum()
         stages = [auxiliary_forces(m, base, tgt, common, prob.lengths)]
         r2 = remark2_forces(m, base, tgt)
@@ -419,7 +439,7 @@ class IKSolver:
         )
         hs_n = np.array([np.pad(n, (0, 3 - len(n))) for n, _ in hs]).reshape(-1, 3)
         hs_o = np.array([off for _, off in hs])
-        closed = o.backend == "closed_form" and not hs and local is None
+        closed = o.backend in ("closed_form", "auto") and not hs and local is None
         if rotation is not None and closed:
             W = dec.wrist_point(position, rotation)
             sol, beta, solves = elbow_closed_form(S, W, self.lengths[:2], common, prev_elbow=(
@@ -486,6 +506,45 @@ class IKSolver:
             if out.success:
                 out.extras["wrist_fixed"] = True
                 return out
+        return res
+
+    def _solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
+        """The regular full-pose case in compiled code (:mod:`catenary_pin.srs_kernel`).
+
+        Returns None when the general path must decide: input to validate, singular geometry, no
+        branch inside the limits, or an FK error above tolerance (the general path polishes)."""
+        from .srs_kernel import FOUND
+
+        k = self._kernel
+        try:
+            p = np.asarray(position, dtype=float)
+            R = np.asarray(rotation, dtype=float)
+        except (TypeError, ValueError):
+            return None  # the general path names the bad argument
+        if p.shape != (3,) or R.shape != (3, 3):
+            return None
+        G = L = None
+        if field is not None:
+            G = k.with_field(as_vector(field, "field", 3))
+        if q_prev is not None:
+            L = k.with_reference(self.robot.chain_angles(self.robot.check_q(q_prev, "q_prev")))
+        code, psi = k.solve(p, R, G, L)
+        if code != FOUND:
+            return None
+        out = k.out
+        q = k.configuration(out[:7])
+        pos_err, rot_err = k.fk_error(q, p, R)
+        if pos_err > self.pos_tol or rot_err > self.options.orientation_tolerance:
+            return None
+        nodes = np.array([self.srs.S, out[7:10], out[10:13], p])
+        r1, r2 = self.lengths[0], self.lengths[1]
+        slack = np.array([r1 - math.dist(nodes[0], nodes[1]), r2 - math.dist(nodes[1], nodes[2])])
+        res = IKResult(
+            q=q, nodes=partial(self.robot.nodes, q.copy()), success=True, status=st.SUCCESS,
+            position_error=pos_err, orientation_error=rot_err, link_slack=slack,
+            error_bound=len(self.lengths) * self.eps, backend="closed_form",
+            elbow_rotation=psi)
+        res.extras["node_solution"] = nodes
         return res
 
     def _wrist_in_elbow_range(self, tip, W0):
@@ -564,8 +623,6 @@ class IKSolver:
                 return None, 0.0
         steps = (np.deg2rad(5.0),) if may_turn == "coarse" else (np.deg2rad(5.0), np.deg2rad(1.0))
         # Scan the whole circle at once, vectorised (attitude, or tip for a position target).
-        from .batch import _decode  # here: catenary_pin.batch builds on this module
-
         d = float(np.linalg.norm(W - dec.S))
         for step in steps:
             k = int(round(np.pi / step))
@@ -576,7 +633,7 @@ class IKSolver:
                 axis @ Ez)
             n = len(psis)
             Rn = None if rotation is None else np.tile(rotation, (n, 1, 1))
-            a2, f2 = _decode(dec, Er, np.tile(W, (n, 1)), Rn, np.full(n, d), lo, hi, ref,
+            a2, f2 = decode_rows(dec, Er, np.tile(W, (n, 1)), Rn, np.full(n, d), lo, hi, ref,
                              tip=None if rotation is not None else np.tile(tip, (n, 1)))
             if f2.any():
                 i = int(np.argmax(f2))
@@ -858,7 +915,7 @@ def _check_options(robot: Robot, o: IKOptions) -> IKOptions:
     from .backends import _BACKENDS
     from .errors import UnknownBackendError
 
-    names = sorted(_BACKENDS) + ["clarabel_direct", "closed_form"]
+    names = sorted(_BACKENDS) + ["auto", "clarabel_direct", "closed_form"]
     if o.backend not in names:
         raise UnknownBackendError(f"unknown backend {o.backend!r}; available: {names}")
     for name in ("alpha", "beta_step", "soft_weight", "horizontal_weight"):

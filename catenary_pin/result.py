@@ -41,3 +41,18 @@ class IKResult:
 
     def __bool__(self) -> bool:  # pragma: no cover - convenience
         return self.success
+
+
+def _get_nodes(self):
+    nodes = self.__dict__.get("_nodes")
+    if callable(nodes):  # computed on first read (Pinocchio FK of q): the fast path skips it
+        nodes = self.__dict__["_nodes"] = nodes()
+    return nodes
+
+
+def _set_nodes(self, value):
+    self.__dict__["_nodes"] = value
+
+
+# ``nodes`` stays a dataclass field (constructor, repr, replace) and may be given as a callable.
+IKResult.nodes = property(_get_nodes, _set_nodes, doc="Node points of ``q`` (n_nodes, 3), or None.")

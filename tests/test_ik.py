@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as hs
 
 import catenary_pin as cp
-from catenary_pin.problem import NodeProblem, ProblemShape
+from catenary_pin.problem import NodeProblem
+from catenary_pin.problem_direct import DirectNodeProblem, ProblemShape
 
 N_TARGETS = 1000
 FULL_POSE = ["dlr7", "pa10", "iiwa14", "iiwa14_drake.urdf", "iiwa7_iiwa_stack.urdf"]
@@ -105,13 +106,17 @@ def test_boundary_and_near_singular_targets():
 
 def test_problem_not_rebuilt_per_solve():
     r = robot("planar7")
-    solver = cp.IKSolver(r)
-    before = NodeProblem.builds
-    rng = np.random.default_rng(5)
-    for _ in range(30):
-        solver.solve(r.ee_pose(r.random_configuration(rng)).translation)
-    assert NodeProblem.builds - before == 1
-    assert solver.problems_built == 1
+    for backend in ("clarabel", "auto"):
+        solver = cp.IKSolver(r, backend=backend)
+        before = NodeProblem.builds + DirectNodeProblem.builds
+        clarabel_before = DirectNodeProblem.solver_builds
+        rng = np.random.default_rng(5)
+        for _ in range(30):
+            solver.solve(r.ee_pose(r.random_configuration(rng)).translation)
+        assert NodeProblem.builds + DirectNodeProblem.builds - before == 1
+        assert solver.problems_built == 1
+        # The direct problem updates Clarabel's data in place: one solver object, built once.
+        assert DirectNodeProblem.solver_builds - clarabel_before == (backend == "auto")
 
 
 def test_statuses_and_result_fields():

@@ -10,6 +10,7 @@ import pytest
 import catenary_pin as cp
 from catenary_pin import collision as col
 from catenary_pin.problem import NodeProblem
+from catenary_pin.problem_direct import DirectNodeProblem
 from catenary_pin.track.planar import (
     DEFAULT_MOVES,
     default_scene,
@@ -127,9 +128,10 @@ def test_no_rebuild_per_step():
     """The number of compiled problems does not depend on the number of steps."""
     counts = []
     for moves in (list(DEFAULT_MOVES[:3]), list(DEFAULT_MOVES[:30])):
-        before = NodeProblem.builds
+        before = NodeProblem.builds + DirectNodeProblem.builds
         out = run_planar(moves=moves)
-        counts.append((NodeProblem.builds - before, out["summary"]["problems_built"]))
+        counts.append((NodeProblem.builds + DirectNodeProblem.builds - before,
+                       out["summary"]["problems_built"]))
     assert counts[0] == counts[1] == (2, 2)  # start point without and steps with obstacle slots
 
 

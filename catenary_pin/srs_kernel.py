@@ -1,0 +1,447 @@
+"""Compiled full-pose S-R-S solve: closed-form elbow and the 8 decoding branches, by numba.
+
+For a full pose the node problem has one free node, the elbow ``E``, and its optimum is closed
+form (:func:`catenary_pin.ik.elbow_closed_form`): the minimiser of :math:`c^\\top E` over the circle
+where :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet,
+
+.. math:: E = S + h z - \\rho\\, c_\\perp / |c_\\perp|, \\quad z = (W - S)/d,\\;
+          h = (r_1^2 - r_2^2 + d^2)/(2d),\\; \\rho = \\sqrt{r_1^2 - h^2}.
+
+Decoding is closed form too (:mod:`catenary_pin.decode`, product-of-exponentials about the
+neutral axes): joint 4 from :math:`|W - S|` (two values), the shoulder rotation from the triangle
+S, E, W and the wrist rotation from the attitude, each split into three Davenport angles (two
+values): 8 branches. Each branch is shifted by :math:`2\\pi` multiples into the limits, nearest to
+the reference; the in-limit branch nearest the reference wins. When none is in the limits the elbow
+turns about S-W, nearest turns first (5 degree steps, then 1 degree), as the scalar search does.
+
+The kernels are the arithmetic of the numpy code in :mod:`catenary_pin.decode` and
+:mod:`catenary_pin.batch`, written for scalars so that a solve costs microseconds. They settle only
+the regular case: singular geometry (S, E, W aligned, a gimbal lock, a field along S-W) returns a
+code and the caller takes the general path, which has the previous-value rules.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+import pinocchio as pin
+
+FOUND = 0  # a branch inside the limits; angles valid
+UNREACHABLE = 1  # |W - S| outside [|r1 - r2|, r1 + r2]
+SINGULAR = 2  # degenerate geometry: the general path decides
+LIMITS = 3  # no branch inside the limits on the scanned circle
+UNCHECKED = 4  # not finite, or not a rotation to 1e-12: the general path validates the input
+
+_jit = nb.njit(cache=True, nogil=True, fastmath=False)
+
+# Vectors are 3-tuples and matrices row-major 9-tuples: numba keeps them in registers, where
+# small arrays would cost an allocation each.
+
+
+@_jit
+def _v(a):
+    return (a[0], a[1], a[2])
+
+
+@_jit
+def _m(A):
+    return (A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2], A[2, 0], A[2, 1], A[2, 2])
+
+
+@_jit
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@_jit
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@_jit
+def _scale(k, a):
+    return (k * a[0], k * a[1], k * a[2])
+
+
+@_jit
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@_jit
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@_jit
+def _norm(a):
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@_jit
+def _rot_cs(w, c, s):
+    """Rotation about the unit ``w`` by the angle of cosine ``c`` and sine ``s`` (Rodrigues)."""
+    t = 1.0 - c
+    x, y, z = w[0], w[1], w[2]
+    return (c + t * x * x, t * x * y - s * z, t * x * z + s * y,
+            t * x * y + s * z, c + t * y * y, t * y * z - s * x,
+            t * x * z - s * y, t * y * z + s * x, c + t * z * z)
+
+
+@_jit
+def _rodrigues(w, ang):
+    return _rot_cs(w, math.cos(ang), math.sin(ang))
+
+
+@_jit
+def _mv(M, v):
+    return (M[0] * v[0] + M[1] * v[1] + M[2] * v[2],
+            M[3] * v[0] + M[4] * v[1] + M[5] * v[2],
+            M[6] * v[0] + M[7] * v[1] + M[8] * v[2])
+
+
+@_jit
+def _mm(A, B):
+    return (A[0] * B[0] + A[1] * B[3] + A[2] * B[6], A[0] * B[1] + A[1] * B[4] + A[2] * B[7],
+            A[0] * B[2] + A[1] * B[5] + A[2] * B[8],
+            A[3] * B[0] + A[4] * B[3] + A[5] * B[6], A[3] * B[1] + A[4] * B[4] + A[5] * B[7],
+            A[3] * B[2] + A[4] * B[5] + A[5] * B[8],
+            A[6] * B[0] + A[7] * B[3] + A[8] * B[6], A[6] * B[1] + A[7] * B[4] + A[8] * B[7],
+            A[6] * B[2] + A[7] * B[5] + A[8] * B[8])
+
+
+@_jit
+def _t(A):
+    return (A[0], A[3], A[6], A[1], A[4], A[7], A[2], A[5], A[8])
+
+
+@_jit
+def _sincos(A, B, C):
+    """Both solutions ``x`` of ``A cos x + B sin x = C`` as ``(x, cos x, sin x)``, and whether
+    they exist (the cosines and sines by the angle-sum formulas: no trigonometric calls)."""
+    rho = math.hypot(A, B)
+    none = (0.0, 1.0, 0.0)
+    if rho < 1e-12:
+        return False, none, none
+    ratio = C / rho
+    if abs(ratio) > 1.0 + 1e-9:
+        return False, none, none
+    cd = min(1.0, max(-1.0, ratio))
+    sd = math.sqrt(1.0 - cd * cd)
+    ca, sa = A / rho, B / rho
+    base, delta = math.atan2(B, A), math.acos(cd)
+    return (True, (base + delta, ca * cd - sa * sd, sa * cd + ca * sd),
+            (base - delta, ca * cd + sa * sd, sa * cd - ca * sd))
+
+
+@_jit
+def _angle_about(axis, v, t):
+    """Angle turning ``v`` onto ``t`` about the unit ``axis`` as ``(angle, cos, sin)``; NaN when
+    either is along the axis."""
+    vp = _sub(v, _scale(_dot(v, axis), axis))
+    tp = _sub(t, _scale(_dot(t, axis), axis))
+    if _norm(vp) <= 1e-9 or _norm(tp) <= 1e-9:
+        return math.nan, 1.0, 0.0
+    y, x = _dot(axis, _cross(vp, tp)), _dot(vp, tp)
+    r = math.hypot(x, y)
+    return math.atan2(y, x), x / r, y / r
+
+
+@_jit
+def _split1(R, w1, w2, w3, x3, Rw3, bcs):
+    """``(a, b, c)`` with ``R = rot(w1, a) rot(w2, b) rot(w3, c)`` for a known ``b``."""
+    R2 = _rot_cs(w2, bcs[1], bcs[2])
+    a, ca, sa = _angle_about(w1, _mv(R2, w3), Rw3)
+    if math.isnan(a):
+        return False, (a, a, a)
+    R3 = _mm(_t(_mm(_rot_cs(w1, ca, sa), R2)), R)
+    c, _, _ = _angle_about(w3, x3, _mv(R3, x3))
+    return not math.isnan(c), (a, bcs[0], c)
+
+
+@_jit
+def _split(R, w1, w2, w3, x3):
+    """Both ``(a, b, c)`` with ``R = rot(w1, a) rot(w2, b) rot(w3, c)`` (Davenport angles), and
+    False at a gimbal lock or when ``R`` is out of the axes' reach. ``x3`` is a unit vector
+    orthogonal to ``w3``."""
+    p = _dot(w3, w2)
+    Rw3 = _mv(R, w3)
+    ok, b1, b2 = _sincos(_dot(w1, _sub(w3, _scale(p, w2))), _dot(w1, _cross(w2, w3)),
+                         _dot(w1, Rw3) - p * _dot(w1, w2))
+    ok1, s1 = _split1(R, w1, w2, w3, x3, Rw3, b1)
+    ok2, s2 = _split1(R, w1, w2, w3, x3, Rw3, b2)
+    return ok and ok1 and ok2, s1, s2
+
+
+@_jit
+def _frame(u, v):
+    """Columns: ``u``'s direction, ``v``'s part orthogonal to it, their cross product (as a
+    row-major 9-tuple), and whether ``u, v`` span a plane."""
+    e1 = _scale(1.0 / _norm(u), u)
+    v2 = _sub(v, _scale(_dot(v, e1), e1))
+    n = _norm(v2)
+    ok = n > 1e-9 * max(1.0, _norm(v))
+    e2 = _scale(1.0 / n, v2) if ok else (0.0, 0.0, 0.0)
+    e3 = _cross(e1, e2)
+    return ok, (e1[0], e2[0], e3[0], e1[1], e2[1], e3[1], e1[2], e2[2], e3[2])
+
+
+@_jit
+def _shift(x, r, lo, hi):
+    """``x`` shifted by 2 pi multiples: inside ``[lo, hi]`` if possible, nearest to ``r``."""
+    two_pi = 2.0 * math.pi
+    k0 = np.rint((r - x) / two_pi)
+    pick, key = x, math.inf
+    for s in (-1.0, 0.0, 1.0):
+        c = x + (k0 + s) * two_pi
+        kk = abs(c - r) + (0.0 if lo - 1e-9 <= c <= hi + 1e-9 else 1e9)
+        if kk < key:
+            pick, key = c, kk
+    return pick
+
+
+@_jit
+def _best_branch(E, W, Rt, d, G, L, out):
+    """The in-limit branch nearest the reference for elbow ``E`` into ``out[:7]``; its cost, inf
+    when none is in the limits, -1 at singular geometry (a branch that does not decode)."""
+    S, a0, b0 = _v(G[0]), _v(G[1]), _v(G[2])
+    w1, w2, w3, w4 = _v(G[3]), _v(G[4]), _v(G[5]), _v(G[6])
+    w5, w6, w7 = _v(G[7]), _v(G[8]), _v(G[9])
+    x3, x7 = _v(G[10]), _v(G[11])
+    Ree0 = (G[12, 0], G[12, 1], G[12, 2], G[13, 0], G[13, 1], G[13, 2],
+            G[14, 0], G[14, 1], G[14, 2])
+    bpar = _dot(b0, w4)
+    ok, q4a, q4b = _sincos(2.0 * (_dot(a0, b0) - bpar * _dot(a0, w4)),
+                           2.0 * _dot(a0, _cross(w4, b0)),
+                           d * d - _dot(a0, a0) - _dot(b0, b0) - 2.0 * bpar * _dot(a0, w4))
+    if not ok:
+        return -1.0
+    ok, F1 = _frame(_sub(E, S), _sub(W, S))
+    if not ok:
+        return -1.0
+    best = math.inf
+    for i4 in range(2):
+        q4cs = q4a if i4 == 0 else q4b
+        x4 = _shift(q4cs[0], L[2, 3], L[0, 3], L[1, 3])
+        if not (L[0, 3] - 1e-9 <= x4 <= L[1, 3] + 1e-9):
+            continue  # joint 4 out of its limits: no branch of this elbow sign can do
+        R4 = _rot_cs(w4, q4cs[1], q4cs[2])
+        ok, F0 = _frame(a0, _add(a0, _mv(R4, b0)))
+        if not ok:
+            return -1.0
+        R123 = _mm(F1, _t(F0))
+        ok, s1, s2 = _split(R123, w1, w2, w3, x3)
+        if not ok:
+            return -1.0
+        in1, h1, c1 = _in_limits(s1, 0, L)
+        in2, h2, c2 = _in_limits(s2, 0, L)
+        if not (in1 or in2):
+            continue  # the shoulder is out of its limits: skip the wrist
+        Rw = _mm(_mm(_t(_mm(R123, R4)), Rt), _t(Ree0))
+        ok, u1, u2 = _split(Rw, w5, w6, w7, x7)
+        if not ok:
+            return -1.0
+        iw1, g1, e1 = _in_limits(u1, 4, L)
+        iw2, g2, e2 = _in_limits(u2, 4, L)
+        for i_s in range(2):
+            if not (in1 if i_s == 0 else in2):
+                continue
+            sh, ds = (h1, c1) if i_s == 0 else (h2, c2)
+            cs = ds[0] + ds[1] + ds[2]
+            for i_w in range(2):
+                if not (iw1 if i_w == 0 else iw2):
+                    continue
+                wr, cw = (g1, e1) if i_w == 0 else (g2, e2)
+                # Summed joint by joint, in order: ties break as in the numpy decoders.
+                cost = cs + abs(x4 - L[2, 3]) + cw[0] + cw[1] + cw[2]
+                if cost < best:
+                    best = cost
+                    out[0], out[1], out[2], out[3] = sh[0], sh[1], sh[2], x4
+                    out[4], out[5], out[6] = wr[0], wr[1], wr[2]
+    return best
+
+
+@_jit
+def _in_limits(angles, j0, L):
+    """Three angles (joints ``j0 .. j0 + 2``) shifted into the limits: whether they all are, the
+    shifted angles, and their distances to the reference."""
+    x0 = _shift(angles[0], L[2, j0], L[0, j0], L[1, j0])
+    x1 = _shift(angles[1], L[2, j0 + 1], L[0, j0 + 1], L[1, j0 + 1])
+    x2 = _shift(angles[2], L[2, j0 + 2], L[0, j0 + 2], L[1, j0 + 2])
+    inside = (L[0, j0] - 1e-9 <= x0 <= L[1, j0] + 1e-9
+              and L[0, j0 + 1] - 1e-9 <= x1 <= L[1, j0 + 1] + 1e-9
+              and L[0, j0 + 2] - 1e-9 <= x2 <= L[1, j0 + 2] + 1e-9)
+    d0, d1, d2 = abs(x0 - L[2, j0]), abs(x1 - L[2, j0 + 1]), abs(x2 - L[2, j0 + 2])
+    return inside, (x0, x1, x2), (d0, d1, d2)
+
+
+@_jit
+def solve_pose(p, R, G, L, out):
+    """One full-pose target. ``G`` holds the robot's constants (:class:`PoseKernel`), ``L`` the
+    lower limits, upper limits and reference (3, 7). Writes the joint angles into ``out[:7]``,
+    the field's elbow point (the node problem's optimum) into ``out[7:10]`` and the wrist point
+    into ``out[10:13]``; returns ``(code, psi)`` with ``psi`` the turn about S-W that brought the
+    elbow into the limits."""
+    Rt = _m(R)
+    # Orthonormality: the algebra below assumes an exact rotation.
+    dev = 0.0
+    for i in range(3):
+        for j in range(3):
+            g = Rt[i] * Rt[j] + Rt[3 + i] * Rt[3 + j] + Rt[6 + i] * Rt[6 + j]
+            dev = max(dev, abs(g - (1.0 if i == j else 0.0)))
+    det = _dot((Rt[0], Rt[1], Rt[2]), _cross((Rt[3], Rt[4], Rt[5]), (Rt[6], Rt[7], Rt[8])))
+    if not (dev <= 1e-12 and det > 0.0 and math.isfinite(p[0] + p[1] + p[2])):
+        return UNCHECKED, 0.0
+    S, a0, b0, c, w_ee = _v(G[0]), _v(G[1]), _v(G[2]), _v(G[15]), _v(G[16])
+    W = _add(_v(p), _mv(Rt, w_ee))
+    r1, r2 = _norm(a0), _norm(b0)
+    z = _sub(W, S)
+    d = _norm(z)
+    if d < 1e-12 or d > r1 + r2 or d < abs(r1 - r2):
+        return UNREACHABLE, 0.0
+    z = _scale(1.0 / d, z)
+    h = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
+    rho = math.sqrt(max(r1 * r1 - h * h, 0.0))
+    cp = _sub(c, _scale(_dot(c, z), z))
+    ncp = _norm(cp)
+    if ncp <= 1e-9:
+        return SINGULAR, 0.0
+    E = _sub(_add(S, _scale(h, z)), _scale(rho / ncp, cp))
+    out[7], out[8], out[9] = E[0], E[1], E[2]
+    out[10], out[11], out[12] = W[0], W[1], W[2]
+    cost = _best_branch(E, W, Rt, d, G, L, out)
+    if cost < 0.0:
+        return SINGULAR, 0.0
+    if cost < math.inf:
+        return FOUND, 0.0
+    # The field's elbow is out of the limits: turn it about S-W, nearest turns first.
+    Ez = _sub(E, S)
+    for step in (math.radians(5.0), math.radians(1.0)):
+        k = int(round(math.pi / step))
+        for i in range(1, k + 1):
+            for sgn in (1.0, -1.0):
+                psi = sgn * i * step
+                Er = _add(S, _mv(_rodrigues(z, psi), Ez))
+                if 0.0 <= _best_branch(Er, W, Rt, d, G, L, out) < math.inf:
+                    return FOUND, psi
+    return LIMITS, 0.0
+
+
+@_jit
+def solve_poses(P, Rs, G, L, out, codes):
+    """:func:`solve_pose` over ``N`` targets (``P`` (N, 3), ``Rs`` (N, 3, 3), ``out`` (N, 13))."""
+    for n in range(P.shape[0]):
+        code, _ = solve_pose(P[n], Rs[n], G, L, out[n])
+        codes[n] = code
+
+
+@_jit
+def configurations(angles, q0, idx_q, two_slot, out):
+    """Pinocchio configurations (N, nq) of chain angles (N, n): continuous joints as cos, sin."""
+    for n in range(angles.shape[0]):
+        out[n, :] = q0
+        for k in range(angles.shape[1]):
+            i = idx_q[k]
+            if two_slot[k]:
+                out[n, i] = math.cos(angles[n, k])
+                out[n, i + 1] = math.sin(angles[n, k])
+            else:
+                out[n, i] = angles[n, k]
+
+
+@_jit
+def _pose_error(t, R, p, Rt):
+    M = _mm(_t(R), Rt)
+    return (_norm(_sub(t, p)), math.atan2(0.5 * _norm((M[7] - M[5], M[2] - M[6], M[3] - M[1])),
+                                          0.5 * (M[0] + M[4] + M[8] - 1.0)))
+
+
+@_jit
+def pose_error(t, R, p, Rt):
+    """Position error ``|t - p|`` and the angle of ``R^T Rt``."""
+    return _pose_error(_v(t), _m(R), _v(p), _m(Rt))
+
+
+@_jit
+def pose_errors(H, P, Rs, out):
+    """:func:`pose_error` of ``N`` homogeneous placements ``H`` (N, 4, 4) into ``out`` (N, 2)."""
+    for n in range(H.shape[0]):
+        h = H[n]
+        e = _pose_error((h[0, 3], h[1, 3], h[2, 3]), _m(h), _v(P[n]), _m(Rs[n]))
+        out[n, 0], out[n, 1] = e[0], e[1]
+
+
+class PoseKernel:
+    """The compiled full-pose path of one solver: the robot's constants packed once, the kernel
+    call, the Pinocchio configuration and the Pinocchio FK check.
+
+    ``G`` (17, 3): S, a, b (shoulder to elbow and elbow to wrist at the neutral configuration), the
+    7 axes, the two helper vectors, the neutral end-effector rotation (3 rows), the field and the
+    wrist point in the end-effector frame. ``L`` (3, 7): lower limits, upper limits, reference.
+    """
+
+    def __init__(self, robot, dec, lo, hi, field, ref):
+        w = np.asarray(dec.w, dtype=float)
+        self.G = np.ascontiguousarray(np.vstack([
+            dec.S, dec.a, dec.b, w, _orthogonal_unit(w[2]), _orthogonal_unit(w[6]), dec.R_ee0,
+            field, dec.w_ee]), dtype=float)
+        self.L = np.ascontiguousarray(np.vstack([lo, hi, ref]), dtype=float)
+        self.model, self.data, self.fid = robot.model, robot.data, robot.ee_frame_id
+        joints = [robot.model.joints[j] for j in robot.structure.joints]
+        self.idx_q = np.array([jm.idx_q for jm in joints], dtype=np.int64)
+        self.two_slot = np.array([jm.nq == 2 for jm in joints])
+        self.q0 = robot.neutral()
+        self.out = np.empty(13)
+
+    def with_reference(self, ref) -> np.ndarray:
+        L = self.L.copy()
+        L[2] = ref
+        return L
+
+    def with_field(self, field) -> np.ndarray:
+        G = self.G.copy()
+        G[15] = field
+        return G
+
+    def solve(self, p, R, G=None, L=None) -> tuple[int, float]:
+        """Kernel solve of one target; the angles, elbow and wrist are in :attr:`out`."""
+        return solve_pose(p, R, self.G if G is None else G, self.L if L is None else L, self.out)
+
+    def configuration(self, angles) -> np.ndarray:
+        q = self.q0.copy()
+        if self.two_slot.any():
+            a = np.asarray(angles, dtype=float)[None]
+            out = q[None].copy()
+            configurations(a, self.q0, self.idx_q, self.two_slot, out)
+            return out[0]
+        q[self.idx_q] = angles
+        return q
+
+    def configurations(self, angles) -> np.ndarray:
+        out = np.empty((len(angles), len(self.q0)))
+        configurations(np.ascontiguousarray(angles), self.q0, self.idx_q, self.two_slot, out)
+        return out
+
+    def fk_error(self, q, p, R) -> tuple[float, float]:
+        """Position and orientation error of ``q``'s end effector, by Pinocchio FK."""
+        pin.forwardKinematics(self.model, self.data, q)
+        M = pin.updateFramePlacement(self.model, self.data, self.fid)
+        return pose_error(M.translation, M.rotation, p, R)
+
+    def fk_placements(self, Q) -> np.ndarray:
+        """End-effector placements (N, 4, 4) of configurations ``Q`` (N, nq), by Pinocchio FK."""
+        m, d, fid = self.model, self.data, self.fid
+        fk, frame = pin.forwardKinematics, pin.updateFramePlacement
+        H = []
+        for q in Q:
+            fk(m, d, q)
+            H.append(frame(m, d, fid).homogeneous)
+        return np.array(H, dtype=float).reshape(len(Q), 4, 4)
+def _orthogonal_unit(w: np.ndarray) -> np.ndarray:
+    """The unit vector the decoders use to read the last Davenport angle about ``w``."""
+    x = np.cross(w, [1.0, 0.0, 0.0])
+    if np.linalg.norm(x) < 0.5:
+        x = np.cross(w, [0.0, 1.0, 0.0])
+    return x / np.linalg.norm(x)

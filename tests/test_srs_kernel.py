@@ -1,0 +1,121 @@
+"""The compiled full-pose path (catenary_pin.srs_kernel) gives what the numpy decoders give.
+
+The reference is the same solver with the kernel switched off: the general closed-form path
+(elbow_closed_form, SRSDecoder.candidates over the 8 branches, the vectorised circle search)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import robot
+
+import catenary_pin as cp
+from catenary_pin import srs_kernel as sk
+from catenary_pin.batch import solve_srs_batch
+
+
+def _pair(r, **options):
+    fast = cp.IKSolver(r, backend="closed_form", **options)
+    general = cp.IKSolver(r, backend="closed_form", **options)
+    general._kernel = None
+    assert fast._kernel is not None
+    return fast, general
+
+
+def _poses(r, n, seed):
+    rng = np.random.default_rng(seed)
+    return [r.ee_pose(r.random_configuration(rng)) for _ in range(n)]
+
+
+@pytest.mark.parametrize("name", ["pa10", "iiwa14", "dlr7", "iiwa14_drake.urdf"])
+def test_kernel_equals_general_path(name):
+    r = robot(name)
+    fast, general = _pair(r)
+    turned = 0
+    for M in _poses(r, 400, 11):
+        a, b = fast.solve(M.translation, M.rotation), general.solve(M.translation, M.rotation)
+        assert a.success and b.success
+        assert a.backend == b.backend == "closed_form"
+        np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+        assert a.elbow_rotation == pytest.approx(b.elbow_rotation, abs=1e-12)
+        np.testing.assert_allclose(a.extras["node_solution"][:3], b.extras["node_solution"][:3],
+                                   atol=1e-9)
+        np.testing.assert_allclose(a.nodes, r.nodes(a.q), atol=1e-12)  # computed on demand
+        turned += a.elbow_rotation != 0
+    # Some targets need the elbow turned into the limits: the scan is exercised.
+    assert turned > 0
+
+
+def test_kernel_follows_q_prev_and_field():
+    r = robot("iiwa14")
+    fast, general = _pair(r)
+    rng = np.random.default_rng(2)
+    for M in _poses(r, 100, 3):
+        q_prev = r.random_configuration(rng)
+        field = rng.normal(size=3)
+        a = fast.solve(M.translation, M.rotation, q_prev=q_prev, field=field)
+        b = general.solve(M.translation, M.rotation, q_prev=q_prev, field=field)
+        assert a.success == b.success
+        np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+
+
+def test_kernel_hands_singular_and_inexact_cases_to_the_general_path():
+    r = robot("pa10")
+    fast, _ = _pair(r)
+    k = fast._kernel
+    S = fast.srs.S
+    # A field along S-W leaves the elbow undetermined: SINGULAR, and the solver still answers.
+    M = r.ee_pose(r.configuration(np.array([0.2, 0.5, 0.1, 1.0, 0.3, 0.6, 0.2])))
+    W = fast.srs.wrist_point(M.translation, M.rotation)
+    code, _ = k.solve(M.translation, M.rotation, k.with_field(W - S))
+    assert code == sk.SINGULAR
+    res = fast.solve(M.translation, M.rotation, field=W - S)
+    assert res.success
+    # A rotation orthonormal to 1e-8 only: the general path re-orthonormalises it.
+    R = M.rotation + 1e-8 * np.array([[0, 1, 0], [0, 0, 0], [0, 0, 0]])
+    assert k.solve(M.translation, R)[0] == sk.UNCHECKED
+    assert fast.solve(M.translation, R).success
+    # Beyond the reach: the general path reports it.
+    far = S + np.array([5.0, 0.0, 0.0])
+    assert k.solve(far, np.eye(3))[0] == sk.UNREACHABLE
+    res = fast.solve(far, np.eye(3))
+    assert not res.success and res.status == "infeasible"
+    with pytest.raises(cp.InvalidArgumentError, match="rotation"):
+        fast.solve(M.translation, [[1.0, 0.0], [0.0, 1.0]])
+    with pytest.raises(cp.InvalidArgumentError, match="position"):
+        fast.solve([np.nan, 0.0, 0.0], M.rotation)
+
+
+def test_kernel_success_is_confirmed_by_pinocchio():
+    r = robot("iiwa14")
+    fast, _ = _pair(r)
+    lo, hi = r.chain_limits()
+    for M in _poses(r, 50, 8):
+        res = fast.solve(M.translation, M.rotation)
+        Mq = r.ee_pose(res.q)
+        assert np.linalg.norm(Mq.translation - M.translation) <= fast.pos_tol
+        assert np.linalg.norm(pin.log3(Mq.rotation.T @ M.rotation)) <= 1e-7
+        assert res.position_error == pytest.approx(np.linalg.norm(Mq.translation
+                                                                  - M.translation), abs=1e-15)
+        a = r.chain_angles(res.q)
+        assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
+
+
+def test_approximate_robots_keep_the_general_path():
+    r = robot("pa10_openhrp3.urdf", tolerance=5e-3)  # skips without ../shared/real-robots
+    assert r.approximate
+    assert cp.IKSolver(r, backend="closed_form")._kernel is None
+
+
+def test_batch_threads_agree():
+    r = robot("iiwa14")
+    poses = _poses(r, 5000, 21)
+    P = np.array([M.translation for M in poses])
+    R = np.array([M.rotation for M in poses])
+    one = solve_srs_batch(r, P, R, threads=1)
+    two = solve_srs_batch(r, P, R, threads=2)
+    assert one.success.all() and two.success.all()
+    np.testing.assert_array_equal(one.q, two.q)
+    with pytest.raises(cp.InvalidArgumentError, match="threads"):
+        solve_srs_batch(r, P, R, threads=0)

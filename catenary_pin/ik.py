@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import result as st
+from .chain import solve_chain
 from .decode import (
     SRSDecoder,
     nearest_equivalent,
@@ -272,15 +273,26 @@ class IKSolver:
         cf = o.alpha * common_field(m, common)
         backend = {"closed_form": "clarabel", "auto": "clarabel_direct"}.get(o.backend, o.backend)
         tgt = target if target is not None else base + unit(-common) * prob.lengths.sum()
-        stages = [auxiliary_forces(m, base, tgt, common, prob.lengths)]
         r2 = remark2_forces(m, base, tgt)
-        if np.any(r2):
-            stages.append(stages[0] + r2)
+        # Proposition 4's forces (built when first needed), then with Remark 2's pair.
+        n_stages = 2 if np.any(r2) else 1
         solves, sol, beta = 0, None, 0.0
-        for k, aux in enumerate(stages):
+        sh = prob.shape
+        # A free chain between two held points: the dual's equilibrium, no convex solver.
+        chain = (self.options.backend in ("auto", "closed_form") and sh.target == "equal"
+                 and sh.base == "fixed" and not sh.fixed and not sh.n_halfspaces
+                 and not sh.obstacle_slots and m >= 3)
+        aux = None
+        for k in range(n_stages):
             beta = 0.0 if k == 0 else o.beta_step
             while beta <= o.beta_max + 1e-12:
-                sol = prob.solve(cf + beta * o.alpha * aux, base, target, backend=backend, **kw)
+                if beta > 0.0 and aux is None:
+                    aux = auxiliary_forces(m, base, tgt, common, prob.lengths)
+                forces = aux + r2 if k == 1 else aux
+                field = cf if beta == 0.0 else cf + beta * o.alpha * forces
+                sol = solve_chain(field, base, target, prob.lengths) if chain else None
+                if sol is None:
+                    sol = prob.solve(field, base, target, backend=backend, **kw)
                 solves += 1
                 if sol.status != "optimal":
                     return sol, beta, solves
@@ -453,6 +465,10 @@ class IKSolver:
             self._set_constraints(prob, local, hs_n, hs_o)
             sol, beta, solves = self._admissible(prob, common, S, W)
         else:
+            if self._kernel is not None and not hs and local is None and o.target_mode == "equal":
+                res = self._solve_position_compiled(position, prev, field, common)
+                if res is not None:
+                    return res
             shape = ProblemShape(3, tuple(self.lengths), target=o.target_mode,
                                  n_halfspaces=_slots(len(hs)), obstacle_slots=local is not None)
             prob = self.problem(shape)
@@ -547,6 +563,42 @@ class IKSolver:
         res.extras["node_solution"] = nodes
         return res
 
+    def _solve_position_compiled(self, position, prev, field, common) -> IKResult | None:
+        """A position target in compiled code (:func:`catenary_pin.srs_kernel.solve_position`):
+        the chain's equilibrium through the admissibility loop, then the decoding. None when the
+        general path must decide (not certified, inadmissible, out of the limits, unreachable)."""
+        from .srs_kernel import FOUND, solve_position
+
+        k, o = self._kernel, self.options
+        G = k.G if field is None else k.with_field(common)
+        L = k.L if prev is None else k.with_reference(prev)
+        nodes, slack = np.empty((4, 3)), np.empty(3)
+        code, beta, solves, psi = solve_position(position, G, L, self.lengths, float(o.alpha),
+                                                 float(o.beta_step), float(o.beta_max), self.eps,
+                                                 nodes, slack, k.out)
+        if code != FOUND:
+            return None
+        sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, "equilibrium")
+        return self._finish_compiled(position, None, sol, beta, solves, psi)
+
+    def _finish_compiled(self, position, rotation, sol, beta, solves, psi) -> IKResult | None:
+        """The result of the kernel's angles (in :attr:`PoseKernel.out`, inside the limits) once
+        Pinocchio FK confirms them; None hands over to :meth:`_finish` (polish, reports)."""
+        k = self._kernel
+        q = k.configuration(k.out[:7])
+        pos_err, rot_err = k.fk_error(q, position, rotation if rotation is not None else _EYE3)
+        if rotation is None:
+            rot_err = 0.0
+        if pos_err > self.pos_tol or rot_err > self.options.orientation_tolerance:
+            return None
+        res = IKResult(
+            q=q, nodes=partial(self.robot.nodes, q.copy()), success=True, status=st.SUCCESS,
+            position_error=pos_err, orientation_error=rot_err, link_slack=sol.link_slack,
+            error_bound=len(self.robot.structure.link_lengths) * self.eps, beta=beta,
+            solves=solves, backend=sol.backend, elbow_rotation=psi)
+        res.extras["node_solution"] = sol.nodes
+        return res
+
     def _wrist_in_elbow_range(self, tip, W0):
         """The point W with |W - tip| = r3 and |W - S| inside the range joint 4's limits allow,
         nearest to ``W0`` (None when the two spheres do not meet)."""
@@ -570,7 +622,20 @@ class IKSolver:
         S = self.srs.S
         nodes = np.array([S, E, W, tip])
         ref = prev if prev is not None else np.clip(self.zero.q0, self.lo, self.hi)
-        best, psi = self._srs_search(E, W, tip, rotation, ref, may_turn)
+        code = None
+        if self._kernel is not None:
+            from .srs_kernel import FOUND, LIMITS
+
+            k = self._kernel
+            steps = 0 if not may_turn else (1 if may_turn == "coarse" else 2)
+            code, psi = k.decode(E, W, tip, rotation, k.with_reference(ref), steps)
+            if code == FOUND:
+                out = self._finish_compiled(position, rotation, sol, beta, solves, psi)
+                if out is not None:
+                    return out
+            best = k.out[:7].copy() if code == FOUND else None
+        if code is None or code not in (FOUND, LIMITS):  # singular cases: previous-value rules
+            best, psi = self._srs_search(E, W, tip, rotation, ref, may_turn)
         if best is None:
             cands = self.srs.candidates(E, W, tip=tip, rotation=rotation, prev=ref)
             if not cands:
@@ -900,6 +965,7 @@ def _slots(n: int) -> int:
 
 
 _OPTION_NAMES = set(IKOptions.__dataclass_fields__)
+_EYE3 = np.eye(3)
 
 
 def _known(options: dict) -> dict:

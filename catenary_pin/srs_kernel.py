@@ -28,13 +28,17 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
+from .chain import equilibrium
+
 FOUND = 0  # a branch inside the limits; angles valid
 UNREACHABLE = 1  # |W - S| outside [|r1 - r2|, r1 + r2]
 SINGULAR = 2  # degenerate geometry: the general path decides
 LIMITS = 3  # no branch inside the limits on the scanned circle
 UNCHECKED = 4  # not finite, or not a rotation to 1e-12: the general path validates the input
+INADMISSIBLE = 13  # position target: a link stays slack up to beta_max
 
 _jit = nb.njit(cache=True, nogil=True, fastmath=False)
+_EYE_C = np.eye(3)
 
 # Vectors are 3-tuples and matrices row-major 9-tuples: numba keeps them in registers, where
 # small arrays would cost an allocation each.
@@ -203,9 +207,27 @@ def _shift(x, r, lo, hi):
 
 
 @_jit
-def _best_branch(E, W, Rt, d, G, L, out):
+def _wrist_for_tip(R14, W, tip, q7, w5, w6, w7, t0):
+    """Joints 5 and 6 pointing the last link at ``tip``, joint 7 held at ``q7``: both
+    ``(q5, q6, q7)`` with ``rot(w5, q5) rot(w6, q6) rot(w7, q7) t0 = R14^T (tip - W)``."""
+    t0 = _mv(_rodrigues(w7, q7), t0)
+    t = _mv(_t(R14), _sub(tip, W))
+    p = _dot(t0, w6)
+    par = _scale(p, w6)
+    ok, b1, b2 = _sincos(_dot(w5, _sub(t0, par)), _dot(w5, _cross(w6, t0)),
+                         _dot(w5, t) - _dot(w5, par))
+    a1, _, _ = _angle_about(w5, _mv(_rot_cs(w6, b1[1], b1[2]), t0), t)
+    a2, _, _ = _angle_about(w5, _mv(_rot_cs(w6, b2[1], b2[2]), t0), t)
+    ok = ok and not (math.isnan(a1) or math.isnan(a2))
+    return ok, (a1, b1[0], q7), (a2, b2[0], q7)
+
+
+@_jit
+def _best_branch(E, W, Rt, tip, full, d, G, L, strict, out):
     """The in-limit branch nearest the reference for elbow ``E`` into ``out[:7]``; its cost, inf
-    when none is in the limits, -1 at singular geometry (a branch that does not decode)."""
+    when none is in the limits. A branch that does not decode (singular geometry) makes it -1
+    when ``strict``, else is skipped. With ``full`` the wrist meets the attitude ``Rt``, else it
+    points the last link at ``tip``."""
     S, a0, b0 = _v(G[0]), _v(G[1]), _v(G[2])
     w1, w2, w3, w4 = _v(G[3]), _v(G[4]), _v(G[5]), _v(G[6])
     w5, w6, w7 = _v(G[7]), _v(G[8]), _v(G[9])
@@ -217,10 +239,10 @@ def _best_branch(E, W, Rt, d, G, L, out):
                            2.0 * _dot(a0, _cross(w4, b0)),
                            d * d - _dot(a0, a0) - _dot(b0, b0) - 2.0 * bpar * _dot(a0, w4))
     if not ok:
-        return -1.0
+        return -1.0 if strict else math.inf
     ok, F1 = _frame(_sub(E, S), _sub(W, S))
     if not ok:
-        return -1.0
+        return -1.0 if strict else math.inf
     best = math.inf
     for i4 in range(2):
         q4cs = q4a if i4 == 0 else q4b
@@ -230,19 +252,28 @@ def _best_branch(E, W, Rt, d, G, L, out):
         R4 = _rot_cs(w4, q4cs[1], q4cs[2])
         ok, F0 = _frame(a0, _add(a0, _mv(R4, b0)))
         if not ok:
-            return -1.0
+            if strict:
+                return -1.0
+            continue
         R123 = _mm(F1, _t(F0))
         ok, s1, s2 = _split(R123, w1, w2, w3, x3)
         if not ok:
-            return -1.0
+            if strict:
+                return -1.0
+            continue
         in1, h1, c1 = _in_limits(s1, 0, L)
         in2, h2, c2 = _in_limits(s2, 0, L)
         if not (in1 or in2):
             continue  # the shoulder is out of its limits: skip the wrist
-        Rw = _mm(_mm(_t(_mm(R123, R4)), Rt), _t(Ree0))
-        ok, u1, u2 = _split(Rw, w5, w6, w7, x7)
+        R14 = _mm(R123, R4)
+        if full:
+            ok, u1, u2 = _split(_mm(_mm(_t(R14), Rt), _t(Ree0)), w5, w6, w7, x7)
+        else:
+            ok, u1, u2 = _wrist_for_tip(R14, W, tip, L[2, 6], w5, w6, w7, _v(G[17]))
         if not ok:
-            return -1.0
+            if strict:
+                return -1.0
+            continue
         iw1, g1, e1 = _in_limits(u1, 4, L)
         iw2, g2, e2 = _in_limits(u2, 4, L)
         for i_s in range(2):
@@ -311,22 +342,106 @@ def solve_pose(p, R, G, L, out):
     E = _sub(_add(S, _scale(h, z)), _scale(rho / ncp, cp))
     out[7], out[8], out[9] = E[0], E[1], E[2]
     out[10], out[11], out[12] = W[0], W[1], W[2]
-    cost = _best_branch(E, W, Rt, d, G, L, out)
+    return _decode(E, W, Rt, W, True, d, z, G, L, 2, out)
+
+
+@_jit
+def _decode(E, W, Rt, tip, full, d, z, G, L, n_steps, out):
+    """Branches at elbow ``E``; when none is in the limits, the elbow turned about the unit S-W
+    axis ``z``, nearest turns first: 5 degree steps, then (``n_steps`` 2) 1 degree steps."""
+    cost = _best_branch(E, W, Rt, tip, full, d, G, L, True, out)
     if cost < 0.0:
         return SINGULAR, 0.0
     if cost < math.inf:
         return FOUND, 0.0
-    # The field's elbow is out of the limits: turn it about S-W, nearest turns first.
+    S = _v(G[0])
     Ez = _sub(E, S)
-    for step in (math.radians(5.0), math.radians(1.0)):
+    for m in range(n_steps):
+        step = math.radians(5.0 if m == 0 else 1.0)
         k = int(round(math.pi / step))
         for i in range(1, k + 1):
             for sgn in (1.0, -1.0):
                 psi = sgn * i * step
                 Er = _add(S, _mv(_rodrigues(z, psi), Ez))
-                if 0.0 <= _best_branch(Er, W, Rt, d, G, L, out) < math.inf:
+                if _best_branch(Er, W, Rt, tip, full, d, G, L, False, out) < math.inf:
                     return FOUND, psi
     return LIMITS, 0.0
+
+
+@_jit
+def decode_nodes(E, W, tip, R, full, G, L, n_steps, out):
+    """Joint angles (``out[:7]``) of node points from a node solve: the elbow ``E`` projected on
+    its circle, the wrist ``W``, and the attitude ``R`` (``full``) or the ``tip`` point (joint 7
+    held at the reference). ``n_steps``: 0 keeps the elbow where it is, 1 scans the circle in 5
+    degree steps, 2 then in 1 degree steps. Returns ``(code, psi)`` as :func:`solve_pose`."""
+    S, a0, b0 = _v(G[0]), _v(G[1]), _v(G[2])
+    Wv, Ev = _v(W), _v(E)
+    r1, r2 = _norm(a0), _norm(b0)
+    z = _sub(Wv, S)
+    d = _norm(z)
+    if not (d >= 1e-12 and math.isfinite(d)):
+        return SINGULAR, 0.0
+    z = _scale(1.0 / d, z)
+    if abs(r1 - r2) <= d <= r1 + r2:
+        # Exactly on the circle, so that every turn decodes exactly.
+        h = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
+        rho = math.sqrt(max(r1 * r1 - h * h, 0.0))
+        e = _sub(Ev, S)
+        radial = _sub(e, _scale(_dot(e, z), z))
+        nr = _norm(radial)
+        if nr >= 1e-12:
+            Ev = _add(_add(S, _scale(h, z)), _scale(rho / nr, radial))
+    return _decode(Ev, Wv, _m(R), _v(tip), full, d, z, G, L, n_steps, out)
+
+
+@_jit
+def solve_position(p, G, L, lengths, alpha, beta_step, beta_max, eps, nodes, slack, out):
+    """A position target: the node problem (elbow and wrist free) by the chain's equilibrium
+    (:func:`catenary_pin.chain.equilibrium`) through the admissibility loop -- the common field,
+    then Proposition 4's forces (``+p`` on the elbow, ``-p`` on the wrist, ``p`` the unit vector
+    from S to the target) with ``beta`` from ``beta_step`` doubling to ``beta_max`` -- then the
+    decoding with a coarse elbow-circle scan, joint 7 held at the reference.
+
+    Writes the nodes (4, 3), the link slack (3,) and the angles (``out[:7]``). Returns
+    ``(code, beta, solves, psi)``; anything but FOUND is for the general path to decide."""
+    S, c = G[0], G[15]
+    D = p - S
+    dist = math.sqrt(D[0] * D[0] + D[1] * D[1] + D[2] * D[2])
+    total = lengths[0] + lengths[1] + lengths[2]
+    inner = max(0.0, 2.0 * max(lengths[0], max(lengths[1], lengths[2])) - total)
+    if not (dist > 1e-12 and math.isfinite(dist)) or dist < inner - eps or dist > total:
+        return UNREACHABLE, 0.0, 0, 0.0
+    field = np.zeros((4, 3))
+    beta = 0.0
+    solves = 0
+    admissible = False
+    while beta <= beta_max + 1e-12:
+        for k in (1, 2):
+            for a in range(3):
+                field[k, a] = alpha * c[a]
+        if beta > 0.0:
+            for a in range(3):
+                field[1, a] += beta * alpha * D[a] / dist
+                field[2, a] -= beta * alpha * D[a] / dist
+        code, _, _, _ = equilibrium(field, S, p, lengths, nodes)
+        solves += 1
+        if code == 2:  # not certified: the convex solver decides
+            return SINGULAR, beta, solves, 0.0
+        worst = 0.0
+        for i in range(3):
+            s = 0.0
+            for a in range(3):
+                s += (nodes[i + 1, a] - nodes[i, a]) ** 2
+            slack[i] = lengths[i] - math.sqrt(s)
+            worst = max(worst, slack[i])
+        if worst <= eps:
+            admissible = True
+            break
+        beta = beta_step if beta == 0.0 else 2.0 * beta
+    if not admissible:
+        return INADMISSIBLE, beta, solves, 0.0
+    code, psi = decode_nodes(nodes[1], nodes[2], p, _EYE_C, False, G, L, 1, out)
+    return code, beta, solves, psi
 
 
 @_jit
@@ -377,16 +492,17 @@ class PoseKernel:
     """The compiled full-pose path of one solver: the robot's constants packed once, the kernel
     call, the Pinocchio configuration and the Pinocchio FK check.
 
-    ``G`` (17, 3): S, a, b (shoulder to elbow and elbow to wrist at the neutral configuration), the
-    7 axes, the two helper vectors, the neutral end-effector rotation (3 rows), the field and the
-    wrist point in the end-effector frame. ``L`` (3, 7): lower limits, upper limits, reference.
+    ``G`` (18, 3): S, a, b (shoulder to elbow and elbow to wrist at the neutral configuration), the
+    7 axes, the two helper vectors, the neutral end-effector rotation (3 rows), the field, the
+    wrist point in the end-effector frame and the wrist-to-tip vector at the neutral
+    configuration. ``L`` (3, 7): lower limits, upper limits, reference.
     """
 
     def __init__(self, robot, dec, lo, hi, field, ref):
         w = np.asarray(dec.w, dtype=float)
         self.G = np.ascontiguousarray(np.vstack([
             dec.S, dec.a, dec.b, w, _orthogonal_unit(w[2]), _orthogonal_unit(w[6]), dec.R_ee0,
-            field, dec.w_ee]), dtype=float)
+            field, dec.w_ee, dec.t0]), dtype=float)
         self.L = np.ascontiguousarray(np.vstack([lo, hi, ref]), dtype=float)
         self.model, self.data, self.fid = robot.model, robot.data, robot.ee_frame_id
         joints = [robot.model.joints[j] for j in robot.structure.joints]
@@ -404,6 +520,14 @@ class PoseKernel:
         G = self.G.copy()
         G[15] = field
         return G
+
+    def decode(self, E, W, tip, R, L=None, n_steps=2) -> tuple[int, float]:
+        """Kernel decoding of node points (:func:`decode_nodes`); the angles are in
+        :attr:`out`."""
+        full = R is not None
+        return decode_nodes(np.asarray(E, dtype=float), np.asarray(W, dtype=float),
+                            np.asarray(tip, dtype=float), R if full else _EYE, full, self.G,
+                            self.L if L is None else L, n_steps, self.out)
 
     def solve(self, p, R, G=None, L=None) -> tuple[int, float]:
         """Kernel solve of one target; the angles, elbow and wrist are in :attr:`out`."""
@@ -439,6 +563,9 @@ class PoseKernel:
             fk(m, d, q)
             H.append(frame(m, d, fid).homogeneous)
         return np.array(H, dtype=float).reshape(len(Q), 4, 4)
+_EYE = np.eye(3)
+
+
 def _orthogonal_unit(w: np.ndarray) -> np.ndarray:
     """The unit vector the decoders use to read the last Davenport angle about ``w``."""
     x = np.cross(w, [1.0, 0.0, 0.0])

@@ -278,10 +278,13 @@ class IKSolver:
         n_stages = 2 if np.any(r2) else 1
         solves, sol, beta = 0, None, 0.0
         sh = prob.shape
-        # A free chain between two held points: the dual's equilibrium, no convex solver.
+        # A free chain between two held points: the dual's equilibrium, no convex solver. With
+        # workspace or obstacle constraints, its optimum stands when it satisfies them (the
+        # minimum over a larger set, reached inside the smaller one); else the solver decides.
+        constrained = bool(sh.n_halfspaces or sh.obstacle_slots)
         chain = (self.options.backend in ("auto", "closed_form") and sh.target == "equal"
-                 and sh.base == "fixed" and not sh.fixed and not sh.n_halfspaces
-                 and not sh.obstacle_slots and m >= 3)
+                 and sh.base == "fixed" and not sh.fixed and m >= 3
+                 and (not constrained or hasattr(prob, "violation")))
         aux = None
         for k in range(n_stages):
             beta = 0.0 if k == 0 else o.beta_step
@@ -291,6 +294,8 @@ class IKSolver:
                 forces = aux + r2 if k == 1 else aux
                 field = cf if beta == 0.0 else cf + beta * o.alpha * forces
                 sol = solve_chain(field, base, target, prob.lengths) if chain else None
+                if sol is not None and constrained and prob.violation(sol.nodes) > 0.0:
+                    sol = None
                 if sol is None:
                     sol = prob.solve(field, base, target, backend=backend, **kw)
                 solves += 1
@@ -838,6 +843,9 @@ class DirectWithFallback:
 
     def set_local(self, *args):
         self._record("set_local", args)
+
+    def violation(self, nodes) -> float:
+        return self.direct.violation(nodes)
 
     def solve(self, *args, backend="clarabel_direct", **kw):
         sol = self.direct.solve(*args, **kw)

@@ -278,6 +278,21 @@ class DirectNodeProblem:
         self._plane_normal = np.asarray(plane_normal, dtype=float).reshape(m, k, d)
         self._plane_offset = np.asarray(plane_offset, dtype=float).reshape(m, k)
 
+    def violation(self, nodes: np.ndarray) -> float:
+        """Largest violation of the half-spaces and local constraints by ``nodes`` at the free
+        nodes (where they apply); at most 0 when all hold."""
+        sh = self.shape
+        free = list(self.free)
+        P = np.asarray(nodes, dtype=float)[free]
+        worst = -np.inf
+        if sh.n_halfspaces:
+            worst = max(worst, float(np.max(P @ self._hs_A.T - self._hs_h)))
+        if sh.obstacle_slots:
+            d = np.linalg.norm(P - self._ball_center[free], axis=1) - self._ball_radius[free]
+            planes = np.einsum("nkd,nd->nk", self._plane_normal[free], P) - self._plane_offset[free]
+            worst = max(worst, float(np.max(d)), float(np.max(planes)))
+        return worst
+
     # --- assembly --------------------------------------------------------------------------------
     def _new_solver(self, q: np.ndarray, b: np.ndarray):
         DirectNodeProblem.solver_builds += 1

@@ -33,6 +33,7 @@ from . import result as st
 from .chain import solve_chain
 from .decode import (
     SRSDecoder,
+    cross,
     nearest_equivalent,
     planar_angles,
     rot,
@@ -251,7 +252,7 @@ class IKSolver:
             held["wrist point"] = self.srs.wrist_point(position, rotation)
         for what, x in held.items():
             for k, (n, o) in enumerate(hs):
-                v = float(np.pad(n, (0, 3 - len(n))) @ x - o)
+                v = float(n @ x[:len(n)] - o)
                 if v > self.pos_tol:
                     return (f"{what} outside the admissible workspace: half-space {k} violated by "
                             f"{v:.4g}; no configuration reaches it")
@@ -401,8 +402,7 @@ class IKSolver:
         direction = unit(horiz) if np.linalg.norm(horiz) > 1e-9 else unit(z.nodes[-1] - z.nodes[0])
         common = field if field is not None else self.cart_field(direction)
         lengths = tuple(self.lengths)
-        hs_n = np.array([np.pad(n, (0, 3 - len(n))) for n, _ in hs]).reshape(-1, 3)
-        hs_o = np.array([off for _, off in hs])
+        hs_n, hs_o = _stack_halfspaces(hs)
         # Stage 1: the 3-D relaxation with the cart free on its track chooses the cart position.
         shape1 = ProblemShape(3, lengths, target=o.target_mode, base="track",
                               n_halfspaces=_slots(len(hs)))
@@ -424,7 +424,7 @@ class IKSolver:
             turn = prev[1] if prev is not None else z.q0[1]
             u = rot(w, turn - z.q0[1]) @ s.plane.ex
         u = unit(u)
-        plane = Plane(node0, u, w, np.cross(u, w))
+        plane = Plane(node0, u, w, cross(u, w))
         target2 = plane.to_plane(goal)
         c2 = np.array([common @ u, common @ w])
         shape2 = ProblemShape(2, lengths, target=o.target_mode,
@@ -437,7 +437,7 @@ class IKSolver:
         if res is not None:
             return res
         track = (node0 - base0) @ v
-        turn = z.q0[1] + np.arctan2(np.cross(s.plane.ex, u) @ w, s.plane.ex @ u)
+        turn = z.q0[1] + math.atan2(cross(s.plane.ex, u) @ w, s.plane.ex @ u)
         arm = planar_angles(sol.nodes, self.phi0, self.signs)
         angles = np.concatenate([[z.q0[0] + track, turn], arm])
         nodes_w = plane.to_world(sol.nodes)
@@ -454,8 +454,7 @@ class IKSolver:
         common = field if field is not None else (
             np.asarray(o.field, float) if o.field is not None else np.array([0.0, 0.0, -1.0])
         )
-        hs_n = np.array([np.pad(n, (0, 3 - len(n))) for n, _ in hs]).reshape(-1, 3)
-        hs_o = np.array([off for _, off in hs])
+        hs_n, hs_o = _stack_halfspaces(hs)
         closed = o.backend in ("closed_form", "auto") and not hs and local is None
         if rotation is not None and closed:
             W = dec.wrist_point(position, rotation)
@@ -488,7 +487,8 @@ class IKSolver:
             tip = position if rotation is not None or o.target_mode == "equal" else sol.nodes[3]
             # Position only: a coarse turn of the elbow first; the wrist directions come next.
             turn = (True if rotation is not None else "coarse") if local is None else False
-            res = self._srs_decode(E, W, tip, position, rotation, prev, sol, beta, solves, turn)
+            res = self._srs_decode(E, W, tip, position, rotation, prev, sol, beta, solves, turn,
+                                   hs)
         if res.success or rotation is not None or local is not None or o.target_mode != "equal":
             return res
         # Position only: the wrist's place on its sphere around the tip is redundant. When the
@@ -515,6 +515,8 @@ class IKSolver:
             dirs.insert(0, W1 - position)
         for dvec in dirs:
             W = position + r3 * unit(dvec)
+            if hs and _halfspace_violation(hs, W[None]) > self.pos_tol:
+                continue  # a held wrist outside the workspace
             if hs:
                 sol3, beta3, solves3 = self._admissible(prob3, common, S, W)
             else:  # the same optimum in closed form: no convex solve needed
@@ -523,7 +525,7 @@ class IKSolver:
             if sol3.status != "optimal" or np.max(sol3.link_slack) > self.eps:
                 continue
             out = self._srs_decode(sol3.nodes[1], W, position, position, None, prev, sol3,
-                                   beta3, solves, "coarse")
+                                   beta3, solves, "coarse", hs)
             if out.success:
                 out.extras["wrist_fixed"] = True
                 return out
@@ -623,7 +625,24 @@ class IKSolver:
             radial = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
         return S + h * z + rho * unit(radial)
 
-    def _srs_decode(self, E, W, tip, position, rotation, prev, sol, beta, solves, may_turn):
+    def _srs_decode(self, E, W, tip, position, rotation, prev, sol, beta, solves, may_turn,
+                    hs=()):
+        """Decode, turning the elbow into the limits if ``may_turn``; a turned elbow must stay in
+        the half-spaces ``hs`` (else the elbow stays where the node problem put it)."""
+        out = self._srs_decode_once(E, W, tip, position, rotation, prev, sol, beta, solves,
+                                    may_turn)
+        if not (hs and out.success and out.elbow_rotation != 0.0):
+            return out
+        if _halfspace_violation(hs, out.nodes) <= self.pos_tol:
+            return out
+        out = self._srs_decode_once(E, W, tip, position, rotation, prev, sol, beta, solves,
+                                    False)
+        if not out.success and out.status == st.JOINT_LIMITS:
+            out.message += "; turning the elbow into the limits leaves the workspace"
+        return out
+
+    def _srs_decode_once(self, E, W, tip, position, rotation, prev, sol, beta, solves,
+                         may_turn):
         S = self.srs.S
         nodes = np.array([S, E, W, tip])
         ref = prev if prev is not None else np.clip(self.zero.q0, self.lo, self.hi)
@@ -786,7 +805,8 @@ class IKSolver:
         angles = r.chain_angles(q)
         n = len(r.structure.link_lengths)
         res = IKResult(
-            q=q, nodes=r.nodes(q), success=False, status=st.SUCCESS, position_error=pos_err,
+            q=q, nodes=partial(r.nodes, q.copy()), success=False, status=st.SUCCESS,
+            position_error=pos_err,
             orientation_error=rot_err, link_slack=sol.link_slack, error_bound=n * self.eps,
             beta=beta, solves=solves, backend=sol.backend, refined=refined,
         )
@@ -958,6 +978,21 @@ def refine(robot: Robot, q: np.ndarray, position, rotation=None,
         dv[vidx] = np.clip(qp.results.x, box_lo, box_hi)
         q = pin.integrate(model, q, dv)
     return q
+
+
+def _halfspace_violation(hs, points) -> float:
+    """Largest ``normal . x - offset`` over the points (world frame) and half-spaces."""
+    normals, offsets = _stack_halfspaces(hs)
+    return float(np.max(np.asarray(points)[:, :3] @ normals.T - offsets))
+
+
+def _stack_halfspaces(hs) -> tuple[np.ndarray, np.ndarray]:
+    """Normals (k, 3) (2-D normals padded with a zero) and offsets (k,) of ``(normal, offset)``
+    pairs."""
+    normals = np.zeros((len(hs), 3))
+    for i, (n, _) in enumerate(hs):
+        normals[i, :len(n)] = n
+    return normals, np.array([off for _, off in hs], dtype=float)
 
 
 def _revolute_mask(robot: Robot) -> list[bool]:

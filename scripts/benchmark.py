@@ -76,11 +76,13 @@ CLIK_DT = 1.0
 CLIK_DAMP = 1e-6
 PINK_DT = 1.0
 PINK_LM_DAMPING = 1e-6
-REFERENCE = "catenary-clarabel"
-CATENARY_BACKENDS = {"catenary-clarabel": "clarabel", "catenary-scs": "scs",
-                     "catenary-direct": "clarabel_direct", "catenary-closed": "closed_form"}
-PEER_NAMES = ("catenary-clarabel", "catenary-direct", "catenary-closed", "catenary-scs",
-              "catenary-batch", "pink", "clik", "ikpy")
+REFERENCE = "catenary-auto"
+CATENARY_BACKENDS = {"catenary-auto": "auto", "catenary-clarabel": "clarabel",
+                     "catenary-scs": "scs", "catenary-direct": "clarabel_direct",
+                     "catenary-closed": "closed_form"}
+PEER_NAMES = ("catenary-auto", "catenary-clarabel", "catenary-direct", "catenary-closed",
+              "catenary-scs", "catenary-batch", "pink", "clik", "ikpy")
+BATCH_TARGETS = 100_000  # the throughput case: one call on this many targets
 BATCH = "catenary-batch"  # one vectorised call for all targets, not a per-target solver
 PUBLISHED = [
     "TRAC-IK on iiwa14 (published, not measured here): 99.84% success, 0.31 ms mean solve time",
@@ -182,6 +184,10 @@ def _solve_catenary(robot, target: Target, q_init, backend: str):
     res = solver.solve(target.position, target.rotation)
     dt = time.perf_counter() - t0
     return (None if res.q is None else np.asarray(res.q, dtype=float)), dt
+
+
+def solve_catenary_auto(robot, target: Target, q_init):
+    return _solve_catenary(robot, target, q_init, "auto")
 
 
 def solve_catenary_clarabel(robot, target: Target, q_init):
@@ -364,6 +370,7 @@ def solve_ikpy(robot, target: Target, q_init):
 
 
 PEERS = {
+    "catenary-auto": solve_catenary_auto,
     "catenary-clarabel": solve_catenary_clarabel,
     "catenary-scs": solve_catenary_scs,
     "catenary-direct": solve_catenary_direct,
@@ -417,9 +424,7 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
     rows = []
     for peer in peers:
         if peer == BATCH:
-            if full and robot.kind == "srs":
-                rows.append(run_batch(robot, targets))
-            continue
+            continue  # the throughput case runs on its own, larger target set (main)
         row = {"case": f"{robot.name}/{mode}", "robot": robot.name, "mode": mode, "peer": peer,
                "n_targets": len(targets), "status": "ok", "reason": ""}
         try:
@@ -460,17 +465,19 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
     return rows
 
 
-def run_batch(robot, targets) -> dict:
-    """catenary_pin.batch.solve_srs_batch on all targets in one call (FK check included);
-    the time per target is the call's time over the number of targets."""
+def run_batch(robot, n: int, seed: int, threads: int | None = None) -> dict:
+    """catenary_pin.batch.solve_srs_batch on ``n`` seeded full-pose targets in one call (FK
+    verification included); the rate is targets over the call's wall time."""
     from catenary_pin.batch import solve_srs_batch
 
-    P = np.array([t.position for t in targets])
-    R = np.array([t.rotation for t in targets])
+    poses = make_targets(robot, n, seed + 1)
+    targets = [Target(M, True) for M in poses]
+    P = np.array([M.translation for M in poses])
+    R = np.array([M.rotation for M in poses])
     solver = IKSolver(robot, backend="closed_form")
-    solve_srs_batch(robot, P[:2], R[:2], solver=solver)  # warm-up
+    solve_srs_batch(robot, P[:2], R[:2], solver=solver)  # warm-up (compiled kernels)
     t0 = time.perf_counter()
-    res = solve_srs_batch(robot, P, R, solver=solver)
+    res = solve_srs_batch(robot, P, R, solver=solver, threads=threads)
     total = time.perf_counter() - t0
     fails: dict = {}
     n_ok = 0
@@ -479,13 +486,28 @@ def run_batch(robot, targets) -> dict:
         n_ok += ok
         if not ok:
             fails[why] = fails.get(why, 0) + 1
-    per = 1e3 * total / max(1, len(targets))
+    per = 1e3 * total / max(1, n)
+    name = BATCH if threads is None else f"{BATCH}-{threads}t"
     return {"case": f"{robot.name}/pose", "robot": robot.name, "mode": "pose",
-            "peer": "catenary-batch", "n_targets": len(targets), "status": "ok", "reason": "",
-            "build_s": None, "n_success": n_ok, "success_rate": 100.0 * n_ok / len(targets),
+            "peer": name, "n_targets": n, "status": "ok", "reason": "",
+            "build_s": None, "n_success": n_ok, "success_rate": 100.0 * n_ok / n,
             "median_ms": per, "p95_ms": per, "ratio": None, "failures": fails,
-            "targets_per_s": len(targets) / total if total > 0 else None,
-            "note": "one vectorised call: median and p95 are the call time / targets"}
+            "targets_per_s": n / total if total > 0 else None,
+            "settled_one_by_one": int(res.fallback.sum()),
+            "threads": threads or min(os.cpu_count() or 1, 8),
+            "note": f"one call on {n} targets (seed {seed + 1}); median and p95 are the call "
+                    "time / targets"}
+
+
+def _scenario_row(case: str, robot: str, steps, total: float, note: str) -> dict:
+    times = [1e3 * s["solve_time_s"] for s in steps]
+    solved = [1e3 * s["solve_time_s"] for s in steps if s["success"]]
+    med, p95 = _stats(times)
+    return {"case": case, "robot": robot, "mode": "scenario", "peer": REFERENCE, "status": "ok",
+            "reason": "", "n_targets": len(steps), "steps": len(steps), "n_success": len(solved),
+            "success_rate": 100.0 * len(solved) / max(1, len(steps)), "median_ms": med,
+            "p95_ms": p95, "ratio": None, "build_s": None, "total_s": total, "failures": {},
+            "note": note}
 
 
 def run_planar(short: bool) -> dict:
@@ -494,18 +516,100 @@ def run_planar(short: bool) -> dict:
     moves = list(planar.DEFAULT_MOVES[:10]) if short else None
     t0 = time.perf_counter()
     res = planar.run(moves=moves)
-    total = time.perf_counter() - t0
-    times = [1e3 * s["solve_time_s"] for s in res.steps]
-    solved = [1e3 * s["solve_time_s"] for s in res.steps if s["success"]]
-    med, p95 = _stats(times)
-    return {"case": "planar7/obstacles", "robot": "planar7", "mode": "scenario",
-            "peer": REFERENCE, "status": "ok", "reason": "", "n_targets": len(res.steps),
-            "steps": len(res.steps), "n_success": len(solved),
-            "success_rate": 100.0 * len(solved) / max(1, len(res.steps)),
-            "median_ms": med, "p95_ms": p95, "ratio": 1.0 if med else None,
-            "build_s": None, "total_s": total, "failures": {},
-            "note": "per-step times (all steps, Proposition 5 retries included); "
-                    "success = step safe and reached (status partial counts as not)"}
+    return _scenario_row("planar7/obstacles", "planar7", res.steps, time.perf_counter() - t0,
+                         "per-step solve times (all steps, GJK distances, local constraints and "
+                         "Proposition 5 retries included); success = step safe and reached")
+
+
+def run_cart(short: bool) -> dict:
+    from catenary_pin.track.scenarios import run_cart as cart
+
+    t0 = time.perf_counter()
+    res = cart(steps=10) if short else cart()
+    return _scenario_row("cart9/track", "cart9", res.steps, time.perf_counter() - t0,
+                         "per-step solve times of the cart scenario (track stage, planar stage "
+                         "with the floor)")
+
+
+def run_refine(short: bool) -> list[dict]:
+    """What the ProxSuite polish adds: a near-S-R-S robot from ../shared/real-robots (the
+    OpenHRP3 PA-10, whose wrist axes miss by 2.5 mm), full poses, with and without ``refine``."""
+    path = ROOT.parent / "shared" / "real-robots" / "pa10_openhrp3.urdf"
+    case = "pa10_openhrp3/pose"
+    rows = []
+    for refine in (True, False):
+        peer = f"catenary-auto-refine={'on' if refine else 'off'}"
+        row = {"case": case, "robot": "pa10_openhrp3", "mode": "pose", "peer": peer,
+               "status": "ok", "reason": "", "ratio": None, "build_s": None, "failures": {}}
+        if not path.is_file():
+            row.update(status="skipped", reason=f"{path} absent (../shared/real-robots)",
+                       n_targets=0, n_success=0, success_rate=None, median_ms=None, p95_ms=None)
+            rows.append(row)
+            continue
+        robot = load_robot(path, tolerance=5e-3)
+        targets = [Target(M, True) for M in make_targets(robot, 10 if short else 200, 7)]
+        solver = IKSolver(robot, refine=refine)
+        times, n_ok, fails = [], 0, {}
+        for t in targets:
+            t0 = time.perf_counter()
+            res = solver.solve(t.position, t.rotation)
+            dt = time.perf_counter() - t0
+            ok, why = judge(robot, res.q, t)
+            n_ok += ok
+            if ok:
+                times.append(1e3 * dt)
+            else:
+                fails[why] = fails.get(why, 0) + 1
+        med, p95 = _stats(times)
+        row.update(n_targets=len(targets), n_success=n_ok,
+                   success_rate=100.0 * n_ok / len(targets), median_ms=med, p95_ms=p95,
+                   failures=fails, note="approximate structure (tolerance 5e-3): the catenary "
+                   "solution seeds a box-constrained ProxSuite Gauss-Newton polish")
+        rows.append(row)
+    return rows
+
+
+def target_summary(rows) -> list[dict]:
+    """The issue's targets, each with the figure measured in this run."""
+    def row(case, peer):
+        return next((r for r in rows if r["case"] == case and r["peer"] == peer
+                     and r["status"] == "ok"), None)
+
+    out = []
+    for r in rows:
+        if r["peer"] == REFERENCE and r["mode"] == "pose" and r["robot"] in ("pa10", "iiwa14"):
+            out.append({"target": "S-R-S full pose: success >= 99.9 %, median < 50 us",
+                        "case": r["case"], "value": f"{r['success_rate']:.2f} %, "
+                        f"{_us(r['median_ms'])}",
+                        "met": r["success_rate"] >= 99.9 and r["median_ms"] is not None
+                        and r["median_ms"] < 0.05})
+    for r in rows:
+        general = r["peer"] == REFERENCE and (r["mode"] == "position" or r["mode"] == "scenario")
+        if general:
+            out.append({"target": "general node problem: median < 1 ms", "case": r["case"],
+                        "value": _us(r["median_ms"]),
+                        "met": r["median_ms"] is not None and r["median_ms"] < 1.0})
+    for r in rows:
+        if r["peer"] == "pink" and r["status"] == "ok" and r["median_ms"]:
+            ref = row(r["case"], REFERENCE)
+            if ref is None or not ref["median_ms"]:
+                continue
+            speed = r["median_ms"] / ref["median_ms"]
+            out.append({"target": ">= 10x faster than pink at >= its success", "case": r["case"],
+                        "value": f"{speed:.1f}x; success {ref['success_rate']:.1f} % vs "
+                        f"{r['success_rate']:.1f} %",
+                        "met": speed >= 10 and ref["success_rate"] >= r["success_rate"]})
+    for r in rows:
+        if r["peer"] == BATCH and r.get("targets_per_s"):
+            out.append({"target": "batch S-R-S full pose: >= 200,000 targets/s, FK included",
+                        "case": r["case"], "value": f"{r['targets_per_s']:,.0f} /s on "
+                        f"{r['n_targets']} targets, {r['success_rate']:.2f} % success",
+                        "met": r["targets_per_s"] >= 200_000 and r["n_targets"] >= 10_000})
+    return out
+
+
+def _us(ms):
+    return "-" if ms is None else f"{1e3 * ms:.1f} us"
 
 
 def _version(dist: str) -> str | None:
@@ -536,18 +640,21 @@ def _fmt(x, spec):
 
 
 def format_table(rows) -> str:
-    head = f"{'case':<20} {'peer':<18} {'success %':>9} {'median ms':>10} {'p95 ms':>10} " \
+    head = f"{'case':<20} {'peer':<26} {'success %':>9} {'median ms':>10} {'p95 ms':>10} " \
            f"{'ratio':>8}  note"
     lines = [head, "-" * len(head)]
     for r in rows:
         if r["status"] != "ok":
-            lines.append(f"{r['case']:<20} {r['peer']:<18} {r['status']:>9} {'':>10} {'':>10} "
+            lines.append(f"{r['case']:<20} {r['peer']:<26} {r['status']:>9} {'':>10} {'':>10} "
                          f"{'':>8}  {r['reason']}")
             continue
         note = ", ".join(f"{k}: {v}" for k, v in r.get("failures", {}).items())
         if "steps" in r:
             note = f"{r['steps']} steps (per-step solve)"
-        lines.append(f"{r['case']:<20} {r['peer']:<18} {r['success_rate']:>9.1f} "
+        if r.get("targets_per_s"):
+            note = (f"{r['targets_per_s']:,.0f} targets/s ({r['n_targets']} targets, "
+                    f"{r['threads']} threads)" + (f"; {note}" if note else ""))
+        lines.append(f"{r['case']:<20} {r['peer']:<26} {r['success_rate']:>9.1f} "
                      f"{_fmt(r['median_ms'], '10.3f')} {_fmt(r['p95_ms'], '10.3f')} "
                      f"{_fmt(r['ratio'], '8.2f')}  {note}")
     return "\n".join(lines)
@@ -565,7 +672,12 @@ def parse_args(argv=None):
                    help=f"peers to run (default: {' '.join(PEER_NAMES)})")
     p.add_argument("--modes", nargs="+", default=["pose", "position"],
                    choices=["pose", "position"])
+    p.add_argument("--batch-targets", type=int, default=BATCH_TARGETS,
+                   help=f"targets of the batch throughput case (default {BATCH_TARGETS}; "
+                        "2000 with --short)")
     p.add_argument("--no-planar", action="store_true", help="skip the planar obstacle scenario")
+    p.add_argument("--no-scenarios", action="store_true",
+                   help="skip the scenario cases (planar obstacles, cart, approximate PA-10)")
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args(argv)
     if a.targets < 1:
@@ -573,8 +685,11 @@ def parse_args(argv=None):
     for name in a.peers:
         if name not in PEERS and name != BATCH:
             p.error(f"unknown peer {name!r}; known peers: {', '.join(PEER_NAMES)}")
+    if a.batch_targets < 1:
+        p.error("--batch-targets must be at least 1")
     if a.short:
         a.targets = min(a.targets, 10)
+        a.batch_targets = min(a.batch_targets, 2000)
     return a
 
 
@@ -587,11 +702,29 @@ def main(argv=None) -> int:
         for mode in a.modes:
             print(f"[{name}/{mode}] {a.targets} targets ...", file=sys.stderr, flush=True)
             rows.extend(run_case(robot, mode, poses, a.peers, a.seed))
-    if not a.no_planar:
+    if BATCH in a.peers and "pose" in a.modes:
+        for name in a.robots:
+            robot = load_robot(name)
+            if robot.kind == "srs":
+                print(f"[{name}/pose] batch of {a.batch_targets} ...", file=sys.stderr,
+                      flush=True)
+                rows.append(run_batch(robot, a.batch_targets, a.seed))
+                rows.append(run_batch(robot, a.batch_targets, a.seed, threads=1))
+    if not (a.no_planar or a.no_scenarios):
         print("[planar7/obstacles] ...", file=sys.stderr, flush=True)
         rows.append(run_planar(a.short))
+    if not a.no_scenarios:
+        print("[cart9/track] ...", file=sys.stderr, flush=True)
+        rows.append(run_cart(a.short))
+        print("[pa10_openhrp3/pose] refine on / off ...", file=sys.stderr, flush=True)
+        rows.extend(run_refine(a.short))
     m = machine()
+    summary = target_summary(rows)
     print(format_table(rows))
+    print()
+    print("issue targets (measured in this run):")
+    for t in summary:
+        print(f"  [{'met' if t['met'] else 'NOT met'}] {t['target']}: {t['case']}: {t['value']}")
     print()
     print("build + warm-up (2 targets) seconds: " + ", ".join(
         f"{r['case']}:{r['peer']}={r['build_s']:.2f}" for r in rows if r.get("build_s")))
@@ -606,7 +739,8 @@ def main(argv=None) -> int:
     out = {
         "machine": m,
         "config": {"targets": a.targets, "short": a.short, "seed": a.seed, "robots": a.robots,
-                   "modes": a.modes, "peers": a.peers, "position_tolerance": POS_TOL,
+                   "modes": a.modes, "peers": a.peers, "batch_targets": a.batch_targets,
+                   "position_tolerance": POS_TOL,
                    "orientation_tolerance": ROT_TOL, "max_iter": MAX_ITER,
                    "clik": {"dt": CLIK_DT, "damping": CLIK_DAMP, "limits": "clipped each step"},
                    "pink": {"dt": PINK_DT, "lm_damping": PINK_LM_DAMPING,
@@ -614,6 +748,7 @@ def main(argv=None) -> int:
                    "initial_configuration": "neutral clipped into the joint limits",
                    "reference_peer": REFERENCE},
         "rows": rows,
+        "targets": summary,
         "published_reference": PUBLISHED,
     }
     if a.json:

@@ -12,7 +12,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "benchmark.py"
-PEERS = ("catenary-clarabel", "catenary-scs", "pink", "clik", "ikpy")
+PEERS = ("catenary-auto", "catenary-clarabel", "catenary-scs", "pink", "clik", "ikpy")
 CASES = ("pa10/pose", "pa10/position", "iiwa14/pose", "iiwa14/position")
 ROW_KEYS = {"case", "robot", "mode", "peer", "status", "reason", "n_targets", "n_success",
             "success_rate", "median_ms", "p95_ms", "ratio", "build_s", "failures"}
@@ -49,20 +49,48 @@ def test_structure(bench):
                 assert r["median_ms"] > 0 and r["p95_ms"] >= r["median_ms"]
         else:
             assert r["reason"]
-    planar = [r for r in data["rows"] if r["case"] == "planar7/obstacles"]
-    assert len(planar) == 1 and planar[0]["steps"] > 0 and planar[0]["median_ms"] > 0
+    for case in ("planar7/obstacles", "cart9/track"):
+        rows = [r for r in data["rows"] if r["case"] == case]
+        assert len(rows) == 1 and rows[0]["steps"] > 0 and rows[0]["median_ms"] > 0
     assert "success %" in stdout and "published, not measured" in stdout
+    # The issue's targets, each with a measured figure (met or not: no timing is asserted).
+    kinds = {t["target"].split(":")[0] for t in data["targets"]}
+    assert len(kinds) == 4, kinds
+    assert all(isinstance(t["met"], bool) and t["value"] for t in data["targets"])
+    assert "issue targets (measured in this run):" in stdout
+
+
+def test_batch_rows(bench):
+    data, _ = bench
+    assert data["config"]["batch_targets"] == 2000
+    for robot in ("pa10", "iiwa14"):
+        for peer in ("catenary-batch", "catenary-batch-1t"):
+            r = _row(data, f"{robot}/pose", peer)
+            assert r["n_targets"] == 2000 and r["targets_per_s"] > 0
+            assert r["success_rate"] == 100.0, r["failures"]
+
+
+def test_refine_rows(bench):
+    """The ProxSuite polish on the near-S-R-S OpenHRP3 PA-10: what it adds is measured."""
+    data, _ = bench
+    on = _row(data, "pa10_openhrp3/pose", "catenary-auto-refine=on")
+    off = _row(data, "pa10_openhrp3/pose", "catenary-auto-refine=off")
+    if on["status"] != "ok":
+        pytest.skip(on["reason"])
+    assert on["success_rate"] >= off["success_rate"]
+    assert on["success_rate"] == 100.0, on["failures"]
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_catenary_solves_every_short_target(bench, case):
     data, _ = bench
-    for peer in ("catenary-clarabel", "catenary-scs"):
+    for peer in ("catenary-auto", "catenary-clarabel", "catenary-direct", "catenary-closed",
+                 "catenary-scs"):
         r = _row(data, case, peer)
         assert r["status"] == "ok", r["reason"]
         assert r["n_targets"] == 10
         assert r["success_rate"] == 100.0, (peer, r["failures"])
-    assert _row(data, case, "catenary-clarabel")["ratio"] == pytest.approx(1.0)
+    assert _row(data, case, "catenary-auto")["ratio"] == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize("peer", ("pink", "clik", "ikpy"))

@@ -313,3 +313,15 @@ def test_planar_attitude_remark4(name):
         assert np.linalg.norm(pin.log3(M2.rotation.T @ M.rotation)) <= 1e-6
     tilted = pin.exp3(np.array([0.3, 0.2, 0.0])) @ M.rotation  # out of the motion plane
     assert solver.solve(M.translation, tilted).status == "infeasible"
+
+
+@pytest.mark.parametrize("backend", ["auto", "clarabel_direct"])
+def test_position_fallbacks_stay_in_the_halfspaces(backend):
+    """Found by the fuzz suite: a target straight above the PA-10's shoulder, a half-space through
+    it. The fixed-wrist fallback must not hold the wrist outside, nor turn the elbow out."""
+    r = robot("pa10")
+    p = np.array([0.0, 2.671611830375075e-16, 1.2820464797328939])
+    n = np.array([0.19610688165831894, 0.9805825263414855, 0.0])
+    res = cp.IKSolver(r, backend=backend).solve(p, halfspaces=[(n, 1.282765693055832e-16)])
+    assert res.success, res.message
+    assert np.max(r.nodes(res.q) @ n) <= 1e-6

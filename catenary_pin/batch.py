@@ -88,16 +88,17 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
         G = kernel.with_field(field)
         out = np.empty((n, 13))
         codes = np.empty(n, dtype=np.int64)
-        _run_chunks(P, Rt, G, kernel.L, out, codes, threads)
-        found = np.flatnonzero(codes == FOUND)
-        Q = kernel.configurations(out[found, :7])
-        H = kernel.fk_placements(Q)  # Pinocchio FK, target by target
-        err = np.empty((len(found), 2))
-        pose_errors(H, P[found], Rt[found], err)
-        q_out[found] = Q
-        pos_err[found], rot_err[found] = err[:, 0], err[:, 1]
-        success[found] = ((err[:, 0] <= solver.pos_tol)
-                          & (err[:, 1] <= solver.options.orientation_tolerance))
+        tol = (solver.pos_tol, solver.options.orientation_tolerance)
+        for a, b in _kernel_chunks(P, Rt, G, kernel.L, out, codes, threads):
+            # Pinocchio FK of chunk [a, b) while the pool solves the next ones.
+            found = a + np.flatnonzero(codes[a:b] == FOUND)
+            Q = kernel.configurations(out[found, :7])
+            H = kernel.fk_placements(Q)  # Pinocchio FK, target by target
+            err = np.empty((len(found), 2))
+            pose_errors(H, P[found], Rt[found], err)
+            q_out[found] = Q
+            pos_err[found], rot_err[found] = err[:, 0], err[:, 1]
+            success[found] = (err[:, 0] <= tol[0]) & (err[:, 1] <= tol[1])
     status = np.where(success, st.SUCCESS, st.SOLVER_ERROR).astype(object)
     # Everything else, one by one through the scalar solver (singular cases, limits, polish).
     fallback = ~success
@@ -109,16 +110,19 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
                        time.perf_counter() - t0)
 
 
-def _run_chunks(P, Rt, G, L, out, codes, threads):
-    """The kernel over row chunks on a thread pool (it releases the GIL)."""
+def _kernel_chunks(P, Rt, G, L, out, codes, threads):
+    """Solve row chunks with the kernel on a thread pool (it releases the GIL), yielding each
+    chunk's bounds once it is done, in order."""
     n = len(P)
     k = min(threads or min(os.cpu_count() or 1, 8), max(1, n // 2000))
     if k <= 1:
         solve_poses(P, Rt, G, L, out, codes)
+        yield 0, n
         return
-    # Interleaved chunks: the costly rows (elbow turned into the limits) spread evenly.
-    bounds = np.linspace(0, n, 8 * k + 1).astype(int)
+    bounds = np.linspace(0, n, 16 * k + 1).astype(int)
     with ThreadPoolExecutor(k) as pool:
-        list(pool.map(lambda ab: solve_poses(P[ab[0]:ab[1]], Rt[ab[0]:ab[1]], G, L,
-                                             out[ab[0]:ab[1]], codes[ab[0]:ab[1]]),
-                      zip(bounds[:-1], bounds[1:], strict=True)))
+        jobs = [(a, b, pool.submit(solve_poses, P[a:b], Rt[a:b], G, L, out[a:b], codes[a:b]))
+                for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+        for a, b, job in jobs:
+            job.result()
+            yield a, b

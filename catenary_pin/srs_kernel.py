@@ -146,7 +146,7 @@ def _angle_about(axis, v, t):
     either is along the axis."""
     vp = _sub(v, _scale(_dot(v, axis), axis))
     tp = _sub(t, _scale(_dot(t, axis), axis))
-    if _norm(vp) <= 1e-9 or _norm(tp) <= 1e-9:
+    if _dot(vp, vp) <= 1e-18 or _dot(tp, tp) <= 1e-18:
         return math.nan, 1.0, 0.0
     y, x = _dot(axis, _cross(vp, tp)), _dot(vp, tp)
     r = math.hypot(x, y)
@@ -154,14 +154,15 @@ def _angle_about(axis, v, t):
 
 
 @_jit
-def _split1(R, w1, w2, w3, x3, Rw3, bcs):
-    """``(a, b, c)`` with ``R = rot(w1, a) rot(w2, b) rot(w3, c)`` for a known ``b``."""
+def _split1(w1, w2, w3, x3, Rw3, Rx3, bcs):
+    """``(a, b, c)`` with ``R = rot(w1, a) rot(w2, b) rot(w3, c)`` for a known ``b``, from
+    ``R w3`` and ``R x3``: ``c`` turns ``x3`` onto ``rot(w2, b)^T rot(w1, a)^T R x3``."""
     R2 = _rot_cs(w2, bcs[1], bcs[2])
     a, ca, sa = _angle_about(w1, _mv(R2, w3), Rw3)
     if math.isnan(a):
         return False, (a, a, a)
-    R3 = _mm(_t(_mm(_rot_cs(w1, ca, sa), R2)), R)
-    c, _, _ = _angle_about(w3, x3, _mv(R3, x3))
+    t = _mv(_t(R2), _mv(_t(_rot_cs(w1, ca, sa)), Rx3))
+    c, _, _ = _angle_about(w3, x3, t)
     return not math.isnan(c), (a, bcs[0], c)
 
 
@@ -171,11 +172,11 @@ def _split(R, w1, w2, w3, x3):
     False at a gimbal lock or when ``R`` is out of the axes' reach. ``x3`` is a unit vector
     orthogonal to ``w3``."""
     p = _dot(w3, w2)
-    Rw3 = _mv(R, w3)
+    Rw3, Rx3 = _mv(R, w3), _mv(R, x3)
     ok, b1, b2 = _sincos(_dot(w1, _sub(w3, _scale(p, w2))), _dot(w1, _cross(w2, w3)),
                          _dot(w1, Rw3) - p * _dot(w1, w2))
-    ok1, s1 = _split1(R, w1, w2, w3, x3, Rw3, b1)
-    ok2, s2 = _split1(R, w1, w2, w3, x3, Rw3, b2)
+    ok1, s1 = _split1(w1, w2, w3, x3, Rw3, Rx3, b1)
+    ok2, s2 = _split1(w1, w2, w3, x3, Rw3, Rx3, b2)
     return ok and ok1 and ok2, s1, s2
 
 

@@ -480,6 +480,8 @@ class IKSolver:
             sol, beta, solves = self._admissible(prob, common, S, position,
                                                  soft_weight=o.soft_weight)
         res = self._from_solution(sol, beta, solves, prev)
+        final = rotation is not None or local is not None or o.target_mode != "equal"
+        decode_args = None
         if res is None:
             # Held nodes are exact by definition; the solver only meets them to its tolerance.
             E = sol.nodes[1]
@@ -487,9 +489,10 @@ class IKSolver:
             tip = position if rotation is not None or o.target_mode == "equal" else sol.nodes[3]
             # Position only: a coarse turn of the elbow first; the wrist directions come next.
             turn = (True if rotation is not None else "coarse") if local is None else False
-            res = self._srs_decode(E, W, tip, position, rotation, prev, sol, beta, solves, turn,
-                                   hs)
-        if res.success or rotation is not None or local is not None or o.target_mode != "equal":
+            decode_args = (E, W, tip, position, rotation, prev, sol, beta, solves, turn, hs)
+            # The failure report, costly to build, only when nothing else is to be tried.
+            res = self._srs_decode(*decode_args, report=final)
+        if final or (res is not None and res.success):
             return res
         # Position only: the wrist's place on its sphere around the tip is redundant. When the
         # field's choice is slack or out of limits, fix the wrist on a few directions and solve the
@@ -525,11 +528,11 @@ class IKSolver:
             if sol3.status != "optimal" or np.max(sol3.link_slack) > self.eps:
                 continue
             out = self._srs_decode(sol3.nodes[1], W, position, position, None, prev, sol3,
-                                   beta3, solves, "coarse", hs)
-            if out.success:
+                                   beta3, solves, "coarse", hs, report=False)
+            if out is not None and out.success:
                 out.extras["wrist_fixed"] = True
                 return out
-        return res
+        return res if res is not None else self._srs_decode(*decode_args)
 
     def _solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
         """The regular full-pose case in compiled code (:mod:`catenary_pin.srs_kernel`).
@@ -626,23 +629,26 @@ class IKSolver:
         return S + h * z + rho * unit(radial)
 
     def _srs_decode(self, E, W, tip, position, rotation, prev, sol, beta, solves, may_turn,
-                    hs=()):
+                    hs=(), report=True):
         """Decode, turning the elbow into the limits if ``may_turn``; a turned elbow must stay in
-        the half-spaces ``hs`` (else the elbow stays where the node problem put it)."""
+        the half-spaces ``hs`` (else the elbow stays where the node problem put it). Without
+        ``report``, a failure returns None instead of a result that says why."""
         out = self._srs_decode_once(E, W, tip, position, rotation, prev, sol, beta, solves,
-                                    may_turn)
+                                    may_turn, report)
+        if out is None:
+            return None
         if not (hs and out.success and out.elbow_rotation != 0.0):
             return out
         if _halfspace_violation(hs, out.nodes) <= self.pos_tol:
             return out
         out = self._srs_decode_once(E, W, tip, position, rotation, prev, sol, beta, solves,
-                                    False)
-        if not out.success and out.status == st.JOINT_LIMITS:
+                                    False, report)
+        if out is not None and not out.success and out.status == st.JOINT_LIMITS:
             out.message += "; turning the elbow into the limits leaves the workspace"
         return out
 
     def _srs_decode_once(self, E, W, tip, position, rotation, prev, sol, beta, solves,
-                         may_turn):
+                         may_turn, report=True):
         S = self.srs.S
         nodes = np.array([S, E, W, tip])
         ref = prev if prev is not None else np.clip(self.zero.q0, self.lo, self.hi)
@@ -660,6 +666,8 @@ class IKSolver:
             best = k.out[:7].copy() if code == FOUND else None
         if code is None or code not in (FOUND, LIMITS):  # singular cases: previous-value rules
             best, psi = self._srs_search(E, W, tip, rotation, ref, may_turn)
+        if best is None and not report:
+            return None
         if best is None:
             cands = self.srs.candidates(E, W, tip=tip, rotation=rotation, prev=ref)
             if not cands:

@@ -11,7 +11,10 @@ Flow of a solve:
 2. Solve the relaxed problem with the common field (weight ``alpha``). If a link is slack by more
    than ``eps``, add the auxiliary forces of Proposition 4 with weight ``beta``, raised by
    ``beta_step`` up to ``beta_max``, then Remark 2's pair (the paper's pseudocode). An infeasible
-   relaxation is a certificate that no configuration reaches the target.
+   relaxation is a certificate that no configuration reaches the target. With the default
+   backend ``"auto"`` the relaxed problem is solved in closed form where that is exact (the
+   full-pose elbow circle; a free chain through its dual, :mod:`catenary_pin.chain`), compiled
+   with numba for S-R-S arms (:mod:`catenary_pin.srs_kernel`), and by Clarabel otherwise.
 3. Decode the nodes to joint values in closed form; for S-R-S arms search the elbow circle and the 8
    branches for a configuration inside the joint limits, nearest to the field's choice.
 4. Check with Pinocchio FK; polish with a few Gauss-Newton steps when the activity tolerance left an

@@ -15,6 +15,7 @@ the scalar solver would.
 
 from __future__ import annotations
 
+import numbers
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -60,22 +61,27 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
     t0 = time.perf_counter()
     if not isinstance(robot, Robot) or robot.kind != "srs":
         raise UnsupportedStructureError("solve_srs_batch needs a spherical-revolute-spherical arm")
-    P = np.ascontiguousarray(positions, dtype=float)
-    Rt = np.ascontiguousarray(rotations, dtype=float)
+    P = _array(positions, "positions")
+    Rt = _array(rotations, "rotations")
     if P.ndim != 2 or P.shape[1] != 3:
         raise InvalidArgumentError("positions", f"expected shape (N, 3), got {P.shape}")
     if Rt.shape != (len(P), 3, 3):
         raise InvalidArgumentError("rotations", f"expected shape ({len(P)}, 3, 3), got {Rt.shape}")
-    if not (np.all(np.isfinite(P)) and np.all(np.isfinite(Rt))):
-        raise InvalidArgumentError("positions", "positions or rotations contain NaN or inf")
+    if not np.all(np.isfinite(P)):
+        raise InvalidArgumentError("positions", "contain NaN or infinite values")
+    if not np.all(np.isfinite(Rt)):
+        raise InvalidArgumentError("rotations", "contain NaN or infinite values")
     dev = np.abs(np.swapaxes(Rt, 1, 2) @ Rt - np.eye(3)).max(axis=(1, 2)) if len(P) else []
     if len(P) and (np.max(dev) > 1e-6 or np.min(np.linalg.det(Rt)) < 0):
         raise InvalidArgumentError("rotations", "not all proper rotation matrices")
-    if threads is not None and (not isinstance(threads, int) or threads < 1):
+    if threads is not None and (isinstance(threads, bool)
+                                or not isinstance(threads, numbers.Integral) or threads < 1):
         raise InvalidArgumentError("threads", f"must be a positive integer, got {threads!r}")
     field = as_vector(field, "field", 3)
     if solver is None:
         solver = IKSolver(robot, backend="closed_form", field=tuple(field))
+    elif not isinstance(solver, IKSolver):
+        raise InvalidArgumentError("solver", f"expected an IKSolver, got {type(solver).__name__}")
     elif solver.robot is not robot:
         raise InvalidArgumentError("solver", "belongs to another robot")
     n = len(P)
@@ -83,13 +89,16 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
     pos_err = np.full(n, np.inf)
     rot_err = np.full(n, np.nan)
     success = np.zeros(n, dtype=bool)
-    kernel = solver._kernel
+    # The kernel knows neither workspace half-spaces nor unlimited joints: those solvers take
+    # every row one by one.
+    kernel = solver._kernel if not solver.options.halfspaces else None
     if kernel is not None and n:
         G = kernel.with_field(field)
         out = np.empty((n, 13))
         codes = np.empty(n, dtype=np.int64)
         tol = (solver.pos_tol, solver.options.orientation_tolerance)
-        for a, b in _kernel_chunks(P, Rt, G, kernel.L, out, codes, threads):
+        for a, b in _kernel_chunks(P, Rt, G, kernel.L, out, codes,
+                                   None if threads is None else int(threads)):
             # Pinocchio FK of chunk [a, b) while the pool solves the next ones.
             found = a + np.flatnonzero(codes[a:b] == FOUND)
             Q = kernel.configurations(out[found, :7])
@@ -108,6 +117,13 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
         status[i], success[i] = res.status, res.success
     return BatchResult(q_out, success, status, pos_err, rot_err, fallback,
                        time.perf_counter() - t0)
+
+
+def _array(value, name: str) -> np.ndarray:
+    try:
+        return np.ascontiguousarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as e:
+        raise InvalidArgumentError(name, f"not a numeric array ({e})") from None
 
 
 def _kernel_chunks(P, Rt, G, L, out, codes, threads):

@@ -266,13 +266,14 @@ def solve_chain(field, base, target, lengths) -> NodeSolution | None:
     code, _, _, _ = equilibrium(field, base, target, lengths, nodes)
     if code == UNCERTIFIED:
         return None
-    objective = _slack_and_objective(field, nodes, lengths, slack)
+    objective = slack_and_objective(field, nodes, lengths, slack)
     return NodeSolution("optimal", nodes, slack, 0.0, objective, time.perf_counter() - t0,
                         BACKEND)
 
 
 @_jit
-def _slack_and_objective(field, nodes, lengths, slack):
+def slack_and_objective(field, nodes, lengths, slack):
+    """Link slack ``l_i - |p_i - p_{i-1}|`` into ``slack``; returns the field's cost."""
     n, d = lengths.shape[0], nodes.shape[1]
     for i in range(n):
         s = 0.0

@@ -130,7 +130,7 @@ def _array(value: Any, argument: str, shape: tuple[int | None, ...]) -> NDArray[
     """``value`` as a finite float array of the given shape (``None`` = any length)."""
     try:
         arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InvalidArgumentError(argument, f"not an array of numbers ({exc})") from None
     wrong = arr.ndim != len(shape) or any(
         s is not None and s != n for s, n in zip(shape, arr.shape, strict=True)
@@ -148,7 +148,7 @@ def _positive(value: Any, argument: str, allow_zero: bool = False) -> float:
         raise InvalidArgumentError(argument, "expected a number, got a bool")
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InvalidArgumentError(argument, f"expected a number, got {value!r}") from None
     if not math.isfinite(x):
         raise InvalidArgumentError(argument, f"must be finite, got {x}")
@@ -439,7 +439,7 @@ def box_2d(
         raise InvalidArgumentError("half_extents_xy", f"must be > 0, got {h.tolist()}")
     try:
         a = float(angle)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InvalidArgumentError("angle", f"expected a number, got {angle!r}") from None
     if not math.isfinite(a):
         raise InvalidArgumentError("angle", "must be finite")
@@ -473,7 +473,7 @@ class HalfSpace:
             raise InvalidArgumentError("offset", "expected a number, got a bool")
         try:
             o = float(self.offset)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             problem = f"expected a number, got {self.offset!r}"
             raise InvalidArgumentError("offset", problem) from None
         if not math.isfinite(o):
@@ -650,7 +650,7 @@ def _link_distance(
 def _link_radii(link_radius: float | ArrayLike, n_links: int) -> NDArray[np.float64]:
     try:
         arr = None if isinstance(link_radius, bool) else np.asarray(link_radius, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         arr = None
     if arr is None or arr.ndim > 1:
         raise InvalidArgumentError("link_radius", "expected a number or one number per link")
@@ -825,7 +825,7 @@ def local_constraints(
         raise InvalidArgumentError("activation_distance", "expected a number, got a bool")
     try:
         act = float(activation_distance)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InvalidArgumentError("activation_distance", "expected a number") from None
     if math.isnan(act) or act <= 0:
         raise InvalidArgumentError("activation_distance", f"must be > 0, got {act}")
@@ -835,7 +835,7 @@ def local_constraints(
         raise InvalidArgumentError("margin", "expected a number, got a bool")
     try:
         mu = float(margin)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InvalidArgumentError("margin", "expected a number") from None
     if not 0.0 <= mu < 1.0:
         raise InvalidArgumentError("margin", f"must be in [0, 1), got {mu}")

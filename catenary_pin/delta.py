@@ -163,7 +163,7 @@ def _check_geometry(geom: object) -> DeltaGeometry:
 def _check_angles(angles: object) -> np.ndarray:
     try:
         a = np.array(angles, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise InvalidArgumentError("angles", f"not an array of 3 numbers: {exc}") from None
     if a.shape != (3,):
         raise InvalidArgumentError("angles", f"expected shape (3,), got {a.shape}")

@@ -33,7 +33,8 @@ import numpy as np
 import pinocchio as pin
 
 from . import result as st
-from .chain import solve_chain
+from .chain import BACKEND as CHAIN_BACKEND
+from .chain import UNCERTIFIED, equilibrium, slack_and_objective, solve_chain
 from .decode import (
     SRSDecoder,
     cross,
@@ -111,7 +112,10 @@ class IKOptions:
 
 
 class IKSolver:
-    """Catenary IK for one robot. Build once, call :meth:`solve` for each target."""
+    """Catenary IK for one robot. Build once, call :meth:`solve` for each target.
+
+    A solver reuses buffers and the robot's Pinocchio data: use one per thread (the batch call,
+    :func:`catenary_pin.batch.solve_srs_batch`, runs its own threads safely)."""
 
     def __init__(self, robot: Robot, **options):
         if not isinstance(robot, Robot):
@@ -140,9 +144,10 @@ class IKSolver:
             d = [np.linalg.norm(self.srs.a + rot(self.srs.w[3], g) @ self.srs.b) for g in grid]
             span = max(d) - min(d)
             self.sw_range = (min(d) + 0.02 * span, max(d) - 0.02 * span)
-            # The compiled full-pose path (exact link lengths only: an approximate structure's
-            # widened balls need the general path's polish).
-            if self.options.backend in ("closed_form", "auto") and not robot.approximate:
+            # The compiled path (exact link lengths only: an approximate structure's widened
+            # balls need the general path's polish; it always applies the joint limits).
+            if (self.options.backend in ("closed_form", "auto") and not robot.approximate
+                    and self.options.joint_limits):
                 from .srs_kernel import PoseKernel
 
                 c = self.options.field if self.options.field is not None else (0.0, 0.0, -1.0)
@@ -548,7 +553,7 @@ class IKSolver:
         try:
             p = np.asarray(position, dtype=float)
             R = np.asarray(rotation, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             return None  # the general path names the bad argument
         if p.shape != (3,) or R.shape != (3, 3):
             return None
@@ -577,21 +582,44 @@ class IKSolver:
         return res
 
     def _solve_position_compiled(self, position, prev, field, common) -> IKResult | None:
-        """A position target in compiled code (:func:`catenary_pin.srs_kernel.solve_position`):
-        the chain's equilibrium through the admissibility loop, then the decoding. None when the
+        """A position target without the convex solver: the chain's equilibrium
+        (:func:`catenary_pin.chain.equilibrium`) through the admissibility loop -- the common
+        field, then Proposition 4's forces (``+u`` on the elbow, ``-u`` on the wrist, ``u`` the
+        unit vector from S to the target) with ``beta`` from ``beta_step`` doubling to
+        ``beta_max`` -- then the compiled decoding with a coarse elbow-circle scan. None when the
         general path must decide (not certified, inadmissible, out of the limits, unreachable)."""
-        from .srs_kernel import FOUND, solve_position
+        from .srs_kernel import FOUND
 
         k, o = self._kernel, self.options
-        G = k.G if field is None else k.with_field(common)
-        L = k.L if prev is None else k.with_reference(prev)
+        S, lengths = self.srs.S, self.lengths
+        z = position - S
+        dist = math.sqrt(float(z @ z))
+        inner = max(0.0, 2 * float(lengths.max()) - float(lengths.sum()))
+        if not (1e-12 < dist <= lengths.sum()) or dist < inner - self.eps:
+            return None  # the general path reports it
+        field = np.zeros((4, 3))
         nodes, slack = np.empty((4, 3)), np.empty(3)
-        code, beta, solves, psi = solve_position(position, G, L, self.lengths, float(o.alpha),
-                                                 float(o.beta_step), float(o.beta_max), self.eps,
-                                                 nodes, slack, k.out)
+        beta, solves = 0.0, 0
+        while True:
+            field[1:3] = o.alpha * common
+            if beta > 0.0:
+                field[1] += beta * o.alpha * z / dist
+                field[2] -= beta * o.alpha * z / dist
+            code, *_ = equilibrium(field, S, position, lengths, nodes)
+            solves += 1
+            if code == UNCERTIFIED:
+                return None
+            slack_and_objective(field, nodes, lengths, slack)
+            if slack.max() <= self.eps:
+                break
+            beta = o.beta_step if beta == 0.0 else 2 * beta
+            if beta > o.beta_max + 1e-12:
+                return None  # inadmissible: the general path says so
+        L = k.L if prev is None else k.with_reference(prev)
+        code, psi = k.decode(nodes[1], nodes[2], position, None, L, n_steps=1)
         if code != FOUND:
             return None
-        sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, "equilibrium")
+        sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, CHAIN_BACKEND)
         return self._finish_compiled(position, None, sol, beta, solves, psi)
 
     def _finish_compiled(self, position, rotation, sol, beta, solves, psi) -> IKResult | None:
@@ -637,7 +665,7 @@ class IKSolver:
         the half-spaces ``hs`` (else the elbow stays where the node problem put it). Without
         ``report``, a failure returns None instead of a result that says why."""
         out = self._srs_decode_once(E, W, tip, position, rotation, prev, sol, beta, solves,
-                                    may_turn, report)
+                                    may_turn, report, hs)
         if out is None:
             return None
         if not (hs and out.success and out.elbow_rotation != 0.0):
@@ -645,18 +673,18 @@ class IKSolver:
         if _halfspace_violation(hs, out.nodes) <= self.pos_tol:
             return out
         out = self._srs_decode_once(E, W, tip, position, rotation, prev, sol, beta, solves,
-                                    False, report)
+                                    False, report, hs)
         if out is not None and not out.success and out.status == st.JOINT_LIMITS:
             out.message += "; turning the elbow into the limits leaves the workspace"
         return out
 
     def _srs_decode_once(self, E, W, tip, position, rotation, prev, sol, beta, solves,
-                         may_turn, report=True):
+                         may_turn, report=True, hs=()):
         S = self.srs.S
         nodes = np.array([S, E, W, tip])
         ref = prev if prev is not None else np.clip(self.zero.q0, self.lo, self.hi)
         code = None
-        if self._kernel is not None:
+        if self._kernel is not None and not hs:  # the kernel's scan ignores half-spaces
             from .srs_kernel import FOUND, LIMITS
 
             k = self._kernel
@@ -668,7 +696,7 @@ class IKSolver:
                     return out
             best = k.out[:7].copy() if code == FOUND else None
         if code is None or code not in (FOUND, LIMITS):  # singular cases: previous-value rules
-            best, psi = self._srs_search(E, W, tip, rotation, ref, may_turn)
+            best, psi = self._srs_search(E, W, tip, rotation, ref, may_turn, hs)
         if best is None and not report:
             return None
         if best is None:
@@ -687,7 +715,7 @@ class IKSolver:
         out.elbow_rotation = psi
         return out
 
-    def _srs_search(self, E, W, tip, rotation, ref, may_turn: bool):
+    def _srs_search(self, E, W, tip, rotation, ref, may_turn: bool, hs=()):
         """Branches at the field's elbow first; then the elbow turned about S-W, nearest first.
 
         With obstacles the elbow must stay where the constraints put it (``may_turn`` False).
@@ -735,6 +763,9 @@ class IKSolver:
             Rn = None if rotation is None else np.tile(rotation, (n, 1, 1))
             a2, f2 = decode_rows(dec, Er, np.tile(W, (n, 1)), Rn, np.full(n, d), lo, hi, ref,
                              tip=None if rotation is not None else np.tile(tip, (n, 1)))
+            if hs:  # a turned elbow must stay in the workspace
+                normals, offsets = _stack_halfspaces(hs)
+                f2 &= np.max(Er @ normals.T - offsets, axis=1) <= self.pos_tol
             if f2.any():
                 i = int(np.argmax(f2))
                 return a2[i], float(psis[i])

@@ -42,6 +42,13 @@ class IKResult:
     def __bool__(self) -> bool:  # pragma: no cover - convenience
         return self.success
 
+    def __getstate__(self):
+        # Pickled and copied with the node points themselves, not the robot that computes them.
+        state = dict(self.__dict__)
+        if callable(state.get("_nodes")):
+            state["_nodes"] = state["_nodes"]()
+        return state
+
 
 def _get_nodes(self):
     nodes = self.__dict__.get("_nodes")

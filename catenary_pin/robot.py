@@ -142,7 +142,7 @@ class Robot:
     def check_q(self, q, name: str = "q") -> np.ndarray:
         try:
             q = np.asarray(q, dtype=float)
-        except (TypeError, ValueError) as e:
+        except (TypeError, ValueError, OverflowError) as e:
             raise InvalidArgumentError(name, f"not a numeric vector ({e})") from None
         if q.shape != (self.model.nq,):
             raise InvalidArgumentError(name, f"expected shape ({self.model.nq},), got {q.shape}")
@@ -276,7 +276,7 @@ def load_robot(
     if tip_offset is not None:
         try:
             off = np.asarray(tip_offset, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise InvalidArgumentError("tip_offset", "must be 3 finite numbers") from None
         if off.shape != (3,) or not np.all(np.isfinite(off)):
             raise InvalidArgumentError("tip_offset", "must be 3 finite numbers")

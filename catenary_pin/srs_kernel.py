@@ -28,17 +28,13 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from .chain import equilibrium
-
 FOUND = 0  # a branch inside the limits; angles valid
 UNREACHABLE = 1  # |W - S| outside [|r1 - r2|, r1 + r2]
 SINGULAR = 2  # degenerate geometry: the general path decides
 LIMITS = 3  # no branch inside the limits on the scanned circle
 UNCHECKED = 4  # not finite, or not a rotation to 1e-12: the general path validates the input
-INADMISSIBLE = 13  # position target: a link stays slack up to beta_max
 
 _jit = nb.njit(cache=True, nogil=True, fastmath=False)
-_EYE_C = np.eye(3)
 
 # Vectors are 3-tuples and matrices row-major 9-tuples: numba keeps them in registers, where
 # small arrays would cost an allocation each.
@@ -141,12 +137,12 @@ def _sincos(A, B, C):
 
 
 @_jit
-def _angle_about(axis, v, t):
+def _angle_about(axis, v, t, tol2=1e-18):
     """Angle turning ``v`` onto ``t`` about the unit ``axis`` as ``(angle, cos, sin)``; NaN when
-    either is along the axis."""
+    either is along the axis (squared distance to it at most ``tol2``)."""
     vp = _sub(v, _scale(_dot(v, axis), axis))
     tp = _sub(t, _scale(_dot(t, axis), axis))
-    if _dot(vp, vp) <= 1e-18 or _dot(tp, tp) <= 1e-18:
+    if _dot(vp, vp) <= tol2 or _dot(tp, tp) <= tol2:
         return math.nan, 1.0, 0.0
     y, x = _dot(axis, _cross(vp, tp)), _dot(vp, tp)
     r = math.hypot(x, y)
@@ -154,20 +150,20 @@ def _angle_about(axis, v, t):
 
 
 @_jit
-def _split1(w1, w2, w3, x3, Rw3, Rx3, bcs):
+def _split1(w1, w2, w3, x3, Rw3, Rx3, bcs, tol2):
     """``(a, b, c)`` with ``R = rot(w1, a) rot(w2, b) rot(w3, c)`` for a known ``b``, from
     ``R w3`` and ``R x3``: ``c`` turns ``x3`` onto ``rot(w2, b)^T rot(w1, a)^T R x3``."""
     R2 = _rot_cs(w2, bcs[1], bcs[2])
-    a, ca, sa = _angle_about(w1, _mv(R2, w3), Rw3)
+    a, ca, sa = _angle_about(w1, _mv(R2, w3), Rw3, tol2)
     if math.isnan(a):
         return False, (a, a, a)
     t = _mv(_t(R2), _mv(_t(_rot_cs(w1, ca, sa)), Rx3))
-    c, _, _ = _angle_about(w3, x3, t)
+    c, _, _ = _angle_about(w3, x3, t, tol2)
     return not math.isnan(c), (a, bcs[0], c)
 
 
 @_jit
-def _split(R, w1, w2, w3, x3):
+def _split(R, w1, w2, w3, x3, tol2):
     """Both ``(a, b, c)`` with ``R = rot(w1, a) rot(w2, b) rot(w3, c)`` (Davenport angles), and
     False at a gimbal lock or when ``R`` is out of the axes' reach. ``x3`` is a unit vector
     orthogonal to ``w3``."""
@@ -175,8 +171,8 @@ def _split(R, w1, w2, w3, x3):
     Rw3, Rx3 = _mv(R, w3), _mv(R, x3)
     ok, b1, b2 = _sincos(_dot(w1, _sub(w3, _scale(p, w2))), _dot(w1, _cross(w2, w3)),
                          _dot(w1, Rw3) - p * _dot(w1, w2))
-    ok1, s1 = _split1(w1, w2, w3, x3, Rw3, Rx3, b1)
-    ok2, s2 = _split1(w1, w2, w3, x3, Rw3, Rx3, b2)
+    ok1, s1 = _split1(w1, w2, w3, x3, Rw3, Rx3, b1, tol2)
+    ok2, s2 = _split1(w1, w2, w3, x3, Rw3, Rx3, b2, tol2)
     return ok and ok1 and ok2, s1, s2
 
 
@@ -208,7 +204,7 @@ def _shift(x, r, lo, hi):
 
 
 @_jit
-def _wrist_for_tip(R14, W, tip, q7, w5, w6, w7, t0):
+def _wrist_for_tip(R14, W, tip, q7, w5, w6, w7, t0, tol2):
     """Joints 5 and 6 pointing the last link at ``tip``, joint 7 held at ``q7``: both
     ``(q5, q6, q7)`` with ``rot(w5, q5) rot(w6, q6) rot(w7, q7) t0 = R14^T (tip - W)``."""
     t0 = _mv(_rodrigues(w7, q7), t0)
@@ -217,8 +213,8 @@ def _wrist_for_tip(R14, W, tip, q7, w5, w6, w7, t0):
     par = _scale(p, w6)
     ok, b1, b2 = _sincos(_dot(w5, _sub(t0, par)), _dot(w5, _cross(w6, t0)),
                          _dot(w5, t) - _dot(w5, par))
-    a1, _, _ = _angle_about(w5, _mv(_rot_cs(w6, b1[1], b1[2]), t0), t)
-    a2, _, _ = _angle_about(w5, _mv(_rot_cs(w6, b2[1], b2[2]), t0), t)
+    a1, _, _ = _angle_about(w5, _mv(_rot_cs(w6, b1[1], b1[2]), t0), t, tol2)
+    a2, _, _ = _angle_about(w5, _mv(_rot_cs(w6, b2[1], b2[2]), t0), t, tol2)
     ok = ok and not (math.isnan(a1) or math.isnan(a2))
     return ok, (a1, b1[0], q7), (a2, b2[0], q7)
 
@@ -242,6 +238,13 @@ def _best_branch(E, W, Rt, tip, full, d, G, L, strict, out):
     if not ok:
         return -1.0 if strict else math.inf
     ok, F1 = _frame(_sub(E, S), _sub(W, S))
+    # Near-singular geometry (S, E, W within 1e-6 rad of a line, a gimbal lock within 1e-6)
+    # goes to the general path when ``strict``: its previous-value rules decide there.
+    tol2 = 1e-12 if strict else 1e-18
+    if ok and strict:
+        e = _sub(E, S)
+        v = _sub(W, S)
+        ok = _norm(_cross(e, v)) > 1e-6 * _norm(e) * _norm(v)
     if not ok:
         return -1.0 if strict else math.inf
     best = math.inf
@@ -257,7 +260,7 @@ def _best_branch(E, W, Rt, tip, full, d, G, L, strict, out):
                 return -1.0
             continue
         R123 = _mm(F1, _t(F0))
-        ok, s1, s2 = _split(R123, w1, w2, w3, x3)
+        ok, s1, s2 = _split(R123, w1, w2, w3, x3, tol2)
         if not ok:
             if strict:
                 return -1.0
@@ -268,9 +271,9 @@ def _best_branch(E, W, Rt, tip, full, d, G, L, strict, out):
             continue  # the shoulder is out of its limits: skip the wrist
         R14 = _mm(R123, R4)
         if full:
-            ok, u1, u2 = _split(_mm(_mm(_t(R14), Rt), _t(Ree0)), w5, w6, w7, x7)
+            ok, u1, u2 = _split(_mm(_mm(_t(R14), Rt), _t(Ree0)), w5, w6, w7, x7, tol2)
         else:
-            ok, u1, u2 = _wrist_for_tip(R14, W, tip, L[2, 6], w5, w6, w7, _v(G[17]))
+            ok, u1, u2 = _wrist_for_tip(R14, W, tip, L[2, 6], w5, w6, w7, _v(G[17]), tol2)
         if not ok:
             if strict:
                 return -1.0
@@ -393,56 +396,6 @@ def decode_nodes(E, W, tip, R, full, G, L, n_steps, out):
         if nr >= 1e-12:
             Ev = _add(_add(S, _scale(h, z)), _scale(rho / nr, radial))
     return _decode(Ev, Wv, _m(R), _v(tip), full, d, z, G, L, n_steps, out)
-
-
-@_jit
-def solve_position(p, G, L, lengths, alpha, beta_step, beta_max, eps, nodes, slack, out):
-    """A position target: the node problem (elbow and wrist free) by the chain's equilibrium
-    (:func:`catenary_pin.chain.equilibrium`) through the admissibility loop -- the common field,
-    then Proposition 4's forces (``+p`` on the elbow, ``-p`` on the wrist, ``p`` the unit vector
-    from S to the target) with ``beta`` from ``beta_step`` doubling to ``beta_max`` -- then the
-    decoding with a coarse elbow-circle scan, joint 7 held at the reference.
-
-    Writes the nodes (4, 3), the link slack (3,) and the angles (``out[:7]``). Returns
-    ``(code, beta, solves, psi)``; anything but FOUND is for the general path to decide."""
-    S, c = G[0], G[15]
-    D = p - S
-    dist = math.sqrt(D[0] * D[0] + D[1] * D[1] + D[2] * D[2])
-    total = lengths[0] + lengths[1] + lengths[2]
-    inner = max(0.0, 2.0 * max(lengths[0], max(lengths[1], lengths[2])) - total)
-    if not (dist > 1e-12 and math.isfinite(dist)) or dist < inner - eps or dist > total:
-        return UNREACHABLE, 0.0, 0, 0.0
-    field = np.zeros((4, 3))
-    beta = 0.0
-    solves = 0
-    admissible = False
-    while beta <= beta_max + 1e-12:
-        for k in (1, 2):
-            for a in range(3):
-                field[k, a] = alpha * c[a]
-        if beta > 0.0:
-            for a in range(3):
-                field[1, a] += beta * alpha * D[a] / dist
-                field[2, a] -= beta * alpha * D[a] / dist
-        code, _, _, _ = equilibrium(field, S, p, lengths, nodes)
-        solves += 1
-        if code == 2:  # not certified: the convex solver decides
-            return SINGULAR, beta, solves, 0.0
-        worst = 0.0
-        for i in range(3):
-            s = 0.0
-            for a in range(3):
-                s += (nodes[i + 1, a] - nodes[i, a]) ** 2
-            slack[i] = lengths[i] - math.sqrt(s)
-            worst = max(worst, slack[i])
-        if worst <= eps:
-            admissible = True
-            break
-        beta = beta_step if beta == 0.0 else 2.0 * beta
-    if not admissible:
-        return INADMISSIBLE, beta, solves, 0.0
-    code, psi = decode_nodes(nodes[1], nodes[2], p, _EYE_C, False, G, L, 1, out)
-    return code, beta, solves, psi
 
 
 @_jit

@@ -13,7 +13,7 @@ def as_vector(value, name: str, *dims: int) -> np.ndarray:
         raise InvalidArgumentError(name, f"expected a numeric vector, got {type(value).__name__}")
     try:
         v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, OverflowError) as e:
         raise InvalidArgumentError(name, f"not a numeric vector ({e})") from None
     if v.ndim != 1 or v.shape[0] not in dims:
         want = " or ".join(str(d) for d in dims)
@@ -34,7 +34,7 @@ def as_rotation(value, name: str, tol: float = 1e-6) -> np.ndarray:
                                    f"expected a 3x3 rotation matrix, got {type(value).__name__}")
     try:
         R = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, OverflowError) as e:
         raise InvalidArgumentError(name, f"not a numeric matrix ({e})") from None
     if R.shape != (3, 3):
         raise InvalidArgumentError(name, f"expected a 3x3 rotation matrix, got shape {R.shape}")
@@ -70,7 +70,7 @@ def as_halfspaces(value) -> list[tuple[np.ndarray, float]]:
         else:
             try:
                 n, o = h
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise InvalidArgumentError(f"halfspaces[{k}]",
                                            "expected (normal, offset)") from None
         n = as_vector(n, f"halfspaces[{k}].normal", 2, 3)
@@ -79,7 +79,7 @@ def as_halfspaces(value) -> list[tuple[np.ndarray, float]]:
             raise InvalidArgumentError(f"halfspaces[{k}].normal", "is zero")
         try:
             o = float(o)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise InvalidArgumentError(f"halfspaces[{k}].offset", "not a number") from None
         if not np.isfinite(o):
             raise InvalidArgumentError(f"halfspaces[{k}].offset", "is not finite")

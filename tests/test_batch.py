@@ -50,3 +50,34 @@ def test_batch_bad_input():
         solve_srs_batch(r, np.zeros((2, 3)), np.ones((2, 3, 3)))
     with pytest.raises(cp.UnsupportedStructureError):
         solve_srs_batch(robot("planar7"), np.zeros((1, 3)), np.eye(3)[None])
+
+
+def test_batch_respects_the_solvers_halfspaces():
+    r = robot("pa10")
+    rng = np.random.default_rng(9)
+    poses = [r.ee_pose(r.random_configuration(rng)) for _ in range(60)]
+    P = np.array([M.translation for M in poses])
+    R = np.array([M.rotation for M in poses])
+    n = np.array([0.0, 1.0, 0.0])
+    solver = cp.IKSolver(r, backend="closed_form", halfspaces=[(n, 0.05)])
+    res = solve_srs_batch(r, P, R, solver=solver)
+    for i in range(len(P)):
+        one = solver.solve(P[i], R[i])
+        assert res.success[i] == one.success and res.status[i] == one.status
+        if res.success[i]:
+            assert np.max(r.nodes(res.q[i]) @ n) <= 0.05 + 1e-6
+
+
+def test_batch_argument_errors():
+    r = robot("pa10")
+    R = np.tile(np.eye(3), (2, 1, 1))
+    with pytest.raises(cp.InvalidArgumentError, match="positions"):
+        solve_srs_batch(r, "abc", R)
+    with pytest.raises(cp.InvalidArgumentError, match="rotations"):
+        solve_srs_batch(r, np.zeros((2, 3)), [[["x"] * 3] * 3] * 2)
+    with pytest.raises(cp.InvalidArgumentError, match="solver"):
+        solve_srs_batch(r, np.zeros((2, 3)), R, solver="x")
+    with pytest.raises(cp.InvalidArgumentError, match="threads"):
+        solve_srs_batch(r, np.zeros((2, 3)), R, threads=True)
+    res = solve_srs_batch(r, np.zeros((2, 3)), R, threads=np.int64(2))
+    assert len(res.q) == 2

@@ -119,3 +119,58 @@ def test_batch_threads_agree():
     np.testing.assert_array_equal(one.q, two.q)
     with pytest.raises(cp.InvalidArgumentError, match="threads"):
         solve_srs_batch(r, P, R, threads=0)
+
+
+def test_near_singular_elbow_goes_to_the_general_path():
+    """A stretched elbow (joint 4 at zero) leaves the shoulder roll free: the general path's
+    previous-value rules decide, so both paths agree, with or without q_prev."""
+    r = robot("iiwa14")
+    fast, general = _pair(r)
+    lo, hi = r.chain_limits()
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        a = rng.uniform(lo, hi)
+        a[3] = 0.0
+        M = r.ee_pose(r.configuration(a))
+        q_prev = r.random_configuration(rng)
+        for prev in (None, q_prev):
+            x = fast.solve(M.translation, M.rotation, q_prev=prev)
+            y = general.solve(M.translation, M.rotation, q_prev=prev)
+            assert x.success == y.success
+            np.testing.assert_allclose(x.q, y.q, atol=1e-9)
+
+
+def test_joint_limits_off_is_honoured():
+    """Joint 2 of the PA-10 past its limit: found with joint_limits=False, pose and position."""
+    r = robot("pa10")
+    a = np.array([0.3, 2.0, 0.2, 1.0, 0.2, 0.3, 0.1])
+    M = r.ee_pose(r.configuration(a))
+    free = cp.IKSolver(r, joint_limits=False)
+    assert free._kernel is None
+    for rot in (M.rotation, None):
+        res = free.solve(M.translation, rot)
+        assert res.success, res.message
+        assert cp.IKSolver(r).solve(M.translation, rot).status == "joint_limits"
+
+
+def test_results_pickle_with_their_nodes():
+    import copy
+    import pickle
+
+    r = robot("pa10")
+    cp.solve_ik(r, [0.3, 0.2, 0.6], halfspaces=[((0, 0, 1), 5.0)])  # a Clarabel problem cached
+    M = r.ee_pose(r.configuration(np.array([0.2, 0.5, 0.1, 1.0, 0.3, 0.6, 0.2])))
+    res = cp.solve_ik(r, M.translation, M.rotation)
+    blob = pickle.dumps(res)
+    assert len(blob) < 20_000  # the node points, not the robot
+    back = pickle.loads(blob)
+    np.testing.assert_allclose(back.nodes, r.nodes(res.q), atol=1e-12)
+    np.testing.assert_allclose(copy.deepcopy(res).nodes, back.nodes, atol=0)
+
+
+def test_huge_numbers_are_named():
+    r = robot("pa10")
+    with pytest.raises(cp.InvalidArgumentError, match="position"):
+        cp.solve_ik(r, [10**400, 0, 0], np.eye(3))
+    with pytest.raises(cp.InvalidArgumentError, match="position"):
+        cp.solve_ik(r, [10**400, 0, 0])

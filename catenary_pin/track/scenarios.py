@@ -125,7 +125,7 @@ def _choice(name: str, value, choices) -> str:
 def _point(name: str, value) -> np.ndarray:
     try:
         p = np.array(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InvalidArgumentError(name, f"expected 3 numbers, got {value!r}") from None
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InvalidArgumentError(name, f"expected 3 finite numbers, got {value!r}")

@@ -566,12 +566,19 @@ class Witness:
 
 
 def _frame_z_to(u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """A rotation whose third column is the unit vector ``u``."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(helper, u)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(u, e1)
-    return np.column_stack([e1, e2, u])
+    """A rotation whose third column is the unit vector ``u`` (written out: numpy's general
+    ``cross`` costs ~10x more on 3-vectors, and this runs for every link at every step)."""
+    x, y, z = float(u[0]), float(u[1]), float(u[2])
+    if abs(x) < 0.9:  # e1 = e_x x u
+        e1 = (0.0, -z, y)
+    else:  # e1 = e_y x u
+        e1 = (z, 0.0, -x)
+    n = math.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+    a, b, c = e1[0] / n, e1[1] / n, e1[2] / n
+    # e2 = u x e1
+    return np.array([[a, y * c - z * b, x],
+                     [b, z * a - x * c, y],
+                     [c, x * b - y * a, z]])
 
 
 def _link_shape(

@@ -531,6 +531,45 @@ def run_cart(short: bool) -> dict:
                          "with the floor)")
 
 
+def run_box(short: bool) -> dict:
+    """Section 3.2 in 3-D: the PA-10 holds its attitude while its wrist moves 0.31 m along -x and a
+    0.04 m box sits where the free elbow would pass; :class:`catenary_pin.tracking.SafeTracker`
+    steps with coal distances and the local constraints (as in tests/test_obstacles.py)."""
+    from catenary_pin import collision as col
+    from catenary_pin.tracking import SafeTracker
+
+    robot = load_robot("pa10")
+    solver = IKSolver(robot)
+    lo, hi = robot.chain_limits()
+    q = robot.configuration(np.clip(np.array([0.3, 0.6, 0, 1.2, 0, 0.8, 0]), lo, hi))
+    M = robot.ee_pose(q)
+    R, p0 = M.rotation, M.translation.copy()
+    q = solver.solve(p0, R, q_prev=q).q
+    path = [p0 + np.array([-0.008 * k, 0.0, 0.0]) for k in range(10 if short else 40)]
+    qq, elbows = q, []
+    for p in path:
+        qq = solver.solve(p, R, q_prev=qq).q
+        elbows.append(robot.nodes(qq)[1])
+    box = col.Box(elbows[len(path) * 5 // 8] + np.array([0, 0, 0.05]), [0.02, 0.02, 0.02])
+    tracker = SafeTracker(solver, [box], link_radius=0.05, activation_distance=0.2)
+    steps, qq, t0 = [], q, time.perf_counter()
+    for p in path:
+        for _ in range(20):
+            w0 = time.perf_counter()
+            o = tracker.step(qq, p, R)
+            steps.append({"solve_time_s": o.solve_time, "wall_s": time.perf_counter() - w0,
+                          "success": o.status in ("success", "partial") and o.min_distance > 0})
+            qq = o.q
+            if o.status == "success":
+                break
+    row = _scenario_row("pa10/box", "pa10", steps, time.perf_counter() - t0,
+                        "per-step solve times of SafeTracker around a box (full pose, local "
+                        "constraints, Proposition 5 steps); success = collision-free step")
+    row["median_step_wall_ms"] = 1e3 * float(np.median([s["wall_s"] for s in steps]))
+    row["note"] += f"; median step with coal distances {row['median_step_wall_ms']:.3f} ms"
+    return row
+
+
 def run_refine(short: bool) -> list[dict]:
     """What the ProxSuite polish adds: a near-S-R-S robot from ../shared/real-robots (the
     OpenHRP3 PA-10, whose wrist axes miss by 2.5 mm), full poses, with and without ``refine``."""
@@ -716,6 +755,8 @@ def main(argv=None) -> int:
     if not a.no_scenarios:
         print("[cart9/track] ...", file=sys.stderr, flush=True)
         rows.append(run_cart(a.short))
+        print("[pa10/box] ...", file=sys.stderr, flush=True)
+        rows.append(run_box(a.short))
         print("[pa10_openhrp3/pose] refine on / off ...", file=sys.stderr, flush=True)
         rows.extend(run_refine(a.short))
     m = machine()

@@ -282,9 +282,9 @@ class IKSolver:
         cf = o.alpha * common_field(m, common)
         backend = {"closed_form": "clarabel", "auto": "clarabel_direct"}.get(o.backend, o.backend)
         tgt = target if target is not None else base + unit(-common) * prob.lengths.sum()
-        r2 = remark2_forces(m, base, tgt)
         # Proposition 4's forces (built when first needed), then with Remark 2's pair.
-        n_stages = 2 if np.any(r2) else 1
+        r2 = remark2_forces(m, base, tgt) if m >= 6 else None
+        n_stages = 2 if r2 is not None and np.any(r2) else 1
         solves, sol, beta = 0, None, 0.0
         sh = prob.shape
         # A free chain between two held points: the dual's equilibrium, no convex solver. With

@@ -42,6 +42,7 @@ class BatchResult:
     orientation_error: np.ndarray
     fallback: np.ndarray  # rows settled by the scalar solver
     solve_time: float  # whole call, FK verification included
+    threads: int = 1  # threads the kernel ran on
 
     @property
     def rate(self) -> float:
@@ -92,13 +93,14 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
     # The kernel knows neither workspace half-spaces nor unlimited joints: those solvers take
     # every row one by one.
     kernel = solver._kernel if not solver.options.halfspaces else None
+    used = 1
     if kernel is not None and n:
         G = kernel.with_field(field)
         out = np.empty((n, 13))
         codes = np.empty(n, dtype=np.int64)
         tol = (solver.pos_tol, solver.options.orientation_tolerance)
-        for a, b in _kernel_chunks(P, Rt, G, kernel.L, out, codes,
-                                   None if threads is None else int(threads)):
+        used = _thread_count(n, None if threads is None else int(threads))
+        for a, b in _kernel_chunks(P, Rt, G, kernel.L, out, codes, used):
             # Pinocchio FK of chunk [a, b) while the pool solves the next ones.
             found = a + np.flatnonzero(codes[a:b] == FOUND)
             Q = kernel.configurations(out[found, :7])
@@ -116,7 +118,7 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
         q_out[i], pos_err[i], rot_err[i] = res.q, res.position_error, res.orientation_error
         status[i], success[i] = res.status, res.success
     return BatchResult(q_out, success, status, pos_err, rot_err, fallback,
-                       time.perf_counter() - t0)
+                       time.perf_counter() - t0, used)
 
 
 def _array(value, name: str) -> np.ndarray:
@@ -126,11 +128,15 @@ def _array(value, name: str) -> np.ndarray:
         raise InvalidArgumentError(name, f"not a numeric array ({e})") from None
 
 
-def _kernel_chunks(P, Rt, G, L, out, codes, threads):
-    """Solve row chunks with the kernel on a thread pool (it releases the GIL), yielding each
+def _thread_count(n: int, threads: int | None) -> int:
+    """The requested threads (default: the CPU count, at most 8), one per 2000 rows at most."""
+    return min(threads or min(os.cpu_count() or 1, 8), max(1, n // 2000))
+
+
+def _kernel_chunks(P, Rt, G, L, out, codes, k):
+    """Solve row chunks with the kernel on ``k`` threads (it releases the GIL), yielding each
     chunk's bounds once it is done, in order."""
     n = len(P)
-    k = min(threads or min(os.cpu_count() or 1, 8), max(1, n // 2000))
     if k <= 1:
         solve_poses(P, Rt, G, L, out, codes)
         yield 0, n

@@ -204,7 +204,8 @@ class SRSDecoder:
         r1, r2 = norm(self.a), norm(self.b)
         z = W - self.S
         d = norm(z)
-        if d < 1e-12 or d > r1 + r2 or d < abs(r1 - r2):
+        slack = 1e-12 * (r1 + r2)  # a stretched elbow lands a few ulps outside
+        if d < 1e-12 or d > r1 + r2 + slack or d < abs(r1 - r2) - slack:
             return E
         z = z / d
         h = (r1**2 - r2**2 + d**2) / (2 * d)

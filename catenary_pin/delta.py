@@ -83,6 +83,7 @@ import cvxpy as cp
 import numpy as np
 
 from .errors import InvalidArgumentError
+from .validate import finite_real
 
 __all__ = [
     "DEFAULT_DELTA",
@@ -140,10 +141,9 @@ class DeltaGeometry:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
                 raise InvalidArgumentError(name, f"expected a real number, got {value!r}")
-            value = float(value)
-            if not math.isfinite(value) or value <= 0.0:
+            if finite_real(value) is None or float(value) <= 0.0:
                 raise InvalidArgumentError(name, f"must be finite and > 0, got {value!r}")
-            object.__setattr__(self, name, value)  # frozen: store the float once
+            object.__setattr__(self, name, float(value))  # frozen: store the float once
 
 
 DEFAULT_DELTA = DeltaGeometry(base_radius=0.2, platform_radius=0.05, upper_arm=0.3, lower_arm=0.8)
@@ -285,7 +285,7 @@ def sweep(
     geom = _check_geometry(geom)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InvalidArgumentError("n", f"expected an integer >= 1, got {n!r}")
-    if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+    if finite_real(low) is None or finite_real(high) is None or not low <= high:
         raise InvalidArgumentError("low", f"need finite low <= high, got {low!r}, {high!r}")
     values = np.linspace(low, high, int(n))
     grid = np.stack(np.meshgrid(values, values, values, indexing="ij"), axis=-1).reshape(-1, 3)
@@ -353,7 +353,7 @@ class DeltaForwardProblem:
         eps: float = 1e-6,
     ) -> None:
         self.geometry = _check_geometry(geometry)
-        if not (isinstance(eps, (int, float)) and math.isfinite(eps) and eps > 0):
+        if finite_real(eps) is None or eps <= 0:
             raise InvalidArgumentError("eps", f"must be finite and > 0, got {eps!r}")
         self.lock_platform = bool(lock_platform)
         self.solver = solver

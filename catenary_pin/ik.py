@@ -51,7 +51,7 @@ from .problem import NodeProblem, NodeSolution, ProblemShape
 from .result import IKResult
 from .robot import Robot
 from .structure import Plane
-from .validate import as_halfspaces, as_position, as_rotation, as_vector
+from .validate import as_halfspaces, as_position, as_rotation, as_vector, finite_real
 
 
 @dataclass(frozen=True)
@@ -279,6 +279,11 @@ class IKSolver:
                 return NodeSolution("infeasible", None, None, np.nan, np.nan, 0.0, "geometry",
                                     f"target node {dist:.6g} from the base, inside the "
                                     f"unreachable inner region of radius {inner:.6g}"), 0.0, 0
+            reach = float(prob.lengths.sum())
+            if not prob.shape.fixed and not dist <= reach * (1 + 1e-12):
+                return NodeSolution("infeasible", None, None, np.nan, np.nan, 0.0, "geometry",
+                                    f"target node {dist:.6g} from the base, beyond the reach "
+                                    f"{reach:.6g}"), 0.0, 0
         cf = o.alpha * common_field(m, common)
         backend = {"closed_form": "clarabel", "auto": "clarabel_direct"}.get(o.backend, o.backend)
         tgt = target if target is not None else base + unit(-common) * prob.lengths.sum()
@@ -595,7 +600,7 @@ class IKSolver:
         z = position - S
         dist = math.sqrt(float(z @ z))
         inner = max(0.0, 2 * float(lengths.max()) - float(lengths.sum()))
-        if not (1e-12 < dist <= lengths.sum()) or dist < inner - self.eps:
+        if not (1e-12 < dist <= lengths.sum() * (1 + 1e-12)) or dist < inner - self.eps:
             return None  # the general path reports it
         field = np.zeros((4, 3))
         nodes, slack = np.empty((4, 3)), np.empty(3)
@@ -662,21 +667,10 @@ class IKSolver:
     def _srs_decode(self, E, W, tip, position, rotation, prev, sol, beta, solves, may_turn,
                     hs=(), report=True):
         """Decode, turning the elbow into the limits if ``may_turn``; a turned elbow must stay in
-        the half-spaces ``hs`` (else the elbow stays where the node problem put it). Without
-        ``report``, a failure returns None instead of a result that says why."""
-        out = self._srs_decode_once(E, W, tip, position, rotation, prev, sol, beta, solves,
-                                    may_turn, report, hs)
-        if out is None:
-            return None
-        if not (hs and out.success and out.elbow_rotation != 0.0):
-            return out
-        if _halfspace_violation(hs, out.nodes) <= self.pos_tol:
-            return out
-        out = self._srs_decode_once(E, W, tip, position, rotation, prev, sol, beta, solves,
-                                    False, report, hs)
-        if out is not None and not out.success and out.status == st.JOINT_LIMITS:
-            out.message += "; turning the elbow into the limits leaves the workspace"
-        return out
+        the half-spaces ``hs`` (:meth:`_srs_search` filters the turns). Without ``report``, a
+        failure returns None instead of a result that says why."""
+        return self._srs_decode_once(E, W, tip, position, rotation, prev, sol, beta, solves,
+                                     may_turn, report, hs)
 
     def _srs_decode_once(self, E, W, tip, position, rotation, prev, sol, beta, solves,
                          may_turn, report=True, hs=()):
@@ -944,7 +938,9 @@ def elbow_closed_form(S, W, lengths, field, prev_elbow=None):
         E = S + r1 * u
         return NodeSolution("optimal", np.array([S, E, W]), np.zeros(2), 0.0, float(c @ E), 0.0,
                             "closed_form")
-    if d < 1e-12 or d > r1 + r2 or d < abs(r1 - r2):
+    # A stretched or folded elbow lands a few ulps outside: on the boundary, not beyond it.
+    slack = 1e-12 * (r1 + r2)
+    if d < 1e-12 or d > r1 + r2 + slack or d < abs(r1 - r2) - slack:
         where = "beyond the reach" if d > r1 + r2 else "inside the unreachable inner region"
         return NodeSolution("infeasible", None, None, np.nan, np.nan, 0.0, "closed_form",
                             f"wrist {d:.6g} from the shoulder: {where} "
@@ -1071,34 +1067,34 @@ def _check_options(robot: Robot, o: IKOptions) -> IKOptions:
         raise UnknownBackendError(f"unknown backend {o.backend!r}; available: {names}")
     for name in ("alpha", "beta_step", "soft_weight", "horizontal_weight"):
         v = getattr(o, name)
-        if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+        if finite_real(v) is None or v <= 0:
             raise InvalidArgumentError(name, f"must be a positive finite number, got {v!r}")
     for name in ("beta_max", "centring"):
         v = getattr(o, name)
-        if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+        if finite_real(v) is None or v < 0:
             raise InvalidArgumentError(name, f"must be a non-negative finite number, got {v!r}")
     for name in ("joint_limits", "refine"):
         if not isinstance(getattr(o, name), bool):
             raise InvalidArgumentError(name, f"must be True or False, got {getattr(o, name)!r}")
     ot = o.orientation_tolerance
-    if not isinstance(ot, (int, float)) or isinstance(ot, bool) or not np.isfinite(ot) or ot <= 0:
+    if finite_real(ot) is None or ot <= 0:
         raise InvalidArgumentError("orientation_tolerance",
                                    f"must be a positive finite number, got {ot!r}")
     for name in ("eps", "position_tolerance"):
         v = getattr(o, name)
-        if v is not None and (not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0):
+        if v is not None and (finite_real(v) is None or v <= 0):
             raise InvalidArgumentError(name, f"must be a positive finite number, got {v!r}")
     if o.target_mode not in ("equal", "soft"):
         raise InvalidArgumentError("target_mode",
                                    f"must be 'equal' or 'soft', got {o.target_mode!r}")
     if o.horizontal not in ("forward", "none", "backward"):
         raise InvalidArgumentError("horizontal", "must be 'forward', 'none' or 'backward'")
-    if not isinstance(o.vertical, (int, float)) or not np.isfinite(o.vertical):
+    if finite_real(o.vertical) is None:
         raise InvalidArgumentError("vertical", "must be a finite number")
     dim = 2 if robot.kind == "planar" else 3
     if o.field is not None:
         o = replace(o, field=tuple(as_vector(o.field, "field", dim)))
-    if o.theta is not None and (not isinstance(o.theta, (int, float)) or not np.isfinite(o.theta)):
+    if o.theta is not None and finite_real(o.theta) is None:
         raise InvalidArgumentError("theta", "must be a finite angle in radians")
     return replace(o, halfspaces=tuple(as_halfspaces(o.halfspaces)))
 

@@ -12,6 +12,7 @@ import pinocchio as pin
 
 from .errors import InvalidArgumentError, RobotNotFoundError, URDFError
 from .structure import NodeStructure, analyse
+from .validate import finite_real
 
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
 BUNDLED = ("planar7", "cart9", "dlr7", "pa10", "iiwa14")
@@ -255,7 +256,7 @@ def load_robot(
     """
     name, path = resolve_urdf(name_or_path)
     if tolerance is not None:
-        if not isinstance(tolerance, (int, float)) or not np.isfinite(tolerance) or tolerance <= 0:
+        if finite_real(tolerance) is None or tolerance <= 0:
             raise InvalidArgumentError("tolerance", f"must be a positive finite number, got "
                                        f"{tolerance!r}")
     try:

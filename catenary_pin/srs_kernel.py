@@ -334,7 +334,8 @@ def solve_pose(p, R, G, L, out):
     r1, r2 = _norm(a0), _norm(b0)
     z = _sub(W, S)
     d = _norm(z)
-    if d < 1e-12 or d > r1 + r2 or d < abs(r1 - r2):
+    slack = 1e-12 * (r1 + r2)  # a stretched or folded elbow lands a few ulps outside
+    if d < 1e-12 or d > r1 + r2 + slack or d < abs(r1 - r2) - slack:
         return UNREACHABLE, 0.0
     z = _scale(1.0 / d, z)
     h = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
@@ -386,7 +387,7 @@ def decode_nodes(E, W, tip, R, full, G, L, n_steps, out):
     if not (d >= 1e-12 and math.isfinite(d)):
         return SINGULAR, 0.0
     z = _scale(1.0 / d, z)
-    if abs(r1 - r2) <= d <= r1 + r2:
+    if abs(r1 - r2) - 1e-12 * (r1 + r2) <= d <= (r1 + r2) * (1.0 + 1e-12):
         # Exactly on the circle, so that every turn decodes exactly.
         h = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
         rho = math.sqrt(max(r1 * r1 - h * h, 0.0))

@@ -2,9 +2,24 @@
 
 from __future__ import annotations
 
+import math
+import numbers
+
 import numpy as np
 
 from .errors import InvalidArgumentError
+
+
+def finite_real(value) -> float | None:
+    """``value`` as a float when it is a real number (not a bool) with a finite float value,
+    else None (``10**400`` included: it has no float)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return None
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    return v if math.isfinite(v) else None
 
 
 def as_vector(value, name: str, *dims: int) -> np.ndarray:

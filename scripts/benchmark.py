@@ -487,14 +487,14 @@ def run_batch(robot, n: int, seed: int, threads: int | None = None) -> dict:
         if not ok:
             fails[why] = fails.get(why, 0) + 1
     per = 1e3 * total / max(1, n)
-    name = BATCH if threads is None else f"{BATCH}-{threads}t"
+    name = BATCH if threads is None else f"{BATCH}-{threads}t"  # default threads, or forced
     return {"case": f"{robot.name}/pose", "robot": robot.name, "mode": "pose",
             "peer": name, "n_targets": n, "status": "ok", "reason": "",
             "build_s": None, "n_success": n_ok, "success_rate": 100.0 * n_ok / n,
             "median_ms": per, "p95_ms": per, "ratio": None, "failures": fails,
             "targets_per_s": n / total if total > 0 else None,
             "settled_one_by_one": int(res.fallback.sum()),
-            "threads": threads or min(os.cpu_count() or 1, 8),
+            "threads": res.threads,
             "note": f"one call on {n} targets (seed {seed + 1}); median and p95 are the call "
                     "time / targets"}
 
@@ -615,6 +615,7 @@ def target_summary(rows) -> list[dict]:
                      and r["status"] == "ok"), None)
 
     out = []
+    rows = [r for r in rows if r["status"] == "ok"]
     for r in rows:
         if r["peer"] == REFERENCE and r["mode"] == "pose" and r["robot"] in ("pa10", "iiwa14"):
             out.append({"target": "S-R-S full pose: success >= 99.9 %, median < 50 us",

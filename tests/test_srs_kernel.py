@@ -174,3 +174,32 @@ def test_huge_numbers_are_named():
         cp.solve_ik(r, [10**400, 0, 0], np.eye(3))
     with pytest.raises(cp.InvalidArgumentError, match="position"):
         cp.solve_ik(r, [10**400, 0, 0])
+
+
+@pytest.mark.parametrize("name", ["pa10", "iiwa14", "dlr7"])
+def test_stretched_elbow_is_reachable(name):
+    """Joint 4 at zero puts |W - S| a few ulps beyond r1 + r2: on the boundary, not beyond it
+    (found by review: these targets were reported infeasible)."""
+    r = robot(name)
+    lo, hi = r.chain_limits()
+    rng = np.random.default_rng(0)
+    P, R = [], []
+    for _ in range(60):
+        a = rng.uniform(lo, hi)
+        a[3] = 0.0
+        M = r.ee_pose(r.configuration(a))
+        P.append(M.translation.copy())
+        R.append(M.rotation.copy())
+        assert cp.solve_ik(r, M.translation, M.rotation).success
+    assert solve_srs_batch(r, np.array(P), np.array(R)).success.all()
+
+
+def test_far_and_huge_inputs_are_reported():
+    r = robot("pa10")
+    res = cp.solve_ik(r, [1e308, 1e308, 1e308])
+    assert res.status == "infeasible" and "beyond the reach" in res.message
+    for option in ("alpha", "eps", "beta_max", "orientation_tolerance"):
+        with pytest.raises(cp.InvalidArgumentError, match=option):
+            cp.IKSolver(r, **{option: 10**400})
+    with pytest.raises(cp.InvalidArgumentError, match="tolerance"):
+        cp.load_robot("pa10", tolerance=10**400)

@@ -36,6 +36,7 @@ from ..errors import InvalidArgumentError
 from ..ik import IKSolver
 from ..robot import load_robot
 from ..tracking import SafeTracker
+from ..validate import finite_real
 from .result import TrackResult
 from .scenarios import robot_info
 
@@ -138,7 +139,7 @@ def run(moves=None, moves_file=None, interactive: bool = False, step: float = 0.
                 break
             moves.append(line.strip())
     seq = parse_moves(moves, moves_file)
-    if not (isinstance(step, (int, float)) and np.isfinite(step) and step > 0):
+    if finite_real(step) is None or step <= 0:
         raise InvalidArgumentError("step", f"must be a positive number, got {step!r}")
     scene_boxes, scene_hs = default_scene()
     obstacles = list(scene_boxes if obstacles is None else obstacles)

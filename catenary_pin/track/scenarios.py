@@ -59,6 +59,7 @@ from ..errors import InvalidArgumentError, UnsupportedStructureError
 from ..ik import IKSolver
 from ..robot import Robot, load_robot
 from ..structure import axis_lines
+from ..validate import finite_real
 from .result import INTERPOLATED, TrackResult
 
 __all__ = [
@@ -108,8 +109,8 @@ def _int(name: str, value, minimum: int) -> int:
 def _float(name: str, value, positive: bool = True, allow_zero: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
         raise InvalidArgumentError(name, f"expected a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
+    v = finite_real(value)
+    if v is None:
         raise InvalidArgumentError(name, f"must be finite, got {value!r}")
     if positive and (v < 0 or (v == 0 and not allow_zero)):
         raise InvalidArgumentError(name, f"must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")

@@ -254,6 +254,39 @@ def _newton(tau, Cc, lengths, D, total, scale, mu, U, max_iter):
     return (TAUT if mu > 0.0 else UNCERTIFIED), max_iter
 
 
+@_jit
+def admissible(common, aux, base, target, lengths, alpha, beta_step, beta_max, eps, nodes,
+               slack):
+    """The admissibility loop on the chain: the field ``alpha * common`` on the free nodes, then
+    ``alpha * (common + beta * aux)`` with ``beta`` from ``beta_step`` doubling to ``beta_max``,
+    until every link is taut within ``eps``. Writes the nodes and the slack of the last solve.
+
+    Returns ``(code, beta, solves)``: TAUT when admissible (a taut optimum, or one slack by at most
+    ``eps``), SLACK when no ``beta`` made it so, UNCERTIFIED when a solve was not certified."""
+    n = lengths.shape[0]
+    d = base.shape[0]
+    field = np.zeros((n + 1, d))
+    beta = 0.0
+    solves = 0
+    while True:
+        for k in range(1, n):
+            for a in range(d):
+                field[k, a] = alpha * (common[a] + beta * aux[k, a])
+        code, _, _, _ = equilibrium(field, base, target, lengths, nodes)
+        solves += 1
+        if code == UNCERTIFIED:
+            return UNCERTIFIED, beta, solves
+        slack_and_objective(field, nodes, lengths, slack)
+        worst = -math.inf
+        for i in range(n):
+            worst = max(worst, slack[i])
+        if worst <= eps:
+            return TAUT, beta, solves
+        beta = beta_step if beta == 0.0 else 2.0 * beta
+        if beta > beta_max + 1e-12:
+            return SLACK, beta, solves
+
+
 def solve_chain(field, base, target, lengths) -> NodeSolution | None:
     """The node problem's optimum by :func:`equilibrium`, or None when it is not certified."""
     t0 = time.perf_counter()

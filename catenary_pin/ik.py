@@ -34,7 +34,8 @@ import pinocchio as pin
 
 from . import result as st
 from .chain import BACKEND as CHAIN_BACKEND
-from .chain import UNCERTIFIED, equilibrium, slack_and_objective, solve_chain
+from .chain import TAUT, solve_chain
+from .chain import admissible as chain_admissible
 from .decode import (
     SRSDecoder,
     cross,
@@ -138,6 +139,10 @@ class IKSolver:
         self._kernel = None
         if self.kind == "srs":
             self.srs = SRSDecoder(robot)
+            self._srs_field = np.array(self.options.field if self.options.field is not None
+                                       else (0.0, 0.0, -1.0), dtype=float)
+            total = float(self.lengths.sum())
+            self._reach = (total, max(0.0, 2 * float(self.lengths.max()) - total))
             # Shoulder-wrist distances that joint 4's limits allow (|W - S| depends on it only),
             # kept 2 % inside the range.
             grid = np.linspace(max(self.lo[3], -np.pi), min(self.hi[3], np.pi), 721)
@@ -464,9 +469,12 @@ class IKSolver:
         o = self.options
         dec = self.srs
         S = dec.S
-        common = field if field is not None else (
-            np.asarray(o.field, float) if o.field is not None else np.array([0.0, 0.0, -1.0])
-        )
+        common = field if field is not None else self._srs_field
+        if (rotation is None and self._kernel is not None and not hs and local is None
+                and o.target_mode == "equal"):
+            res = self._solve_position_compiled(position, prev, field, common)
+            if res is not None:
+                return res
         hs_n, hs_o = _stack_halfspaces(hs)
         closed = o.backend in ("closed_form", "auto") and not hs and local is None
         if rotation is not None and closed:
@@ -482,10 +490,6 @@ class IKSolver:
             self._set_constraints(prob, local, hs_n, hs_o)
             sol, beta, solves = self._admissible(prob, common, S, W)
         else:
-            if self._kernel is not None and not hs and local is None and o.target_mode == "equal":
-                res = self._solve_position_compiled(position, prev, field, common)
-                if res is not None:
-                    return res
             shape = ProblemShape(3, tuple(self.lengths), target=o.target_mode,
                                  n_halfspaces=_slots(len(hs)), obstacle_slots=local is not None)
             prob = self.problem(shape)
@@ -599,27 +603,19 @@ class IKSolver:
         S, lengths = self.srs.S, self.lengths
         z = position - S
         dist = math.sqrt(float(z @ z))
-        inner = max(0.0, 2 * float(lengths.max()) - float(lengths.sum()))
-        if not (1e-12 < dist <= lengths.sum() * (1 + 1e-12)) or dist < inner - self.eps:
+        reach, inner = self._reach
+        if not (1e-12 < dist <= reach * (1 + 1e-12)) or dist < inner - self.eps:
             return None  # the general path reports it
-        field = np.zeros((4, 3))
+        # Proposition 4's forces for a 3-link chain: +u on the elbow, -u on the wrist.
+        aux = np.zeros((4, 3))
+        aux[1] = z / dist
+        aux[2] = -aux[1]
         nodes, slack = np.empty((4, 3)), np.empty(3)
-        beta, solves = 0.0, 0
-        while True:
-            field[1:3] = o.alpha * common
-            if beta > 0.0:
-                field[1] += beta * o.alpha * z / dist
-                field[2] -= beta * o.alpha * z / dist
-            code, *_ = equilibrium(field, S, position, lengths, nodes)
-            solves += 1
-            if code == UNCERTIFIED:
-                return None
-            slack_and_objective(field, nodes, lengths, slack)
-            if slack.max() <= self.eps:
-                break
-            beta = o.beta_step if beta == 0.0 else 2 * beta
-            if beta > o.beta_max + 1e-12:
-                return None  # inadmissible: the general path says so
+        code, beta, solves = chain_admissible(common, aux, S, position, lengths,
+                                              float(o.alpha), float(o.beta_step),
+                                              float(o.beta_max), self.eps, nodes, slack)
+        if code != TAUT:
+            return None  # not certified, or inadmissible: the general path says so
         L = k.L if prev is None else k.with_reference(prev)
         code, psi = k.decode(nodes[1], nodes[2], position, None, L, n_steps=1)
         if code != FOUND:

@@ -203,3 +203,21 @@ def test_far_and_huge_inputs_are_reported():
             cp.IKSolver(r, **{option: 10**400})
     with pytest.raises(cp.InvalidArgumentError, match="tolerance"):
         cp.load_robot("pa10", tolerance=10**400)
+
+
+@pytest.mark.parametrize("name", ["pa10", "iiwa14", "dlr7"])
+def test_position_path_equals_general_path(name):
+    """Position targets: the compiled admissibility loop and decoding against the Python loop
+    (solve_chain per beta) and the numpy decoders, with and without q_prev and a field."""
+    r = robot(name)
+    fast, general = _pair(r)
+    rng = np.random.default_rng(13)
+    compiled = 0
+    for i, M in enumerate(_poses(r, 200, 17)):
+        kw = {} if i % 2 else {"q_prev": r.random_configuration(rng), "field": rng.normal(size=3)}
+        a, b = fast.solve(M.translation, **kw), general.solve(M.translation, **kw)
+        assert a.success == b.success and a.status == b.status
+        np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+        assert (a.beta, a.solves) == (b.beta, b.solves)
+        compiled += a.backend == "equilibrium" and not a.extras.get("wrist_fixed")
+    assert compiled > 150  # most targets take the compiled path

@@ -114,7 +114,7 @@ def nearest_equivalent(angles, ref, lo, hi, revolute=None):
 
 
 def within(angles: np.ndarray, lo: np.ndarray, hi: np.ndarray, tol: float = 1e-9) -> bool:
-    return bool(np.all(angles >= lo - tol) and np.all(angles <= hi + tol))
+    return bool(((angles >= lo - tol) & (angles <= hi + tol)).all())
 
 
 @dataclass

@@ -151,26 +151,40 @@ class Robot:
             raise InvalidArgumentError(name, "contains NaN or infinite values")
         return q
 
+    def _chain_slots(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``idx_q`` of each chain joint, which of them are continuous (cos, sin), the neutral
+        configuration: computed once (model.joints from Python costs microseconds a call)."""
+        slots = self.__dict__.get("_slots")
+        if slots is None:
+            joints = [self.model.joints[j] for j in self.structure.joints]
+            slots = (np.array([jm.idx_q for jm in joints], dtype=int),
+                     np.array([jm.nq == 2 for jm in joints], dtype=bool),
+                     pin.neutral(self.model))
+            self.__dict__["_slots"] = slots
+        return slots
+
     def chain_angles(self, q: np.ndarray) -> np.ndarray:
         """Chain joint values (angle or displacement) of a Pinocchio configuration."""
-        out = []
-        for j in self.structure.joints:
-            jm = self.model.joints[j]
-            if jm.nq == 2:  # continuous joint stored as (cos, sin)
-                out.append(np.arctan2(q[jm.idx_q + 1], q[jm.idx_q]))
-            else:
-                out.append(q[jm.idx_q])
-        return np.array(out)
+        idx, two, _ = self._chain_slots()
+        q = np.asarray(q, dtype=float)
+        out = q[idx]
+        if two.any():  # continuous joint stored as (cos, sin)
+            out[two] = np.arctan2(q[idx[two] + 1], q[idx[two]])
+        return out
 
     def configuration(self, angles: np.ndarray, q_ref: np.ndarray | None = None) -> np.ndarray:
         """Pinocchio configuration with the chain joints set to ``angles`` (others from q_ref)."""
-        q = self.neutral() if q_ref is None else np.array(q_ref, dtype=float)
-        for j, a in zip(self.structure.joints, angles, strict=True):
-            jm = self.model.joints[j]
-            if jm.nq == 2:
-                q[jm.idx_q], q[jm.idx_q + 1] = np.cos(a), np.sin(a)
-            else:
-                q[jm.idx_q] = a
+        idx, two, q0 = self._chain_slots()
+        q = q0.copy() if q_ref is None else np.array(q_ref, dtype=float)
+        a = np.asarray(angles, dtype=float)
+        if a.shape != idx.shape:
+            raise InvalidArgumentError("angles", f"expected {len(idx)} chain values, got shape "
+                                       f"{a.shape}")
+        if two.any():
+            q[idx[~two]] = a[~two]
+            q[idx[two]], q[idx[two] + 1] = np.cos(a[two]), np.sin(a[two])
+        else:
+            q[idx] = a
         return q
 
     def chain_limits(self) -> tuple[np.ndarray, np.ndarray]:

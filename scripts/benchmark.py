@@ -15,9 +15,9 @@ solution inside the limits exists for every target. Plus the planar obstacle sce
 Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by name by
 :func:`solve`):
 
-* ``catenary-clarabel``, ``catenary-direct`` (Clarabel without cvxpy), ``catenary-closed`` (the
-  closed-form elbow for full poses), ``catenary-scs``: :class:`catenary_pin.IKSolver` with each
-  backend, one
+* ``catenary-auto`` (the default backend), ``catenary-clarabel``, ``catenary-direct`` (Clarabel
+  without cvxpy), ``catenary-closed`` (the closed forms, else cvxpy), ``catenary-scs``:
+  :class:`catenary_pin.IKSolver` with each backend, one
   solver per robot, mode and backend, built (and warmed up on two targets drawn from another
   seed, so that every problem shape is compiled) before timing; the build time is reported
   separately. ``q_init`` is not used (the method needs no initial guess).
@@ -43,7 +43,10 @@ Pinocchio FK of the returned ``q`` against the target, position error at most ``
 orientation error (``|log3(R_target^T R)|``) at most ``1e-6`` rad for a full pose, and every joint
 inside the URDF limits (``1e-9`` rad of slack for round-off). Times are wall times
 (``time.perf_counter``) of the solve call only; median and 95th percentile are taken over the
-solved targets. The ratio is the peer's median over catenary-clarabel's median on the same case.
+solved targets. The peers run interleaved, target by target in a rotating order, so that a slow
+spell of a shared machine lands on all of them alike. The ratio is the peer's median over
+catenary-auto's median on the same case. Each scenario (one peer) runs three times; the run with
+the median per-step median is reported, with all three medians.
 """
 
 from __future__ import annotations
@@ -418,24 +421,30 @@ def _stats(times_ms):
 
 
 def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
+    """Every peer on every target, interleaved: target by target, each peer once, in an order
+    that rotates, so that a slow spell of a shared machine lands on all peers alike."""
     full = mode == "pose"
     targets = [Target(M, full) for M in poses]
     q0 = initial_configuration(robot)
-    rows = []
+    rows, live = [], []
     for peer in peers:
         if peer == BATCH:
             continue  # the throughput case runs on its own, larger target set (main)
         row = {"case": f"{robot.name}/{mode}", "robot": robot.name, "mode": mode, "peer": peer,
                "n_targets": len(targets), "status": "ok", "reason": ""}
+        rows.append(row)
         try:
             row["build_s"] = prepare(peer, robot, full, seed)
         except PeerUnavailable as e:
             row.update(status=e.status, reason=e.reason, n_success=0, success_rate=None,
                        median_ms=None, p95_ms=None, ratio=None, build_s=None, failures={})
-            rows.append(row)
             continue
-        times, fails, n_ok, errs = [], {}, 0, []
-        for t in targets:
+        live.append(row)
+        row["_times"], row["_errs"], row["failures"], row["n_success"] = [], [], {}, 0
+    for i, t in enumerate(targets):
+        k = i % max(1, len(live))
+        for row in live[k:] + live[:k]:
+            peer = row["peer"]
             try:
                 q, sec = solve(peer, robot, t, q0)
                 ok, why = judge(robot, q, t)
@@ -444,21 +453,22 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
             except Exception as e:  # a peer that raises on a target fails that target
                 ok, why, q = False, f"raised {type(e).__name__}", None
             if ok:
-                n_ok += 1
-                times.append(1e3 * sec)
+                row["n_success"] += 1
+                row["_times"].append(1e3 * sec)
             else:
-                fails[why] = fails.get(why, 0) + 1
+                row["failures"][why] = row["failures"].get(why, 0) + 1
             if q is not None and np.all(np.isfinite(q)) and q.shape == (robot.model.nq,):
-                errs.append(fk_errors(robot, q, t))
-        med, p95 = _stats(times)
+                row["_errs"].append(fk_errors(robot, q, t))
+    for row in live:
+        med, p95 = _stats(row.pop("_times"))
+        errs = row.pop("_errs")
         e = np.array(errs) if errs else np.zeros((0, 2))
-        row.update(n_success=n_ok, success_rate=100.0 * n_ok / len(targets), median_ms=med,
-                   p95_ms=p95, ratio=None, failures=fails,
+        row.update(success_rate=100.0 * row["n_success"] / len(targets), median_ms=med,
+                   p95_ms=p95, ratio=None,
                    median_position_error=float(np.median(e[:, 0])) if len(e) else None,
                    median_orientation_error=float(np.median(e[:, 1])) if len(e) and full
                    else None)
-        rows.append(row)
-    ref = next((r for r in rows if r["peer"] == REFERENCE and r["median_ms"]), None)
+    ref = next((r for r in rows if r["peer"] == REFERENCE and r.get("median_ms")), None)
     for r in rows:
         if ref is not None and r["median_ms"] is not None:
             r["ratio"] = r["median_ms"] / ref["median_ms"]
@@ -510,28 +520,51 @@ def _scenario_row(case: str, robot: str, steps, total: float, note: str) -> dict
             "note": note}
 
 
+def _middle_run(run, repeats: int) -> dict:
+    """The run with the median per-step median of ``repeats`` runs (a shared machine has slow
+    spells; a scenario is one peer, so interleaving cannot share them out)."""
+    rows = sorted((run() for _ in range(repeats)), key=lambda r: r["median_ms"] or 0.0)
+    row = rows[len(rows) // 2]
+    row["runs"] = repeats
+    row["run_medians_ms"] = [r["median_ms"] for r in rows]
+    return row
+
+
 def run_planar(short: bool) -> dict:
     from catenary_pin.track import planar
 
     moves = list(planar.DEFAULT_MOVES[:10]) if short else None
-    t0 = time.perf_counter()
-    res = planar.run(moves=moves)
-    return _scenario_row("planar7/obstacles", "planar7", res.steps, time.perf_counter() - t0,
-                         "per-step solve times (all steps, GJK distances, local constraints and "
-                         "Proposition 5 retries included); success = step safe and reached")
+
+    def once():
+        t0 = time.perf_counter()
+        res = planar.run(moves=moves)
+        return _scenario_row("planar7/obstacles", "planar7", res.steps,
+                             time.perf_counter() - t0,
+                             "per-step solve times (all steps, GJK distances, local constraints "
+                             "and Proposition 5 retries included); success = step safe and "
+                             "reached")
+
+    return _middle_run(once, 1 if short else 3)
 
 
 def run_cart(short: bool) -> dict:
     from catenary_pin.track.scenarios import run_cart as cart
 
-    t0 = time.perf_counter()
-    res = cart(steps=10) if short else cart()
-    return _scenario_row("cart9/track", "cart9", res.steps, time.perf_counter() - t0,
-                         "per-step solve times of the cart scenario (track stage, planar stage "
-                         "with the floor)")
+    def once():
+        t0 = time.perf_counter()
+        res = cart(steps=10) if short else cart()
+        return _scenario_row("cart9/track", "cart9", res.steps, time.perf_counter() - t0,
+                             "per-step solve times of the cart scenario (track stage, planar "
+                             "stage with the floor)")
+
+    return _middle_run(once, 1 if short else 3)
 
 
 def run_box(short: bool) -> dict:
+    return _middle_run(lambda: _run_box_once(short), 1 if short else 3)
+
+
+def _run_box_once(short: bool) -> dict:
     """Section 3.2 in 3-D: the PA-10 holds its attitude while its wrist moves 0.31 m along -x and a
     0.04 m box sits where the free elbow would pass; :class:`catenary_pin.tracking.SafeTracker`
     steps with coal distances and the local constraints (as in tests/test_obstacles.py)."""

@@ -43,10 +43,11 @@ Pinocchio FK of the returned ``q`` against the target, position error at most ``
 orientation error (``|log3(R_target^T R)|``) at most ``1e-6`` rad for a full pose, and every joint
 inside the URDF limits (``1e-9`` rad of slack for round-off). Times are wall times
 (``time.perf_counter``) of the solve call only; median and 95th percentile are taken over the
-solved targets. The peers run interleaved, target by target in a rotating order, so that a slow
-spell of a shared machine lands on all of them alike. The ratio is the peer's median over
-catenary-auto's median on the same case. Each scenario (one peer) runs three times; the run with
-the median per-step median is reported, with all three medians.
+solved targets. The peers run interleaved by blocks of 20 targets, in a rotating order, so that a
+slow spell of a shared machine lands on all of them alike while each runs warm within a block.
+The ratio is the peer's median over catenary-auto's median on the same case. Each scenario (one
+peer) runs three times; the run with the median per-step median is reported, with all three
+medians.
 """
 
 from __future__ import annotations
@@ -86,6 +87,7 @@ CATENARY_BACKENDS = {"catenary-auto": "auto", "catenary-clarabel": "clarabel",
 PEER_NAMES = ("catenary-auto", "catenary-clarabel", "catenary-direct", "catenary-closed",
               "catenary-scs", "catenary-batch", "pink", "clik", "ikpy")
 BATCH_TARGETS = 100_000  # the throughput case: one call on this many targets
+BLOCK = 20  # targets each peer solves in a row before the next peer's turn
 BATCH = "catenary-batch"  # one vectorised call for all targets, not a per-target solver
 PUBLISHED = [
     "TRAC-IK on iiwa14 (published, not measured here): 99.84% success, 0.31 ms mean solve time",
@@ -421,8 +423,10 @@ def _stats(times_ms):
 
 
 def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
-    """Every peer on every target, interleaved: target by target, each peer once, in an order
-    that rotates, so that a slow spell of a shared machine lands on all peers alike."""
+    """Every peer on every target, interleaved by blocks of :data:`BLOCK` targets in a rotating
+    peer order: a slow spell of a shared machine lands on all peers alike, and within a block
+    each peer runs warm, as it would in a user's loop (one solve after another peer's would pay
+    for cold caches, which weighs on a 20 us solve and not on a 2 ms one)."""
     full = mode == "pose"
     targets = [Target(M, full) for M in poses]
     q0 = initial_configuration(robot)
@@ -441,9 +445,10 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
             continue
         live.append(row)
         row["_times"], row["_errs"], row["failures"], row["n_success"] = [], [], {}, 0
-    for i, t in enumerate(targets):
-        k = i % max(1, len(live))
-        for row in live[k:] + live[:k]:
+    for b, start in enumerate(range(0, len(targets), BLOCK)):
+        k = b % max(1, len(live))
+        for row, t in ((row, t) for row in live[k:] + live[:k]
+                       for t in targets[start:start + BLOCK]):
             peer = row["peer"]
             try:
                 q, sec = solve(peer, robot, t, q0)

@@ -103,7 +103,7 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
         for a, b in _kernel_chunks(P, Rt, G, kernel.L, out, codes, used):
             # Pinocchio FK of chunk [a, b) while the pool solves the next ones.
             found = a + np.flatnonzero(codes[a:b] == FOUND)
-            Q = kernel.configurations(out[found, :7])
+            Q = robot.configurations(out[found, :7])
             H = kernel.fk_placements(Q)  # Pinocchio FK, target by target
             err = np.empty((len(found), 2))
             pose_errors(H, P[found], Rt[found], err)

@@ -67,6 +67,15 @@ def _angle_about(axis: np.ndarray, v: np.ndarray, t: np.ndarray) -> float | None
     return float(np.arctan2(axis @ cross(vp, tp), vp @ tp))
 
 
+def orthogonal_unit(w: np.ndarray) -> np.ndarray:
+    """The unit vector orthogonal to ``w`` on which every decoder reads the last Davenport angle
+    about ``w`` (one rule, so that the numpy and compiled decoders agree)."""
+    x = cross(w, [1.0, 0.0, 0.0])
+    if norm(x) < 0.5:
+        x = cross(w, [0.0, 1.0, 0.0])
+    return x / norm(x)
+
+
 def split_rotation(R: np.ndarray, w1, w2, w3, prev: tuple[float, float, float]):
     """All ``(a, b, c)`` with ``R = rot(w1, a) rot(w2, b) rot(w3, c)`` (Davenport angles).
 
@@ -86,10 +95,7 @@ def split_rotation(R: np.ndarray, w1, w2, w3, prev: tuple[float, float, float]):
         if a is None:  # gimbal lock
             a = prev[0]
         R3 = (rot(w1, a) @ rot(w2, b)).T @ R
-        x = cross(w3, [1.0, 0, 0])
-        if norm(x) < 0.5:
-            x = cross(w3, [0, 1.0, 0])
-        x /= norm(x)
+        x = orthogonal_unit(w3)
         c = _angle_about(w3, x, R3 @ x)
         out.append((a, b, 0.0 if c is None else c))
     return out

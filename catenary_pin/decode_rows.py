@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .decode import orthogonal_unit
+
 
 def _skew(w: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
@@ -52,10 +54,7 @@ def _split(R, w1, w2, w3):
     Rw3 = np.broadcast_to((R @ w3)[..., None, :], v.shape)
     a, ok_a = _angle_about(w1, v, Rw3)
     R3 = np.swapaxes(_rot(w1, a) @ _rot(w2, b), -1, -2) @ R[..., None, :, :]
-    x = np.cross(w3, [1.0, 0.0, 0.0])
-    if np.linalg.norm(x) < 0.5:
-        x = np.cross(w3, [0.0, 1.0, 0.0])
-    x = x / np.linalg.norm(x)
+    x = orthogonal_unit(w3)
     c, ok_c = _angle_about(w3, np.broadcast_to(x, v.shape), R3 @ x)
     return a, b, c, ok[..., None] & ok_a & ok_c
 

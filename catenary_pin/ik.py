@@ -575,7 +575,7 @@ class IKSolver:
         if code != FOUND:
             return None
         out = k.out
-        q = k.configuration(out[:7])
+        q = self.robot.configuration(out[:7])
         pos_err, rot_err = k.fk_error(q, p, R)
         if pos_err > self.pos_tol or rot_err > self.options.orientation_tolerance:
             return None
@@ -627,7 +627,7 @@ class IKSolver:
         """The result of the kernel's angles (in :attr:`PoseKernel.out`, inside the limits) once
         Pinocchio FK confirms them; None hands over to :meth:`_finish` (polish, reports)."""
         k = self._kernel
-        q = k.configuration(k.out[:7])
+        q = self.robot.configuration(k.out[:7])
         pos_err, rot_err = k.fk_error(q, position, rotation if rotation is not None else _EYE3)
         if rotation is None:
             rot_err = 0.0
@@ -679,7 +679,8 @@ class IKSolver:
 
             k = self._kernel
             steps = 0 if not may_turn else (1 if may_turn == "coarse" else 2)
-            code, psi = k.decode(E, W, tip, rotation, k.with_reference(ref), steps)
+            code, psi = k.decode(E, W, tip, rotation,
+                                 k.L if prev is None else k.with_reference(ref), steps)
             if code == FOUND:
                 out = self._finish_compiled(position, rotation, sol, beta, solves, psi)
                 if out is not None:

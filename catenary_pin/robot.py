@@ -187,6 +187,18 @@ class Robot:
             q[idx] = a
         return q
 
+    def configurations(self, angles: np.ndarray) -> np.ndarray:
+        """Pinocchio configurations (N, nq) of chain values (N, n), one per row."""
+        idx, two, q0 = self._chain_slots()
+        a = np.asarray(angles, dtype=float)
+        if a.ndim != 2 or a.shape[1] != len(idx):
+            raise InvalidArgumentError("angles", f"expected shape (N, {len(idx)}), got {a.shape}")
+        Q = np.tile(q0, (len(a), 1))
+        Q[:, idx[~two]] = a[:, ~two]
+        if two.any():
+            Q[:, idx[two]], Q[:, idx[two] + 1] = np.cos(a[:, two]), np.sin(a[:, two])
+        return Q
+
     def chain_limits(self) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = [], []
         for j in self.structure.joints:

@@ -28,6 +28,8 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
+from .decode import orthogonal_unit
+
 FOUND = 0  # a branch inside the limits; angles valid
 UNREACHABLE = 1  # |W - S| outside [|r1 - r2|, r1 + r2]
 SINGULAR = 2  # degenerate geometry: the general path decides
@@ -35,6 +37,7 @@ LIMITS = 3  # no branch inside the limits on the scanned circle
 UNCHECKED = 4  # not finite, or not a rotation to 1e-12: the general path validates the input
 
 _jit = nb.njit(cache=True, nogil=True, fastmath=False)
+_EYE = np.eye(3)  # a placeholder attitude for position targets
 
 # Vectors are 3-tuples and matrices row-major 9-tuples: numba keeps them in registers, where
 # small arrays would cost an allocation each.
@@ -408,20 +411,6 @@ def solve_poses(P, Rs, G, L, out, codes):
 
 
 @_jit
-def configurations(angles, q0, idx_q, two_slot, out):
-    """Pinocchio configurations (N, nq) of chain angles (N, n): continuous joints as cos, sin."""
-    for n in range(angles.shape[0]):
-        out[n, :] = q0
-        for k in range(angles.shape[1]):
-            i = idx_q[k]
-            if two_slot[k]:
-                out[n, i] = math.cos(angles[n, k])
-                out[n, i + 1] = math.sin(angles[n, k])
-            else:
-                out[n, i] = angles[n, k]
-
-
-@_jit
 def _pose_error(t, R, p, Rt):
     M = _mm(_t(R), Rt)
     return (_norm(_sub(t, p)), math.atan2(0.5 * _norm((M[7] - M[5], M[2] - M[6], M[3] - M[1])),
@@ -445,7 +434,7 @@ def pose_errors(H, P, Rs, out):
 
 class PoseKernel:
     """The compiled full-pose path of one solver: the robot's constants packed once, the kernel
-    call, the Pinocchio configuration and the Pinocchio FK check.
+    call and the Pinocchio FK check.
 
     ``G`` (18, 3): S, a, b (shoulder to elbow and elbow to wrist at the neutral configuration), the
     7 axes, the two helper vectors, the neutral end-effector rotation (3 rows), the field, the
@@ -456,14 +445,11 @@ class PoseKernel:
     def __init__(self, robot, dec, lo, hi, field, ref):
         w = np.asarray(dec.w, dtype=float)
         self.G = np.ascontiguousarray(np.vstack([
-            dec.S, dec.a, dec.b, w, _orthogonal_unit(w[2]), _orthogonal_unit(w[6]), dec.R_ee0,
+            dec.S, dec.a, dec.b, w, orthogonal_unit(w[2]), orthogonal_unit(w[6]), dec.R_ee0,
             field, dec.w_ee, dec.t0]), dtype=float)
         self.L = np.ascontiguousarray(np.vstack([lo, hi, ref]), dtype=float)
+        self.robot = robot
         self.model, self.data, self.fid = robot.model, robot.data, robot.ee_frame_id
-        joints = [robot.model.joints[j] for j in robot.structure.joints]
-        self.idx_q = np.array([jm.idx_q for jm in joints], dtype=np.int64)
-        self.two_slot = np.array([jm.nq == 2 for jm in joints])
-        self.q0 = robot.neutral()
         self.out = np.empty(13)
 
     def with_reference(self, ref) -> np.ndarray:
@@ -488,21 +474,6 @@ class PoseKernel:
         """Kernel solve of one target; the angles, elbow and wrist are in :attr:`out`."""
         return solve_pose(p, R, self.G if G is None else G, self.L if L is None else L, self.out)
 
-    def configuration(self, angles) -> np.ndarray:
-        q = self.q0.copy()
-        if self.two_slot.any():
-            a = np.asarray(angles, dtype=float)[None]
-            out = q[None].copy()
-            configurations(a, self.q0, self.idx_q, self.two_slot, out)
-            return out[0]
-        q[self.idx_q] = angles
-        return q
-
-    def configurations(self, angles) -> np.ndarray:
-        out = np.empty((len(angles), len(self.q0)))
-        configurations(np.ascontiguousarray(angles), self.q0, self.idx_q, self.two_slot, out)
-        return out
-
     def fk_error(self, q, p, R) -> tuple[float, float]:
         """Position and orientation error of ``q``'s end effector, by Pinocchio FK."""
         pin.forwardKinematics(self.model, self.data, q)
@@ -518,12 +489,3 @@ class PoseKernel:
             fk(m, d, q)
             H.append(frame(m, d, fid).homogeneous)
         return np.array(H, dtype=float).reshape(len(Q), 4, 4)
-_EYE = np.eye(3)
-
-
-def _orthogonal_unit(w: np.ndarray) -> np.ndarray:
-    """The unit vector the decoders use to read the last Davenport angle about ``w``."""
-    x = np.cross(w, [1.0, 0.0, 0.0])
-    if np.linalg.norm(x) < 0.5:
-        x = np.cross(w, [0.0, 1.0, 0.0])
-    return x / np.linalg.norm(x)

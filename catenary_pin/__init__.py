@@ -5,8 +5,9 @@ small second-order cone program whose optimum, with suitable fields, has every l
 Importing the package does not import meshcat: the viewer loads only when asked for.
 """
 
-from .errors import (
+from catenary_pin.errors import (
     CatenaryError,
+    ConcurrentUseError,
     InvalidArgumentError,
     RobotNotFoundError,
     SolverError,
@@ -14,13 +15,24 @@ from .errors import (
     UnsupportedStructureError,
     URDFError,
 )
-from .ik import IKOptions, IKSolver, solve_ik
-from .result import IKResult
-from .robot import BUNDLED, Robot, load_robot
+from catenary_pin.ik.batch import BatchResult, solve_srs_batch
+from catenary_pin.ik.options import IKOptions
+from catenary_pin.ik.result import IKResult
+from catenary_pin.ik.solver import IKSolver, solve_ik
+from catenary_pin.nodes.backends import available_backends
+from catenary_pin.nodes.constraints import HalfSpace
+from catenary_pin.obstacles.shapes import Box, Capsule, ConvexMesh, Sphere
+from catenary_pin.robots.model import BUNDLED, Robot, load_robot
 
 __all__ = [
     "BUNDLED",
+    "BatchResult",
+    "Box",
+    "Capsule",
     "CatenaryError",
+    "ConcurrentUseError",
+    "ConvexMesh",
+    "HalfSpace",
     "IKOptions",
     "IKResult",
     "IKSolver",
@@ -28,10 +40,13 @@ __all__ = [
     "Robot",
     "RobotNotFoundError",
     "SolverError",
+    "Sphere",
     "URDFError",
     "UnknownBackendError",
     "UnsupportedStructureError",
+    "available_backends",
     "load_robot",
     "solve_ik",
+    "solve_srs_batch",
 ]
 __version__ = "0.1.0"

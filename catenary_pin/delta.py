@@ -82,8 +82,8 @@ from functools import lru_cache
 import cvxpy as cp
 import numpy as np
 
-from .errors import InvalidArgumentError
-from .validate import finite_real
+from catenary_pin.errors import InvalidArgumentError
+from catenary_pin.validate import finite_real
 
 __all__ = [
     "DEFAULT_DELTA",

@@ -39,3 +39,7 @@ class SolverError(CatenaryError, RuntimeError):
 
 class UnknownBackendError(CatenaryError, ValueError):
     """A backend name that catenary_pin does not offer."""
+
+
+class ConcurrentUseError(CatenaryError, RuntimeError):
+    """One solver called from two threads at once (its buffers are not shared safely)."""

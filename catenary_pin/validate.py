@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from .errors import InvalidArgumentError
+from catenary_pin.errors import InvalidArgumentError
 
 
 def finite_real(value) -> float | None:
@@ -42,8 +44,9 @@ def as_position(value, name: str, planar_dim: int) -> np.ndarray:
     return as_vector(value, name, *sorted({planar_dim, 3}))
 
 
-def as_rotation(value, name: str, tol: float = 1e-6) -> np.ndarray:
-    """A proper rotation matrix (orthonormal to ``tol``, determinant +1)."""
+def as_rotation(value, name: str, tol: float = 1e-6, project: bool = True) -> np.ndarray:
+    """A proper rotation matrix (orthonormal to ``tol``, determinant +1), projected onto SO(3)
+    unless ``project`` is False (a stored shape keeps the numbers it was given)."""
     if isinstance(value, (str, bytes)) or value is None:
         raise InvalidArgumentError(name,
                                    f"expected a 3x3 rotation matrix, got {type(value).__name__}")
@@ -60,43 +63,67 @@ def as_rotation(value, name: str, tol: float = 1e-6) -> np.ndarray:
         raise InvalidArgumentError(name, f"not orthonormal (|R^T R - I| = {dev:.3g})")
     if np.linalg.det(R) < 0:
         raise InvalidArgumentError(name, "determinant is -1: a reflection, not a rotation")
+    if not project:
+        return R
     # Re-orthonormalise so that downstream algebra sees an exact rotation.
     u, _, vt = np.linalg.svd(R)
     return u @ vt
 
 
-def as_halfspaces(value) -> list[tuple[np.ndarray, float]]:
-    """Half-spaces as ``(normal, offset)`` pairs meaning ``normal . x <= offset``.
 
-    Accepts objects with ``normal`` and ``offset`` attributes, or pairs.
-    """
-    if value is None:
-        return []
-    if hasattr(value, "normal") and hasattr(value, "offset"):
-        raise InvalidArgumentError("halfspaces", "expected a list of half-spaces, got one "
-                                   "half-space (wrap it in a list)")
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
-        raise InvalidArgumentError("halfspaces", f"expected a list of (normal, offset), got "
-                                   f"{type(value).__name__}")
-    out = []
-    for k, h in enumerate(value):
-        if hasattr(h, "normal") and hasattr(h, "offset"):
-            n, o = h.normal, h.offset
-        else:
-            try:
-                n, o = h
-            except (TypeError, ValueError, OverflowError):
-                raise InvalidArgumentError(f"halfspaces[{k}]",
-                                           "expected (normal, offset)") from None
-        n = as_vector(n, f"halfspaces[{k}].normal", 2, 3)
-        norm = np.linalg.norm(n)
-        if norm < 1e-12:
-            raise InvalidArgumentError(f"halfspaces[{k}].normal", "is zero")
-        try:
-            o = float(o)
-        except (TypeError, ValueError, OverflowError):
-            raise InvalidArgumentError(f"halfspaces[{k}].offset", "not a number") from None
-        if not np.isfinite(o):
-            raise InvalidArgumentError(f"halfspaces[{k}].offset", "is not finite")
-        out.append((n / norm, o / norm))
-    return out
+
+def as_array(value: Any, argument: str, shape: tuple[int | None, ...]) -> NDArray[np.float64]:
+    """``value`` as a finite float array of the given shape (``None`` = any length)."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InvalidArgumentError(argument, f"not an array of numbers ({exc})") from None
+    wrong = arr.ndim != len(shape) or any(
+        s is not None and s != n for s, n in zip(shape, arr.shape, strict=True)
+    )
+    if wrong:
+        want = "(" + ", ".join("k" if s is None else str(s) for s in shape) + ")"
+        raise InvalidArgumentError(argument, f"expected shape {want}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidArgumentError(argument, "contains NaN or infinite values")
+    return arr
+
+
+def positive(value: Any, argument: str, allow_zero: bool = False) -> float:
+    if isinstance(value, bool):
+        raise InvalidArgumentError(argument, "expected a number, got a bool")
+    try:
+        x = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidArgumentError(argument, f"expected a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise InvalidArgumentError(argument, f"must be finite, got {x}")
+    if x < 0 or (x == 0 and not allow_zero):
+        raise InvalidArgumentError(argument, f"must be {'>= 0' if allow_zero else '> 0'}, got {x}")
+    return x
+
+
+def frozen(arr: NDArray[np.float64]) -> NDArray[np.float64]:
+    arr = np.array(arr, dtype=float)
+    arr.flags.writeable = False
+    return arr
+
+
+def as_points(value: Any, argument: str, minimum: int = 1) -> NDArray[np.float64]:
+    """An ``(m, dim)`` array of at least ``minimum`` points, dim 2 or 3."""
+    arr = as_array(value, argument, (None, None))
+    if arr.shape[1] not in (2, 3):
+        raise InvalidArgumentError(argument, f"points must be 2-D or 3-D, got dim {arr.shape[1]}")
+    if arr.shape[0] < minimum:
+        what = "one point" if minimum == 1 else f"{minimum} points (a chain with a link)"
+        raise InvalidArgumentError(argument, f"needs at least {what}, got {arr.shape[0]}")
+    return arr
+
+
+def embed3(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Pad 2-D points with ``z = 0`` (works on a point or on an array of points)."""
+    if p.shape[-1] == 3:
+        return p
+    return np.concatenate([p, np.zeros(p.shape[:-1] + (1,))], axis=-1)
+
+

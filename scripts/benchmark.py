@@ -483,7 +483,7 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
 def run_batch(robot, n: int, seed: int, threads: int | None = None) -> dict:
     """catenary_pin.batch.solve_srs_batch on ``n`` seeded full-pose targets in one call (FK
     verification included); the rate is targets over the call's wall time."""
-    from catenary_pin.batch import solve_srs_batch
+    from catenary_pin.ik.batch import solve_srs_batch
 
     poses = make_targets(robot, n, seed + 1)
     targets = [Target(M, True) for M in poses]
@@ -553,7 +553,7 @@ def run_planar(short: bool) -> dict:
 
 
 def run_cart(short: bool) -> dict:
-    from catenary_pin.track.scenarios import run_cart as cart
+    from catenary_pin.track import run_cart as cart
 
     def once():
         t0 = time.perf_counter()
@@ -573,8 +573,8 @@ def _run_box_once(short: bool) -> dict:
     """Section 3.2 in 3-D: the PA-10 holds its attitude while its wrist moves 0.31 m along -x and a
     0.04 m box sits where the free elbow would pass; :class:`catenary_pin.tracking.SafeTracker`
     steps with coal distances and the local constraints (as in tests/test_obstacles.py)."""
-    from catenary_pin import collision as col
-    from catenary_pin.tracking import SafeTracker
+    import catenary_pin.obstacles as col
+    from catenary_pin.track.safe_tracker import SafeTracker
 
     robot = load_robot("pa10")
     solver = IKSolver(robot)

@@ -13,7 +13,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from catenary_pin.dh import load_table, urdf_from_table  # noqa: E402
+from catenary_pin.robots.dh import load_table, urdf_from_table  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

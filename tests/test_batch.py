@@ -8,7 +8,7 @@ import pytest
 from conftest import robot
 
 import catenary_pin as cp
-from catenary_pin.batch import solve_srs_batch
+from catenary_pin.ik.batch import solve_srs_batch
 
 
 @pytest.mark.parametrize("name", ["pa10", "iiwa14", "iiwa14_drake.urdf"])

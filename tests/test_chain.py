@@ -1,4 +1,4 @@
-"""The free chain's node problem through its dual (catenary_pin.chain) against Clarabel.
+"""The free chain's node problem through its dual (catenary_pin.nodes.equilibrium) against Clarabel.
 
 On random chains, fields and targets (including the auxiliary forces of the admissibility loop):
 the equilibrium is feasible to round-off, its objective is no worse than Clarabel's beyond what
@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from conftest import robot
 
-from catenary_pin import chain
-from catenary_pin.fields import auxiliary_forces, common_field, remark2_forces
-from catenary_pin.problem_direct import DirectNodeProblem, ProblemShape
+from catenary_pin.nodes import equilibrium as chain
+from catenary_pin.nodes.clarabel_problem import DirectNodeProblem, ProblemShape
+from catenary_pin.nodes.fields import auxiliary_forces, common_field, remark2_forces
 
 
 def _cases(name, n, seed):

@@ -1,4 +1,4 @@
-"""Tests of catenary_pin.collision: coal distances against independent computations, the local
+"""Tests of catenary_pin.obstacles.shapes: coal distances against independent computations, the local
 constraints of Section 3.2 (Figure 17's two cases, 3-D), and the safety property that any node
 motion satisfying the constraints keeps every link capsule clear of every obstacle."""
 
@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize, minimize_scalar
 from scipy.spatial.transform import Rotation
 
-from catenary_pin.collision import (
+from catenary_pin.errors import InvalidArgumentError
+from catenary_pin.obstacles import (
     INACTIVE_OFFSET,
     INACTIVE_RADIUS,
     Box,
@@ -32,7 +33,6 @@ from catenary_pin.collision import (
     min_distance,
     obstacle_from_dict,
 )
-from catenary_pin.errors import InvalidArgumentError
 
 # ----------------------------------------------------------------------------------------------
 # Independent geometry (no coal)

@@ -33,10 +33,10 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import catenary_pin as cp
-from catenary_pin import collision as co
+import catenary_pin.obstacles as co
 from catenary_pin import delta as dl
-from catenary_pin.result import STATUSES
-from catenary_pin.track.scenarios import run_scenario
+from catenary_pin.ik.result import STATUSES
+from catenary_pin.track import run_scenario
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "real-robots"
 DRAKE = "iiwa14_drake.urdf"

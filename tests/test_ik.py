@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as hs
 
 import catenary_pin as cp
-from catenary_pin.problem import NodeProblem
-from catenary_pin.problem_direct import DirectNodeProblem, ProblemShape
+from catenary_pin.nodes.clarabel_problem import DirectNodeProblem, ProblemShape
+from catenary_pin.nodes.cvxpy_problem import NodeProblem
 
 N_TARGETS = 1000
 FULL_POSE = ["dlr7", "pa10", "iiwa14", "iiwa14_drake.urdf", "iiwa7_iiwa_stack.urdf"]

@@ -8,17 +8,17 @@ import numpy as np
 import pytest
 
 import catenary_pin as cp
-from catenary_pin import collision as col
-from catenary_pin.problem import NodeProblem
-from catenary_pin.problem_direct import DirectNodeProblem
+import catenary_pin.obstacles as col
+from catenary_pin.nodes.clarabel_problem import DirectNodeProblem
+from catenary_pin.nodes.cvxpy_problem import NodeProblem
 from catenary_pin.track.planar import (
     DEFAULT_MOVES,
     default_scene,
     parse_moves,
-    plot_planar,
 )
 from catenary_pin.track.planar import run as run_track
-from catenary_pin.tracking import SafeTracker
+from catenary_pin.track.safe_tracker import SafeTracker
+from catenary_pin.viz import plot_planar
 
 
 def run_planar(**kw):

@@ -12,8 +12,10 @@ import numpy as np
 import pytest
 
 from catenary_pin.errors import InvalidArgumentError
-from catenary_pin.problem import INACTIVE_RADIUS, NodeProblem, NodeSolution, ProblemShape
-from catenary_pin.problem_direct import DirectNodeProblem
+from catenary_pin.nodes.clarabel_problem import DirectNodeProblem
+from catenary_pin.nodes.constraints import INACTIVE_RADIUS
+from catenary_pin.nodes.cvxpy_problem import NodeProblem
+from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 ROOT = Path(__file__).resolve().parents[1]
 FEAS_TOL = 1e-6  # constraint violation allowed, relative to the link lengths
@@ -250,13 +252,13 @@ def test_interface_errors():
         b.set_halfspaces(np.ones((2, 2)), np.ones(2))
     with pytest.raises(InvalidArgumentError):
         b.set_local(np.zeros((3, 2)), np.ones(3), np.zeros((3, 2, 2)), np.ones((3, 2)))
-    sol = b.solve(np.zeros((3, 2)), np.zeros(2), np.array([1.5, 0.0]), backend="scs")
+    sol = b.solve(np.zeros((3, 2)), np.zeros(2), np.array([1.5, 0.0]))
     assert sol.status == "optimal" and sol.backend == "clarabel_direct"
     np.testing.assert_allclose(sol.nodes[-1], [1.5, 0.0])
 
 
 def test_no_cvxpy_in_source():
-    tree = ast.parse((ROOT / "catenary_pin" / "problem_direct.py").read_text())
+    tree = ast.parse((ROOT / "catenary_pin" / "nodes" / "clarabel_problem.py").read_text())
     names = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):

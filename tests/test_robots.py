@@ -11,7 +11,8 @@ import pytest
 from conftest import ROOT, robot
 
 import catenary_pin as cp
-from catenary_pin.dh import dh_forward, load_table
+from catenary_pin.robots.dh import dh_forward, load_table
+from catenary_pin.robots.structure import axis_lines
 
 BUNDLED = ["planar7", "cart9", "dlr7", "pa10", "iiwa14"]
 
@@ -101,7 +102,7 @@ def test_nodes_follow_pinocchio_fk(name):
         np.testing.assert_allclose(d, r.link_lengths, atol=1e-9 * max(1, r.reach))
         if r.kind != "planar":
             np.testing.assert_allclose(nodes[-1], r.ee_pose(q).translation, atol=1e-12)
-        lines = cp.structure.axis_lines(r.model, r.data, q, r.structure.joints)
+        lines = axis_lines(r.model, r.data, q, r.structure.joints)
         if r.kind == "srs":
             for node, group in zip(nodes[:3], r.structure.groups, strict=True):
                 for i in group:

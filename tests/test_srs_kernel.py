@@ -1,4 +1,4 @@
-"""The compiled full-pose path (catenary_pin.srs_kernel) gives what the numpy decoders give.
+"""The compiled full-pose path (catenary_pin.decode.kernel) gives what the numpy decoders give.
 
 The reference is the same solver with the kernel switched off: the general closed-form path
 (elbow_closed_form, SRSDecoder.candidates over the 8 branches, the vectorised circle search)."""
@@ -11,8 +11,8 @@ import pytest
 from conftest import robot
 
 import catenary_pin as cp
-from catenary_pin import srs_kernel as sk
-from catenary_pin.batch import solve_srs_batch
+from catenary_pin.decode import kernel as sk
+from catenary_pin.ik.batch import solve_srs_batch
 
 
 def _pair(r, **options):

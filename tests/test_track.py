@@ -16,7 +16,7 @@ import pytest
 
 from catenary_pin import CatenaryError, InvalidArgumentError, load_robot
 from catenary_pin.delta import DEFAULT_DELTA, analytic_forward
-from catenary_pin.structure import axis_lines
+from catenary_pin.robots.structure import axis_lines
 from catenary_pin.track import (
     INTERPOLATED,
     TrackResult,
@@ -30,9 +30,9 @@ from catenary_pin.track import (
     run_scenario,
     write_csv,
     write_json,
-    write_plot,
 )
 from catenary_pin.track.__main__ import main
+from catenary_pin.viz import write_plot
 
 REPO = Path(__file__).resolve().parents[1]
 REAL_ROBOTS = REPO.parent / "shared" / "real-robots"

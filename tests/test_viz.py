@@ -26,7 +26,7 @@ W, H = 800, 600
 
 
 def test_import_does_not_load_meshcat():
-    code = ("import catenary_pin, catenary_pin.track, catenary_pin.viz, sys; "
+    code = ("import catenary_pin, catenary_pin.track, catenary_pin.viz.viewer, sys; "
             "assert 'meshcat' not in sys.modules, 'meshcat imported'")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=60)
 
@@ -55,7 +55,7 @@ def orange_mask(img: np.ndarray) -> np.ndarray:
 
 
 def expected_box(points, camera, margin: int = 40) -> tuple[int, int, int, int]:
-    from catenary_pin.viz import project
+    from catenary_pin.viz.viewer import project
 
     uv = project(points, camera, W, H)
     assert np.all(np.isfinite(uv)), "robot behind the camera"
@@ -78,7 +78,7 @@ def check_robot_pixels(img, box, minimum: int) -> tuple[int, int]:
 
 @pytest.fixture(scope="module")
 def ellipse():
-    from catenary_pin.track.scenarios import run_scenario
+    from catenary_pin.track import run_scenario
 
     return run_scenario("ellipse", samples=12)
 
@@ -86,7 +86,7 @@ def ellipse():
 @pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
 def test_server_viewer_screenshot(tmp_path):
     import catenary_pin as cp
-    from catenary_pin.viz import Viewer
+    from catenary_pin.viz.viewer import Viewer
 
     robot = cp.load_robot("pa10")
     q = robot.configuration(np.array([0.3, 0.7, 0.0, 1.2, 0.0, 0.6, 0.0]))
@@ -103,7 +103,7 @@ def test_server_viewer_screenshot(tmp_path):
 
 @pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
 def test_exported_html_screenshot(tmp_path, ellipse):
-    from catenary_pin.viz import Viewer, _result_points, export_html
+    from catenary_pin.viz.viewer import Viewer, _result_points, export_html
 
     out = export_html(ellipse, tmp_path / "ellipse.html")
     assert out.is_file() and not list(tmp_path.glob(".*.tmp"))
@@ -135,7 +135,7 @@ def test_cli_html_is_self_contained(tmp_path):
 
 def test_cli_viz_connects_and_returns(tmp_path):
     """--viz with stdin not a terminal: prints the URL, sends the scene and returns."""
-    from catenary_pin.viz import Viewer
+    from catenary_pin.viz.viewer import Viewer
 
     with Viewer() as server:
         proc = subprocess.run(
@@ -149,8 +149,8 @@ def test_cli_viz_connects_and_returns(tmp_path):
 
 
 def test_delta_and_planar_scenes():
-    from catenary_pin.track.scenarios import available_scenarios, run_scenario
-    from catenary_pin.viz import Viewer
+    from catenary_pin.track import available_scenarios, run_scenario
+    from catenary_pin.viz.viewer import Viewer
 
     delta = run_scenario("delta", n=2)
     v = Viewer(record=True)

@@ -5,7 +5,7 @@ atomically, also when some steps failed. Exit status: 0 when every step succeede
 failed (stderr names how many and the first failure), 2 for bad arguments or a
 :class:`catenary_pin.CatenaryError` raised on the input (message only, no traceback).
 
-``--viz`` shows the run in meshcat (:mod:`catenary_pin.viz`): it connects to the server of
+``--viz`` shows the run in meshcat (:mod:`catenary_pin.viz.viewer`): it connects to the server of
 ``--zmq-url`` or of the environment variable ``CATENARY_MESHCAT_URL``, else starts one, prints
 the viewer's URL and plays the animation; when standard input is a terminal it then waits for
 Enter (or Ctrl-C) before exiting (the server it started stops with it). ``--html FILE`` writes a
@@ -20,10 +20,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..errors import CatenaryError
-from .output import format_summary, write_csv, write_json
-from .result import TrackResult
-from .scenarios import available_scenarios, run_scenario
+from catenary_pin.errors import CatenaryError
+from catenary_pin.track.output import format_summary, write_csv, write_json
+from catenary_pin.track.registry import available_scenarios, run_scenario
+from catenary_pin.track.result import TrackResult
 
 COMMON = ("scenario", "out", "csv", "plot", "poses", "quiet", "viz", "html", "zmq_url")
 """Destinations of the options every scenario shares (the rest go to the scenario)."""
@@ -73,18 +73,18 @@ def write_outputs(result: TrackResult, args: argparse.Namespace) -> None:
     if args.csv:
         write_csv(result, args.csv)
     if args.plot:
-        from .plot import write_plot
+        from catenary_pin.viz.plot import write_plot
 
         write_plot(result, args.plot, poses=args.poses)
     if args.html:
-        from ..viz import export_html
+        from catenary_pin.viz.viewer import export_html
 
         export_html(result, args.html, ghosts=args.poses)
 
 
 def show_viz(result: TrackResult, args: argparse.Namespace) -> None:
     """``--viz``: play ``result`` in meshcat; wait for Enter only when stdin is a terminal."""
-    from ..viz import Viewer
+    from catenary_pin.viz.viewer import Viewer
 
     viewer = Viewer(args.zmq_url)
     try:

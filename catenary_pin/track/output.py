@@ -16,7 +16,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from .result import TrackResult
+from catenary_pin.track.result import TrackResult
 
 __all__ = ["atomic_write", "csv_text", "format_summary", "write_csv", "write_json"]
 

@@ -32,7 +32,7 @@ import time
 import numba as nb
 import numpy as np
 
-from .problem import NodeSolution
+from catenary_pin.nodes.shape import NodeSolution
 
 TAUT = 0  # every link stretched: the optimum, admissible
 SLACK = 1  # the optimum has link ``index`` slack by ``slack``

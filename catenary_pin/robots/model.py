@@ -10,11 +10,22 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import InvalidArgumentError, RobotNotFoundError, URDFError
-from .structure import NodeStructure, analyse
-from .validate import finite_real
+from catenary_pin.errors import InvalidArgumentError, RobotNotFoundError, URDFError
+from catenary_pin.robots.structure import NodeStructure, analyse, axis_lines
+from catenary_pin.validate import finite_real
 
-ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
+
+def _robots_dir() -> Path:
+    """The bundled URDFs: package data in an installed wheel, the checkout's ``robots/`` in an
+    editable install (pyproject maps that folder to ``catenary_pin/robots/data`` in the wheel)."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "data", here.parent.parent / "robots"):
+        if (candidate / "pa10.urdf").is_file():
+            return candidate
+    return here / "data"
+
+
+ROBOTS_DIR = _robots_dir()
 BUNDLED = ("planar7", "cart9", "dlr7", "pa10", "iiwa14")
 
 # example-robot-data ships URDFs only; these names map to the files users expect.
@@ -110,6 +121,16 @@ class Robot:
     @property
     def chain_names(self) -> list[str]:
         return [self.model.names[j] for j in self.structure.joints]
+
+    @property
+    def revolute(self) -> np.ndarray:
+        """Per chain joint, whether it turns (True) or slides (False); read once from the axes."""
+        mask = self.__dict__.get("_revolute")
+        if mask is None:
+            lines = axis_lines(self.model, self.model.createData(), self.neutral(),
+                               self.structure.joints)
+            mask = self.__dict__["_revolute"] = np.array([ln.revolute for ln in lines])
+        return mask
 
     @property
     def link_lengths(self) -> np.ndarray:

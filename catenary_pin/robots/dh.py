@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InvalidArgumentError
+from catenary_pin.errors import InvalidArgumentError
 
 JOINT_TYPES = ("revolute", "prismatic_x")
 

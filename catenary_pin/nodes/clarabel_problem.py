@@ -1,6 +1,6 @@
 """The node problem assembled for Clarabel directly, without cvxpy.
 
-:class:`DirectNodeProblem` has the interface of :class:`catenary_pin.problem.NodeProblem` and
+:class:`DirectNodeProblem` has the interface of :class:`catenary_pin.nodes.cvxpy_problem.NodeProblem` and
 solves the same second-order cone program, written in Clarabel's standard form
 
 .. math::
@@ -30,8 +30,9 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from .errors import InvalidArgumentError
-from .problem import INACTIVE_RADIUS, NodeSolution, ProblemShape
+from catenary_pin.errors import InvalidArgumentError
+from catenary_pin.nodes.constraints import INACTIVE_RADIUS, slot_violation
+from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 BACKEND = "clarabel_direct"
 TRACK_LIMIT = 1e6
@@ -267,7 +268,7 @@ class DirectNodeProblem:
         self._hs_A, self._hs_h = A, h
 
     def set_local(self, ball_center, ball_radius, plane_normal, plane_offset) -> None:
-        """Local obstacle constraints (from :func:`catenary_pin.collision.local_constraints`)."""
+        """Local obstacle constraints (from :func:`catenary_pin.obstacles.local_constraints`)."""
         sh = self.shape
         if not sh.obstacle_slots:
             raise InvalidArgumentError("set_local", "the problem shape has no obstacle slots")
@@ -281,17 +282,14 @@ class DirectNodeProblem:
     def violation(self, nodes: np.ndarray) -> float:
         """Largest violation of the half-spaces and local constraints by ``nodes`` at the free
         nodes (where they apply); at most 0 when all hold."""
-        sh = self.shape
         free = list(self.free)
         P = np.asarray(nodes, dtype=float)[free]
-        worst = -np.inf
-        if sh.n_halfspaces:
-            worst = max(worst, float(np.max(P @ self._hs_A.T - self._hs_h)))
-        if sh.obstacle_slots:
-            d = np.linalg.norm(P - self._ball_center[free], axis=1) - self._ball_radius[free]
-            planes = np.einsum("nkd,nd->nk", self._plane_normal[free], P) - self._plane_offset[free]
-            worst = max(worst, float(np.max(d)), float(np.max(planes)))
-        return worst
+        hs = (self._hs_A, self._hs_h) if self.shape.n_halfspaces else None
+        local = None
+        if self.shape.obstacle_slots:
+            local = (self._ball_center[free], self._ball_radius[free], self._plane_normal[free],
+                     self._plane_offset[free])
+        return slot_violation(P, hs, local)
 
     # --- assembly --------------------------------------------------------------------------------
     def _new_solver(self, q: np.ndarray, b: np.ndarray):

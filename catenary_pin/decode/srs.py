@@ -1,49 +1,25 @@
-"""From node points to joint values, in closed form.
+"""S-R-S arms: node points (S, E, W, tip) to joint values, in closed form (all 8 branches).
 
 Everything is written in product-of-exponentials form about the joint axes at the neutral
 configuration :math:`q^0` (read from Pinocchio), so any URDF with the right structure decodes the
 same way, whatever its joint frames:
 :math:`T(q) = e^{\\hat\\xi_1 q_1}\\cdots e^{\\hat\\xi_n q_n} T(q^0)`.
 
-* Planar chain: link :math:`i` turns by the sum of the joints before it, so
-  :math:`q_i = s_i[(\\varphi_i - \\varphi^0_i) - (\\varphi_{i-1} - \\varphi^0_{i-1})]`, with
-  :math:`\\varphi_i` the direction (atan2) of link :math:`i` and :math:`s_i = \\pm 1` the axis sign.
-* S-R-S arm: the elbow angle from :math:`|W - S|` (two values), the shoulder rotation from the
-  triangle S, E, W, split into three angles about the shoulder axes (two values), the wrist
-  rotation from the end-effector attitude, split likewise (two values): up to 8 branches.
-  Singular cases (S, E, W aligned; a gimbal lock) keep the previous value of the free angle.
+The elbow angle comes from :math:`|W - S|` (two values), the shoulder rotation from the triangle
+S, E, W, split into three angles about the shoulder axes (two values), the wrist rotation from the
+end-effector attitude, split likewise (two values): up to 8 branches. Singular cases (S, E, W
+aligned; a gimbal lock) keep the previous value of the free angle. :mod:`catenary_pin.decode.kernel`
+is the compiled twin of this module; the tests hold the two to the same answers.
 """
 
 from __future__ import annotations
 
 import itertools
-import math
-from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
-from .structure import axis_lines
-
-TWO_PI = 2 * np.pi
-
-
-def cross(a, b) -> np.ndarray:
-    """Cross product of two 3-vectors (numpy's general ``cross`` costs ~10x more here)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
-def norm(v) -> float:
-    return math.sqrt(float(v @ v))
-
-
-def rot(axis: np.ndarray, angle: float) -> np.ndarray:
-    return pin.exp3(np.asarray(axis) * angle)
-
-
-def wrap(a):
-    return (np.asarray(a) + np.pi) % TWO_PI - np.pi
+from catenary_pin.decode.zero import zero_geometry
+from catenary_pin.geometry import cross, norm, perpendicular, point_on_circle, rot, sphere_circle
 
 
 def _sincos_solve(A: float, B: float, C: float) -> list[float]:
@@ -67,15 +43,6 @@ def _angle_about(axis: np.ndarray, v: np.ndarray, t: np.ndarray) -> float | None
     return float(np.arctan2(axis @ cross(vp, tp), vp @ tp))
 
 
-def orthogonal_unit(w: np.ndarray) -> np.ndarray:
-    """The unit vector orthogonal to ``w`` on which every decoder reads the last Davenport angle
-    about ``w`` (one rule, so that the numpy and compiled decoders agree)."""
-    x = cross(w, [1.0, 0.0, 0.0])
-    if norm(x) < 0.5:
-        x = cross(w, [0.0, 1.0, 0.0])
-    return x / norm(x)
-
-
 def split_rotation(R: np.ndarray, w1, w2, w3, prev: tuple[float, float, float]):
     """All ``(a, b, c)`` with ``R = rot(w1, a) rot(w2, b) rot(w3, c)`` (Davenport angles).
 
@@ -95,69 +62,10 @@ def split_rotation(R: np.ndarray, w1, w2, w3, prev: tuple[float, float, float]):
         if a is None:  # gimbal lock
             a = prev[0]
         R3 = (rot(w1, a) @ rot(w2, b)).T @ R
-        x = orthogonal_unit(w3)
+        x = perpendicular(w3)
         c = _angle_about(w3, x, R3 @ x)
         out.append((a, b, 0.0 if c is None else c))
     return out
-
-
-def nearest_equivalent(angles, ref, lo, hi, revolute=None):
-    """Shift each angle by multiples of 2 pi: inside the limits if possible, nearest to ``ref``.
-
-    Entries where ``revolute`` is False (prismatic joints) are left as they are."""
-    a = np.asarray(angles, dtype=float)  # (n,) or a stack (k, n)
-    ref = np.asarray(ref, dtype=float)
-    k0 = np.round((ref - a) / TWO_PI)
-    shifts = np.array([-1.0, 0.0, 1.0]).reshape((3,) + (1,) * a.ndim)
-    c = a[None] + (k0[None] + shifts) * TWO_PI
-    inside = (c >= lo - 1e-9) & (c <= hi + 1e-9)
-    # Prefer inside the limits, then nearest to ref.
-    key = np.where(inside, 0.0, 1e9) + np.abs(c - ref)
-    out = np.take_along_axis(c, np.argmin(key, axis=0)[None], axis=0)[0]
-    if revolute is not None:
-        out = np.where(revolute, out, a)
-    return out
-
-
-def within(angles: np.ndarray, lo: np.ndarray, hi: np.ndarray, tol: float = 1e-9) -> bool:
-    return bool(((angles >= lo - tol) & (angles <= hi + tol)).all())
-
-
-@dataclass
-class ZeroGeometry:
-    """Axes and nodes at the neutral configuration, the reference of every decoding."""
-
-    axes: np.ndarray  # (n, 3) unit axis (or translation) directions
-    points: np.ndarray  # (n, 3) axis points
-    nodes: np.ndarray  # (n_nodes, 3)
-    ee: pin.SE3
-    q0: np.ndarray
-
-
-def zero_geometry(robot) -> ZeroGeometry:
-    q0 = robot.neutral()
-    lines = axis_lines(robot.model, robot.data, q0, robot.structure.joints)
-    return ZeroGeometry(
-        axes=np.array([ln.direction for ln in lines]),
-        points=np.array([ln.point for ln in lines]),
-        nodes=robot.nodes(q0),
-        ee=robot.ee_pose(q0),
-        q0=robot.chain_angles(q0),
-    )
-
-
-# --- planar chains and the planar part of the cart ----------------------------------------------
-
-
-def planar_angles(uv: np.ndarray, phi0: np.ndarray, signs: np.ndarray) -> np.ndarray:
-    """Relative joint angles of a planar chain from node coordinates ``uv`` (m, 2)."""
-    d = np.diff(uv, axis=0)
-    phi = np.arctan2(d[:, 1], d[:, 0]) - phi0
-    rel = np.diff(np.concatenate([[0.0], phi]))
-    return wrap(rel * signs)
-
-
-# --- S-R-S arms -----------------------------------------------------------------------------
 
 
 class SRSDecoder:
@@ -208,18 +116,12 @@ class SRSDecoder:
         The node solver meets the link constraints to its tolerance only; decoding from the exact
         circle makes the joint angles reproduce W and the attitude to rounding error."""
         r1, r2 = norm(self.a), norm(self.b)
-        z = W - self.S
-        d = norm(z)
-        slack = 1e-12 * (r1 + r2)  # a stretched elbow lands a few ulps outside
-        if d < 1e-12 or d > r1 + r2 + slack or d < abs(r1 - r2) - slack:
+        # a stretched elbow lands a few ulps outside
+        circle = sphere_circle(self.S, W, r1, r2, slack=1e-12 * (r1 + r2))
+        if circle is None:
             return E
-        z = z / d
-        h = (r1**2 - r2**2 + d**2) / (2 * d)
-        rho = np.sqrt(max(r1**2 - h**2, 0.0))
-        radial = (E - self.S) - ((E - self.S) @ z) * z
-        if norm(radial) < 1e-12:
-            return E
-        return self.S + h * z + rho * radial / norm(radial)
+        on = point_on_circle(*circle, E - self.S)
+        return E if on is None else on
 
     def candidates(self, E, W, tip=None, rotation=None, prev=None):
         """All joint vectors (chain order) that put the nodes at S, E, W and the tip/attitude."""
@@ -263,6 +165,5 @@ def _frame(u: np.ndarray, v: np.ndarray):
     v2 = v - (v @ e1) * e1
     n = norm(v2)
     ok = n > 1e-9 * max(1.0, norm(v))
-    e2 = v2 / n if ok else cross(e1, [1.0, 0, 0] if abs(e1[0]) < 0.9 else [0, 1.0, 0])
-    e2 /= norm(e2)
+    e2 = v2 / n if ok else perpendicular(e1)
     return np.column_stack([e1, e2, cross(e1, e2)]), ok

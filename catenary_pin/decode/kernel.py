@@ -7,15 +7,15 @@ where :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet,
 .. math:: E = S + h z - \\rho\\, c_\\perp / |c_\\perp|, \\quad z = (W - S)/d,\\;
           h = (r_1^2 - r_2^2 + d^2)/(2d),\\; \\rho = \\sqrt{r_1^2 - h^2}.
 
-Decoding is closed form too (:mod:`catenary_pin.decode`, product-of-exponentials about the
+Decoding is closed form too (:mod:`catenary_pin.decode.srs`, product-of-exponentials about the
 neutral axes): joint 4 from :math:`|W - S|` (two values), the shoulder rotation from the triangle
 S, E, W and the wrist rotation from the attitude, each split into three Davenport angles (two
 values): 8 branches. Each branch is shifted by :math:`2\\pi` multiples into the limits, nearest to
 the reference; the in-limit branch nearest the reference wins. When none is in the limits the elbow
 turns about S-W, nearest turns first (5 degree steps, then 1 degree), as the scalar search does.
 
-The kernels are the arithmetic of the numpy code in :mod:`catenary_pin.decode` and
-:mod:`catenary_pin.batch`, written for scalars so that a solve costs microseconds. They settle only
+The kernels are the arithmetic of the numpy code in :mod:`catenary_pin.decode.srs` and
+:mod:`catenary_pin.ik.batch`, written for scalars so that a solve costs microseconds. They settle only
 the regular case: singular geometry (S, E, W aligned, a gimbal lock, a field along S-W) returns a
 code and the caller takes the general path, which has the previous-value rules.
 """
@@ -28,7 +28,7 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from .decode import orthogonal_unit
+from catenary_pin.geometry import perpendicular as orthogonal_unit
 
 FOUND = 0  # a branch inside the limits; angles valid
 UNREACHABLE = 1  # |W - S| outside [|r1 - r2|, r1 + r2]

@@ -1,9 +1,9 @@
 """Many full-pose S-R-S targets in one call.
 
 For a full pose the node problem has one free node, the elbow, and its solution is closed form
-(:func:`catenary_pin.ik.elbow_closed_form`): the minimiser of the linear field over the circle
+(:func:`catenary_pin.nodes.elbow.elbow_closed_form`): the minimiser of the linear field over the circle
 where :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet. Decoding is closed form too, so a
-whole batch is the compiled kernel of :mod:`catenary_pin.srs_kernel` over the rows (on a thread
+whole batch is the compiled kernel of :mod:`catenary_pin.decode.kernel` over the rows (on a thread
 pool: the kernel releases the GIL); no convex solver runs.
 
 Every configuration is then checked by Pinocchio FK, one call per target. Targets the kernel does
@@ -23,12 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import result as st
-from .errors import InvalidArgumentError, UnsupportedStructureError
-from .ik import IKSolver
-from .robot import Robot
-from .srs_kernel import FOUND, pose_errors, solve_poses
-from .validate import as_vector
+from catenary_pin.decode.kernel import FOUND, pose_errors, solve_poses
+from catenary_pin.errors import InvalidArgumentError, UnsupportedStructureError
+from catenary_pin.ik import result as st
+from catenary_pin.ik.solver import IKSolver
+from catenary_pin.robots.model import Robot
+from catenary_pin.validate import as_vector
 
 
 @dataclass
@@ -55,7 +55,7 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
     """Full-pose IK for ``N`` targets at once (``positions`` (N, 3), ``rotations`` (N, 3, 3)).
 
     The elbow is the field's choice on its circle, as in :class:`~catenary_pin.IKSolver` with
-    ``backend="closed_form"``; the compiled kernel (:mod:`catenary_pin.srs_kernel`) runs on
+    ``backend="closed_form"``; the compiled kernel (:mod:`catenary_pin.decode.kernel`) runs on
     ``threads`` threads (default: the CPU count, at most 8), and every success is confirmed by
     Pinocchio FK.
     """

@@ -8,24 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v)
-    return v / n if n > 0 else v
-
-
-def perpendicular(v: np.ndarray, hint: np.ndarray | None = None) -> np.ndarray:
-    """A unit vector orthogonal to ``v``, along the orthogonal part of ``hint`` when it has one."""
-    v = unit(v)
-    if hint is not None:
-        h = hint - (hint @ v) * v
-        if np.linalg.norm(h) > 1e-9:
-            return unit(h)
-    for ref in np.eye(len(v)):
-        h = ref - (ref @ v) * v
-        if np.linalg.norm(h) > 0.5:
-            return unit(h)
-    raise AssertionError("unreachable")
+from catenary_pin.geometry import perpendicular, sphere_circle, unit
 
 
 def common_field(m: int, vector: np.ndarray) -> np.ndarray:
@@ -54,10 +37,11 @@ def auxiliary_forces(m: int, base: np.ndarray, target: np.ndarray, common: np.nd
     p = unit(z) if dist > 1e-12 else perpendicular(common if np.any(common) else np.eye(d)[0])
     w = perpendicular(p, pull)
     if m == 3:
+        # The admissible corner on the field's side of the circle |x - base| = r1, |x - t| = r2.
         r1, r2 = float(lengths[0]), float(lengths[1])
-        a = (r1**2 - r2**2 + dist**2) / (2 * dist) if dist > 1e-12 else 0.0
-        rho = np.sqrt(max(r1**2 - a**2, 0.0))
-        corner = base + a * p + rho * w
+        circle = sphere_circle(base, target, r1, r2, clamp=True)
+        centre, rho = (circle[0], circle[2]) if circle is not None else (base, 0.0)
+        corner = centre + rho * w
         n1, n2 = unit(corner - base), unit(corner - target)
         out[1] = -unit(n1 + n2)
         return out

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .output import atomic_write
-from .result import TrackResult
+from catenary_pin.track.output import atomic_write
+from catenary_pin.track.result import TrackResult
 
 __all__ = ["plot_result", "write_plot"]
 
@@ -72,11 +72,9 @@ def _planar_coords(result: TrackResult, pts: np.ndarray) -> np.ndarray:
 
 
 def plot_result(result: TrackResult, poses: int = 16, title: str | None = None):
-    """The stroboscopic figure of ``result`` (a matplotlib Figure; Agg backend)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
+    """The stroboscopic figure of ``result``: a bare :class:`matplotlib.figure.Figure` (no
+    pyplot state, no global backend; a notebook displays it, :func:`write_plot` saves it)."""
+    from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
     steps = result.steps
@@ -92,7 +90,7 @@ def plot_result(result: TrackResult, poses: int = 16, title: str | None = None):
                         and None not in s["ee_position"]], dtype=float).reshape(-1, 3)
     reach = float(result.robot.get("reach") or 1.0)
 
-    fig = plt.figure(figsize=(8.5, 7.5), dpi=110)
+    fig = Figure(figsize=(8.5, 7.5), dpi=110)
     ax = fig.add_subplot(111) if planar else fig.add_subplot(111, projection="3d")
     seen = []
 
@@ -128,12 +126,11 @@ def plot_result(result: TrackResult, poses: int = 16, title: str | None = None):
             line(np.array([[S[0], S[1], 0.0], S]), color="0.2", lw=4, zorder=0)
             seen.append(np.array([[S[0], S[1], 0.0]]))
         elif result.robot.get("kind") == "cart":  # the track, between its limits
-            from .scenarios import _revolute
 
             lo, hi = model.chain_limits()
             q0 = model.configuration(np.zeros(len(lo)))
             n0 = model.nodes(q0)[0]
-            if not _revolute(model)[0] and np.isfinite(lo[0]) and np.isfinite(hi[0]):
+            if not model.revolute[0] and np.isfinite(lo[0]) and np.isfinite(hi[0]):
                 q1 = model.configuration(np.r_[1.0, np.zeros(len(lo) - 1)])
                 v = model.nodes(q1)[0] - n0
                 track = np.array([n0 + lo[0] * v, n0 + hi[0] * v])
@@ -199,19 +196,14 @@ def plot_result(result: TrackResult, poses: int = 16, title: str | None = None):
 
 def write_plot(result: TrackResult, path: str | os.PathLike, poses: int = 16) -> Path:
     """Draw :func:`plot_result` into a PNG file, atomically."""
-    import matplotlib.pyplot as plt
-
     if result.scenario == "planar":  # obstacles, half-planes and the constraint lines
-        from .planar import planar_figure
+        from catenary_pin.viz.planar import planar_figure
 
         fig = planar_figure(result, constraints_step=_busiest_step(result))
     else:
         fig = plot_result(result, poses=poses)
     buf = io.BytesIO()
-    try:
-        fig.savefig(buf, format="png")
-    finally:
-        plt.close(fig)
+    fig.savefig(buf, format="png")
     data = buf.getvalue()
     return atomic_write(path, lambda f: f.write(data), binary=True)
 

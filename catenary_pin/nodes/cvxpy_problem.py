@@ -12,7 +12,7 @@ With nodes :math:`p_0, \\dots, p_m` (rows of ``P``), link lengths :math:`r_i` an
 
 The common field, the node-specific fields, the auxiliary forces of Proposition 4 and the pair of
 Remark 2 all add up to the one Parameter ``C`` (the stacked :math:`c_i`): each field object in
-:mod:`catenary_pin.fields` contributes its numbers, and a solve only changes Parameter values.
+:mod:`catenary_pin.nodes.fields` contributes its numbers, and a solve only changes Parameter values.
 Every constraint slot has a harmless inactive value (``0 <= 1``, a ball of radius ``1e6``), so the
 number of obstacles or half-spaces in use can change between solves without a new problem: the
 cvxpy problem is DPP-compliant and compiled once (``NodeProblem.builds`` counts compilations).
@@ -21,61 +21,24 @@ cvxpy problem is DPP-compliant and compiled once (``NodeProblem.builds`` counts 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+import warnings
 
 import cvxpy as cp
 import numpy as np
 
-from .backends import solve_with
-from .errors import InvalidArgumentError
+from catenary_pin.errors import InvalidArgumentError, UnknownBackendError
+from catenary_pin.nodes.constraints import INACTIVE_RADIUS, slot_violation
+from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
-INACTIVE_RADIUS = 1e6
-
-
-@dataclass(frozen=True)
-class ProblemShape:
-    """Everything that fixes the structure of the cvxpy problem (not its numbers).
-
-    ``target``: ``"equal"`` (the last node is the target, Remark 5's exact mode), ``"soft"``
-    (the distance to the target is a cost, (15)) or ``"free"`` (Lemma 1).
-    ``base``: ``"fixed"`` or ``"track"`` (the first node slides on a line: the cart, (19)-(22)).
-    ``fixed``: indices of other nodes held at given points (the wrist for a full pose, Section 2.4).
-    """
-
-    dim: int
-    lengths: tuple[float, ...]
-    target: str = "equal"
-    base: str = "fixed"
-    fixed: tuple[int, ...] = ()
-    n_halfspaces: int = 0
-    obstacle_slots: bool = False
-    planes_per_node: int = 2
-
-    @property
-    def n_nodes(self) -> int:
-        return len(self.lengths) + 1
-
-    @property
-    def free(self) -> tuple[int, ...]:
-        """Nodes the solver moves: all but a fixed base, the held nodes and an equality target."""
-        held = set(self.fixed)
-        if self.base == "fixed":
-            held.add(0)
-        if self.target == "equal":
-            held.add(self.n_nodes - 1)
-        return tuple(i for i in range(self.n_nodes) if i not in held)
+# The conic solvers cvxpy drives, with the options we pass; each falls back on the other.
+SOLVERS = {
+    "clarabel": (cp.CLARABEL, {}),
+    "scs": (cp.SCS, {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iters": 200000}),
+}
+_FALLBACK = {"clarabel": "scs", "scs": "clarabel"}
+_INFEASIBLE = {cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE}
 
 
-@dataclass
-class NodeSolution:
-    status: str  # "optimal", "infeasible", "solver_error"
-    nodes: np.ndarray | None
-    link_slack: np.ndarray | None
-    track: float
-    objective: float
-    solve_time: float
-    backend: str
-    message: str = ""
 
 
 class NodeProblem:
@@ -83,7 +46,10 @@ class NodeProblem:
 
     builds = 0  # class-wide count of compiled problems, for the no-rebuild tests
 
-    def __init__(self, shape: ProblemShape):
+    def __init__(self, shape: ProblemShape, solver: str = "clarabel"):
+        if solver not in SOLVERS:
+            raise UnknownBackendError(f"unknown cvxpy solver {solver!r}; available: {sorted(SOLVERS)}")
+        self.solver = solver
         if shape.dim not in (2, 3):
             raise InvalidArgumentError("dim", f"must be 2 or 3, got {shape.dim}")
         if shape.target not in ("equal", "soft", "free"):
@@ -175,13 +141,26 @@ class NodeProblem:
         self.A.value, self.h.value = A, h
 
     def set_local(self, ball_center, ball_radius, plane_normal, plane_offset) -> None:
-        """Local obstacle constraints (from :func:`catenary_pin.collision.local_constraints`)."""
+        """Local obstacle constraints (from :func:`catenary_pin.obstacles.local_constraints`)."""
         self.ball_center.value = np.asarray(ball_center, dtype=float)
         self.ball_radius.value = np.minimum(np.asarray(ball_radius, dtype=float), INACTIVE_RADIUS)
         pn = np.asarray(plane_normal, dtype=float)
         for i, par in enumerate(self.plane_normal):
             par.value = pn[i]
         self.plane_offset.value = np.asarray(plane_offset, dtype=float)
+
+    def violation(self, nodes: np.ndarray) -> float:
+        """Largest violation of the half-spaces and local constraints by ``nodes`` at the free
+        nodes (where they apply); at most 0 when all hold."""
+        sh, free = self.shape, self.free
+        P = np.asarray(nodes, dtype=float)[free]
+        hs = (self.A.value, self.h.value) if sh.n_halfspaces else None
+        local = None
+        if sh.obstacle_slots:
+            normals = np.stack([self.plane_normal[i].value for i in free])
+            local = (self.ball_center.value[free], self.ball_radius.value[free], normals,
+                     self.plane_offset.value[free])
+        return slot_violation(P, hs, local)
 
     # --- solve ---------------------------------------------------------------------------------
     def solve(
@@ -194,7 +173,6 @@ class NodeProblem:
         track_direction: np.ndarray | None = None,
         centring: float = 0.0,
         track_bounds: tuple[float, float] = (-1e6, 1e6),
-        backend: str = "clarabel",
     ) -> NodeSolution:
         sh = self.shape
         self.C.value = np.asarray(field, dtype=float)
@@ -210,7 +188,7 @@ class NodeProblem:
             lo, hi = (float(np.clip(b, -1e6, 1e6)) for b in track_bounds)
             self.track_lo.value, self.track_hi.value = lo, hi
         t0 = time.perf_counter()
-        status, used, message = solve_with(self.problem, backend)
+        status, used, message = solve_with(self.problem, self.solver)
         dt = time.perf_counter() - t0
         if status != "optimal":
             return NodeSolution(status, None, None, np.nan, np.nan, dt, used, message)
@@ -219,3 +197,37 @@ class NodeProblem:
         track = float(self.s.value) if self.s is not None else 0.0
         return NodeSolution("optimal", nodes, slack, track, float(self.problem.value), dt, used,
                             message)
+
+
+def _solve_once(problem: cp.Problem, name: str) -> tuple[str, str]:
+    solver, opts = SOLVERS[name]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # inaccuracy is reported, not warned
+            problem.solve(solver=solver, **opts)
+    except cp.error.SolverError as e:
+        return "solver_error", f"{name}: {e}"
+    except Exception as e:  # a backend crash must not take a tracking run down
+        return "solver_error", f"{name}: {type(e).__name__}: {e}"
+    if problem.status == cp.OPTIMAL:
+        return "optimal", ""
+    if problem.status == cp.OPTIMAL_INACCURATE and problem.variables()[0].value is not None:
+        # Usable: every solution is decoded and confirmed by Pinocchio FK before it counts.
+        return "optimal", f"{name}: optimal_inaccurate"
+    if problem.status in _INFEASIBLE:
+        return "infeasible", f"{name}: {problem.status}"
+    return "solver_error", f"{name}: status {problem.status}"
+
+
+def solve_with(problem: cp.Problem, backend: str) -> tuple[str, str, str]:
+    """Solve ``problem`` with ``backend``; on a numerical failure retry with the fallback.
+
+    Returns ``(status, backend_used, message)`` with status ``"optimal"``, ``"infeasible"``
+    (a certificate from the backend) or ``"solver_error"``.
+    """
+    status, message = _solve_once(problem, backend)
+    if status != "solver_error":
+        return status, backend, message
+    fb = _FALLBACK[backend]
+    status2, message2 = _solve_once(problem, fb)
+    return status2, fb, f"{message}; fallback {message2 or 'succeeded'}"

@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from . import collision as col
-from . import result as st
-from .ik import IKSolver
-from .result import IKResult
+import catenary_pin.obstacles as col
+from catenary_pin.ik import result as st
+from catenary_pin.ik.result import IKResult
+from catenary_pin.ik.solver import IKSolver
 
 
 @dataclass

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .errors import UnsupportedStructureError
+from catenary_pin.errors import UnsupportedStructureError
 
 KINDS = ("planar", "cart", "srs")
 _ANGLE_TOL = 1e-7

@@ -11,7 +11,7 @@ views (translucent ghost poses), as the paper's figures do.
 
 Example::
 
-    from catenary_pin.track.scenarios import run_scenario
+    from catenary_pin.track import run_scenario
     from catenary_pin.viz import Viewer, export_html
 
     result = run_scenario("ellipse", samples=60)
@@ -273,7 +273,113 @@ for (var i = 0; i < commands.length; i++) {{
 
 
 # --- the viewer ----------------------------------------------------------------
-class Viewer:
+class _ResultViews:
+    """Drawing a tracking result: the scene, ghosts and an animation (mixed into
+    :class:`Viewer`, which provides the primitives)."""
+
+    def show_result(self, result, ghosts: int = 8, field=True, animate: bool = True,
+                    fps: float = 30.0, loop: bool = True, name: str = "robot") -> None:
+        """The scene of a :class:`~catenary_pin.track.TrackResult`: camera, obstacles,
+        half-spaces, target path, ghosts (``ghosts`` poses, 0 for none), the robot at the first
+        step with the field's arrows (``field``: True for the solver's default field, a vector,
+        or False) and, with ``animate``, the animation of the run."""
+        if not result.steps:
+            raise ValueError("the result has no steps to show")
+        pts = _result_points(result)
+        planar = result.model is not None and result.model.kind == "planar"
+        self.frame(pts, direction=(0.0, -0.35, 1.0) if planar else (1.0, 0.75, 0.55))
+        extra = result.extra or {}
+        if extra.get("obstacles"):
+            self.show_obstacles(extra["obstacles"])
+        if extra.get("halfspaces"):
+            self.show_halfspaces(extra["halfspaces"])
+        targets = [s["target_position"] for s in result.steps
+                   if s.get("target_position") is not None]
+        if targets:
+            self.show_path(targets)
+        if ghosts:
+            self.ghosts(result, count=ghosts)
+        fvec = None
+        if field is True:
+            fvec = default_field(result)
+        elif field is not False and field is not None:
+            fvec = np.asarray(field, dtype=float)
+        self._show_step(result, 0, name, fvec)
+        if animate:
+            self.animate(result, fps=fps, loop=loop, name=name, field=fvec)
+
+    def _show_step(self, result, i: int, name: str, field=None) -> None:
+        s = result.steps[i]
+        if result.model is not None:
+            self.show(result.model, np.asarray(s["q"], dtype=float), name=name, field=field)
+        else:
+            pts, edges = skeleton(s)
+            self.draw_skeleton(f"{name}/skeleton", pts, edges)
+            if s.get("platform_position") is not None:
+                self._show_platform(name, s)
+            if field is not None:
+                self.show_field(np.asarray(s["attachments"]), field, name=f"{name}/field")
+
+    def _show_platform(self, name: str, s: dict) -> None:
+        g = self._meshcat.geometry
+        path = f"{name}/platform"
+        self._set_once(path, g.Sphere(self.size * 0.06), self._material(PLATFORM_COLOR))
+        self[path].set_transform(_matrix(t=s["platform_position"]))
+
+    def ghosts(self, result, every: int | None = None, count: int = 8, name: str = "ghosts",
+               color: int = GHOST_COLOR, opacity: float = 0.35) -> list[int]:
+        """Stroboscopic view: translucent copies of the poses of every ``every``-th step (or
+        ``count`` poses spread over the run, first and last included). Returns the steps drawn.
+        """
+        n = len(result.steps)
+        idx = list(range(0, n, every)) if every else _indices(n, count)
+        if idx and every and idx[-1] != n - 1:
+            idx.append(n - 1)
+        for k in idx:
+            pts, edges = skeleton(result.steps[k], result.model)
+            self.draw_skeleton(f"{name}/{k}", pts, edges, color=color, opacity=opacity,
+                               radius=self.size * 0.02)
+        return idx
+
+    def animate(self, result, fps: float = 30.0, loop: bool = True, name: str = "robot",
+                field=None, play: bool = True):
+        """Send the run as a meshcat animation, one frame per step (meshcat's "Animations"
+        panel plays, pauses and scrubs it). Returns the ``meshcat.animation.Animation``."""
+        from meshcat.animation import Animation
+
+        if not result.steps:
+            raise ValueError("the result has no steps to animate")
+        if self.camera is None:
+            self.frame(_result_points(result))
+        self._show_step(result, 0, name, field)  # creates the animated objects
+        r = self.size * 0.035
+        anim = Animation(default_framerate=fps)
+        root = self.vis["catenary"]
+        for i, s in enumerate(result.steps):
+            frame = anim.at_frame(root, i)
+            pts, edges = skeleton(s, result.model)
+            placements = self._skeleton_placements(f"{name}/skeleton", pts, edges, r)
+            if result.model is not None:
+                q = np.asarray(s["q"], dtype=float)
+                placements.update(self._urdf_placements(name, q))
+            elif s.get("platform_position") is not None:
+                placements[f"{name}/platform"] = _matrix(t=s["platform_position"])
+            if field is not None:
+                fnodes = pts if result.model is not None else np.asarray(s["attachments"])
+                for j, p in enumerate(fnodes):
+                    placements[f"{name}/field/{j}"] = _matrix(t=p)
+            for path, M in placements.items():
+                f = frame[path]
+                scale = np.linalg.norm(M[:3, :3], axis=0)
+                R = M[:3, :3] / np.where(scale > 0, scale, 1.0)
+                f.set_transform(_matrix(R, M[:3, 3]))
+                f.set_property("scale", "vector3", [float(x) for x in scale])
+        reps = 1_000_000 if loop else 1
+        self.vis.set_animation(anim, play=play, repetitions=reps)
+        return anim
+
+
+class Viewer(_ResultViews):
     """A meshcat visualizer with catenary_pin's drawing functions.
 
     Args:
@@ -465,7 +571,7 @@ class Viewer:
             import pinocchio as pin
             from pinocchio.visualize import MeshcatVisualizer
 
-            from .robot import example_robot_data_dir
+            from catenary_pin.robots.model import example_robot_data_dir
 
             dirs = [str(Path(urdf).resolve().parent), str(Path(urdf).resolve().parent.parent)]
             erd = example_robot_data_dir()
@@ -625,106 +731,6 @@ class Viewer:
             self[f"{path}/head"].set_transform(_matrix(R, d * (shaft + head / 2)))
 
     # --- results ------------------------------------------------------------------------------
-    def show_result(self, result, ghosts: int = 8, field=True, animate: bool = True,
-                    fps: float = 30.0, loop: bool = True, name: str = "robot") -> None:
-        """The scene of a :class:`~catenary_pin.track.TrackResult`: camera, obstacles,
-        half-spaces, target path, ghosts (``ghosts`` poses, 0 for none), the robot at the first
-        step with the field's arrows (``field``: True for the solver's default field, a vector,
-        or False) and, with ``animate``, the animation of the run."""
-        if not result.steps:
-            raise ValueError("the result has no steps to show")
-        pts = _result_points(result)
-        planar = result.model is not None and result.model.kind == "planar"
-        self.frame(pts, direction=(0.0, -0.35, 1.0) if planar else (1.0, 0.75, 0.55))
-        extra = result.extra or {}
-        if extra.get("obstacles"):
-            self.show_obstacles(extra["obstacles"])
-        if extra.get("halfspaces"):
-            self.show_halfspaces(extra["halfspaces"])
-        targets = [s["target_position"] for s in result.steps
-                   if s.get("target_position") is not None]
-        if targets:
-            self.show_path(targets)
-        if ghosts:
-            self.ghosts(result, count=ghosts)
-        fvec = None
-        if field is True:
-            fvec = default_field(result)
-        elif field is not False and field is not None:
-            fvec = np.asarray(field, dtype=float)
-        self._show_step(result, 0, name, fvec)
-        if animate:
-            self.animate(result, fps=fps, loop=loop, name=name, field=fvec)
-
-    def _show_step(self, result, i: int, name: str, field=None) -> None:
-        s = result.steps[i]
-        if result.model is not None:
-            self.show(result.model, np.asarray(s["q"], dtype=float), name=name, field=field)
-        else:
-            pts, edges = skeleton(s)
-            self.draw_skeleton(f"{name}/skeleton", pts, edges)
-            if s.get("platform_position") is not None:
-                self._show_platform(name, s)
-            if field is not None:
-                self.show_field(np.asarray(s["attachments"]), field, name=f"{name}/field")
-
-    def _show_platform(self, name: str, s: dict) -> None:
-        g = self._meshcat.geometry
-        path = f"{name}/platform"
-        self._set_once(path, g.Sphere(self.size * 0.06), self._material(PLATFORM_COLOR))
-        self[path].set_transform(_matrix(t=s["platform_position"]))
-
-    def ghosts(self, result, every: int | None = None, count: int = 8, name: str = "ghosts",
-               color: int = GHOST_COLOR, opacity: float = 0.35) -> list[int]:
-        """Stroboscopic view: translucent copies of the poses of every ``every``-th step (or
-        ``count`` poses spread over the run, first and last included). Returns the steps drawn.
-        """
-        n = len(result.steps)
-        idx = list(range(0, n, every)) if every else _indices(n, count)
-        if idx and every and idx[-1] != n - 1:
-            idx.append(n - 1)
-        for k in idx:
-            pts, edges = skeleton(result.steps[k], result.model)
-            self.draw_skeleton(f"{name}/{k}", pts, edges, color=color, opacity=opacity,
-                               radius=self.size * 0.02)
-        return idx
-
-    def animate(self, result, fps: float = 30.0, loop: bool = True, name: str = "robot",
-                field=None, play: bool = True):
-        """Send the run as a meshcat animation, one frame per step (meshcat's "Animations"
-        panel plays, pauses and scrubs it). Returns the ``meshcat.animation.Animation``."""
-        from meshcat.animation import Animation
-
-        if not result.steps:
-            raise ValueError("the result has no steps to animate")
-        if self.camera is None:
-            self.frame(_result_points(result))
-        self._show_step(result, 0, name, field)  # creates the animated objects
-        r = self.size * 0.035
-        anim = Animation(default_framerate=fps)
-        root = self.vis["catenary"]
-        for i, s in enumerate(result.steps):
-            frame = anim.at_frame(root, i)
-            pts, edges = skeleton(s, result.model)
-            placements = self._skeleton_placements(f"{name}/skeleton", pts, edges, r)
-            if result.model is not None:
-                q = np.asarray(s["q"], dtype=float)
-                placements.update(self._urdf_placements(name, q))
-            elif s.get("platform_position") is not None:
-                placements[f"{name}/platform"] = _matrix(t=s["platform_position"])
-            if field is not None:
-                fnodes = pts if result.model is not None else np.asarray(s["attachments"])
-                for j, p in enumerate(fnodes):
-                    placements[f"{name}/field/{j}"] = _matrix(t=p)
-            for path, M in placements.items():
-                f = frame[path]
-                scale = np.linalg.norm(M[:3, :3], axis=0)
-                R = M[:3, :3] / np.where(scale > 0, scale, 1.0)
-                f.set_transform(_matrix(R, M[:3, 3]))
-                f.set_property("scale", "vector3", [float(x) for x in scale])
-        reps = 1_000_000 if loop else 1
-        self.vis.set_animation(anim, play=play, repetitions=reps)
-        return anim
 
 
 def project(points, camera: dict, width: int, height: int) -> np.ndarray:
@@ -758,7 +764,7 @@ def export_html(result, path: str | os.PathLike, viewer: Viewer | None = None,
     with one, the scene is drawn there too and the page is the server's ``static_html``.
     Written atomically. Returns the path.
     """
-    from .track.output import atomic_write
+    from catenary_pin.track.output import atomic_write
 
     own = viewer is None
     v = Viewer(record=True) if own else viewer

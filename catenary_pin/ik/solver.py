@@ -1,0 +1,212 @@
+"""Inverse kinematics by the catenary method: the :class:`IKSolver` facade.
+
+Flow of a solve (the strategy of the robot kind does steps 1-3, :class:`~catenary_pin.ik.context.
+SolveContext` the shared parts):
+
+1. Build the node targets: the end-effector point; for an S-R-S arm with an attitude, also the
+   wrist point :math:`W = p + R\\,w_{ee}` (Section 2.4), which leaves the elbow as the only free
+   node.
+2. Solve the relaxed problem through the admissibility loop (common field, then Proposition 4's
+   and Remark 2's forces). An infeasible relaxation is a certificate that no configuration reaches
+   the target. Closed forms run where they are exact (the elbow circle; a free chain through its
+   dual), compiled with numba for S-R-S arms; the backend's convex problem solves the rest.
+3. Decode the nodes to joint values in closed form; for S-R-S arms search the 8 branches and the
+   elbow circle for a configuration inside the joint limits, nearest to the field's choice.
+4. Check with Pinocchio FK; polish with a few Gauss-Newton steps when the activity tolerance left
+   an error above the tolerance. Only an FK-confirmed configuration inside the limits is reported
+   as a success.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from catenary_pin.errors import ConcurrentUseError, InvalidArgumentError
+from catenary_pin.ik import result as st
+from catenary_pin.ik.cart import CartStrategy
+from catenary_pin.ik.context import SolveContext
+from catenary_pin.ik.options import IKOptions, check_options, known_options
+from catenary_pin.ik.planar import PlanarStrategy
+from catenary_pin.ik.result import IKResult
+from catenary_pin.ik.srs import SRSStrategy
+from catenary_pin.nodes.constraints import as_halfspaces
+from catenary_pin.nodes.shape import NodeProblemBackend, ProblemShape
+from catenary_pin.robots.model import Robot
+from catenary_pin.validate import as_position, as_rotation, as_vector
+
+STRATEGIES = {"srs": SRSStrategy, "planar": PlanarStrategy, "cart": CartStrategy}
+
+
+class IKSolver:
+    """Catenary IK for one robot. Build once, call :meth:`solve` for each target.
+
+    A solver reuses buffers and the robot's Pinocchio data, so one solver serves one thread at a
+    time: a call that overlaps another raises :class:`~catenary_pin.ConcurrentUseError` instead
+    of returning a wrong answer. Use one solver per thread (the batch call,
+    :func:`catenary_pin.solve_srs_batch`, runs its own threads safely)."""
+
+    def __init__(self, robot: Robot, **options):
+        if not isinstance(robot, Robot):
+            raise InvalidArgumentError("robot",
+                                       f"expected a catenary_pin Robot, got {type(robot)!r}")
+        self.robot = robot
+        self.options = check_options(robot, IKOptions(**known_options(options)))
+        self.kind = robot.kind
+        self.ctx = SolveContext(robot, self.options)
+        self.strategy = STRATEGIES[self.kind](self.ctx)
+        self._busy = threading.Lock()
+
+    # --- what the strategies hold, for tests and tools --------------------------------------
+    @property
+    def eps(self) -> float:
+        return self.ctx.eps
+
+    @property
+    def pos_tol(self) -> float:
+        return self.ctx.pos_tol
+
+    @property
+    def srs(self):
+        """The S-R-S decoder (S-R-S arms only)."""
+        return self.strategy.dec
+
+    @property
+    def _kernel(self):
+        return getattr(self.strategy, "kernel", None)
+
+    @_kernel.setter
+    def _kernel(self, value) -> None:
+        self.strategy.kernel = value
+
+    def problem(self, shape: ProblemShape) -> NodeProblemBackend:
+        """The compiled problem of ``shape``, built on first use only."""
+        return self.ctx.problem(shape)
+
+    @property
+    def _problems(self) -> dict:
+        return self.ctx.problems
+
+    @property
+    def problems_built(self) -> int:
+        return len(self.ctx.problems)
+
+    def cart_field(self, direction: np.ndarray) -> np.ndarray:
+        """The cart's field for a base-to-target ``direction`` (cart robots only)."""
+        return self.strategy.cart_field(direction)
+
+    # --- the entry point ----------------------------------------------------------------------
+    def solve(self, position, rotation=None, q_prev=None, field=None, local=None,
+              halfspaces=None) -> IKResult:
+        """Solve for the end-effector ``position`` (and ``rotation``, a 3x3 matrix, if given).
+
+        Args:
+            position: target point, world frame (planar chains also accept 2 plane coordinates).
+            rotation: target attitude (S-R-S arms), or None for a position-only target.
+            q_prev: previous configuration when tracking: branches and singular angles follow it.
+            field: common field for this solve (overrides the option).
+            local: local obstacle constraints (:class:`catenary_pin.obstacles.LocalConstraints`).
+            halfspaces: workspace half-spaces for this solve (override the option).
+        """
+        if not self._busy.acquire(blocking=False):
+            raise ConcurrentUseError(
+                "this IKSolver is already solving in another thread; use one solver per thread")
+        try:
+            return self._solve(position, rotation, q_prev, field, local, halfspaces)
+        finally:
+            self._busy.release()
+
+    def _solve(self, position, rotation, q_prev, field, local, halfspaces) -> IKResult:
+        t0 = time.perf_counter()
+        strategy, ctx = self.strategy, self.ctx
+        if (rotation is not None and getattr(strategy, "kernel", None) is not None
+                and local is None and halfspaces is None and not self.options.halfspaces):
+            res = strategy.solve_pose_compiled(position, rotation, q_prev, field)
+            if res is not None:
+                res.solve_time = time.perf_counter() - t0
+                return res
+        r = self.robot
+        position = as_position(position, "position", 2 if self.kind == "planar" else 3)
+        if rotation is not None:
+            rotation = as_rotation(rotation, "rotation")
+            if self.kind == "cart":
+                raise InvalidArgumentError("rotation", "the arm on a cart takes position targets "
+                                           "only")
+        if q_prev is not None:
+            q_prev = r.check_q(q_prev, "q_prev")
+        hs = self.options.halfspaces if halfspaces is None else as_halfspaces(halfspaces)
+        if field is not None:
+            field = as_vector(field, "field", strategy.field_dim)
+        if local is not None:
+            self._check_local(local)
+        prev = r.chain_angles(q_prev) if q_prev is not None else None
+        outside = self._outside_workspace(position, rotation, hs)
+        if outside:
+            res = ctx.fail(st.INFEASIBLE, outside, prev)
+        else:
+            res = strategy.solve(position, rotation, prev, field, local, hs)
+        res.solve_time = time.perf_counter() - t0
+        if not res.success and q_prev is not None:
+            # A tracking run holds its last good configuration; the attempt stays inspectable.
+            res.extras["attempt"] = res.q
+            res.q = np.array(q_prev, dtype=float)
+            res.nodes = r.nodes(res.q)
+        return res
+
+    def _check_local(self, local) -> None:
+        names = ("ball_center", "ball_radius", "plane_normal", "plane_offset")
+        if not all(hasattr(local, n) for n in names):
+            raise InvalidArgumentError(
+                "local", f"expected LocalConstraints (with {', '.join(names)}), got "
+                f"{type(local).__name__}")
+        m = self.robot.structure.n_nodes
+        centre = np.asarray(local.ball_center, dtype=float)
+        dims = (2, 3) if self.kind == "planar" else (3,)
+        if centre.ndim != 2 or centre.shape[0] != m or centre.shape[1] not in dims:
+            raise InvalidArgumentError(
+                "local", f"constraints for {centre.shape} nodes; this robot has {m} nodes of "
+                f"dimension {' or '.join(map(str, dims))}")
+        for n in names:
+            if not np.all(np.isfinite(np.asarray(getattr(local, n), dtype=float))):
+                raise InvalidArgumentError("local", f"{n} contains NaN or infinite values")
+
+    def _outside_workspace(self, position, rotation, hs) -> str:
+        """Held nodes (the target; a full pose's wrist) outside a half-space: no solve needed."""
+        if not hs:
+            return ""
+        for what, x in self.strategy.held_points(position, rotation).items():
+            for k, h in enumerate(hs):
+                v = float(h.values(x))
+                if v > self.ctx.pos_tol:
+                    return (f"{what} outside the admissible workspace: half-space {k} violated "
+                            f"by {v:.4g}; no configuration reaches it")
+        return ""
+
+
+def solve_ik(robot: Robot, position, rotation=None, q_prev=None, **options) -> IKResult:
+    """One-call IK: ``solve_ik(robot, position, rotation=None, q_prev=None, **IKOptions)``.
+
+    Solvers are cached on the robot per option set (and go with it), so repeated calls re-solve
+    compiled problems.
+    """
+    if not isinstance(robot, Robot):
+        raise InvalidArgumentError("robot", f"expected a catenary_pin Robot, got {type(robot)!r}")
+    key = tuple(sorted((k, _hashable(v)) for k, v in options.items()))
+    solver = robot.solvers.get(key)
+    if solver is None:
+        solver = robot.solvers[key] = IKSolver(robot, **options)
+    return solver.solve(position, rotation, q_prev=q_prev)
+
+
+def _hashable(v):
+    if isinstance(v, np.ndarray):
+        return tuple(v.ravel().tolist())
+    if isinstance(v, (list, tuple)):
+        return tuple(_hashable(x) for x in v)
+    try:
+        hash(v)
+    except TypeError:
+        return ("unhashable", type(v).__name__, repr(v))  # IKSolver will reject or accept it
+    return v

@@ -1,0 +1,334 @@
+"""S-R-S 7-DOF arms (Section 2.4, Table 2): nodes S, E, W and the tip.
+
+A full pose holds the wrist :math:`W = p + R\\,w_{ee}`, so the elbow is the only free node and its
+optimum is closed form (:func:`~catenary_pin.nodes.elbow.elbow_closed_form`). A position target
+leaves the chain S-E-W-tip free (the dual equilibrium, or the convex problem). Decoding searches
+the 8 branches and then the elbow circle for a configuration inside the limits, nearest first;
+the compiled kernel (:mod:`catenary_pin.decode.kernel`) settles the regular cases in
+microseconds, and the numpy decoder handles the rest.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+
+import numpy as np
+
+from catenary_pin.decode.angles import nearest_equivalent
+from catenary_pin.decode.srs import SRSDecoder
+from catenary_pin.geometry import perpendicular, point_on_circle, rot, sphere_circle, unit
+from catenary_pin.ik import result as st
+from catenary_pin.ik.context import SolveContext, slots
+from catenary_pin.ik.result import IKResult
+from catenary_pin.nodes.constraints import halfspace_violation, stack_halfspaces
+from catenary_pin.nodes.elbow import elbow_closed_form
+from catenary_pin.nodes.equilibrium import BACKEND as CHAIN_BACKEND
+from catenary_pin.nodes.equilibrium import TAUT
+from catenary_pin.nodes.equilibrium import admissible as chain_admissible
+from catenary_pin.nodes.shape import NodeSolution, ProblemShape
+from catenary_pin.validate import as_vector
+
+_EYE3 = np.eye(3)
+
+
+class SRSStrategy:
+    field_dim = 3
+
+    def __init__(self, ctx: SolveContext):
+        self.ctx = ctx
+        o, robot = ctx.options, ctx.robot
+        self.dec = SRSDecoder(robot)
+        self.default_field = np.array(o.field if o.field is not None else (0.0, 0.0, -1.0))
+        total = float(ctx.lengths.sum())
+        self.reach = (total, max(0.0, 2 * float(ctx.lengths.max()) - total))
+        # Shoulder-wrist distances that joint 4's limits allow (|W - S| depends on it only),
+        # kept 2 % inside the range.
+        grid = np.linspace(max(ctx.lo[3], -np.pi), min(ctx.hi[3], np.pi), 721)
+        d = [np.linalg.norm(self.dec.a + rot(self.dec.w[3], g) @ self.dec.b) for g in grid]
+        span = max(d) - min(d)
+        self.sw_range = (min(d) + 0.02 * span, max(d) - 0.02 * span)
+        self.kernel = None
+        # The compiled path: exact link lengths only (an approximate structure's widened balls
+        # need the general path's polish); it always applies the joint limits.
+        if ctx.backend.closed_forms and not robot.approximate and o.joint_limits:
+            from catenary_pin.decode.kernel import PoseKernel  # numba compiles on first use
+
+            self.kernel = PoseKernel(robot, self.dec, ctx.lo, ctx.hi, tuple(self.default_field),
+                                     np.clip(ctx.zero.q0, ctx.lo, ctx.hi))
+
+    def held_points(self, position, rotation) -> dict[str, np.ndarray]:
+        held = {"target": position}
+        if rotation is not None:
+            held["wrist point"] = self.dec.wrist_point(position, rotation)
+        return held
+
+    # --- compiled paths -----------------------------------------------------------------------
+    def solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
+        """The regular full-pose case in compiled code. None when the general path must decide:
+        input to validate, singular geometry, no branch inside the limits, or an FK error above
+        tolerance (the general path polishes)."""
+        from catenary_pin.decode.kernel import FOUND
+
+        k, ctx = self.kernel, self.ctx
+        try:
+            p = np.asarray(position, dtype=float)
+            R = np.asarray(rotation, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            return None  # the general path names the bad argument
+        if p.shape != (3,) or R.shape != (3, 3):
+            return None
+        G = L = None
+        if field is not None:
+            G = k.with_field(as_vector(field, "field", 3))
+        if q_prev is not None:
+            L = k.with_reference(ctx.robot.chain_angles(ctx.robot.check_q(q_prev, "q_prev")))
+        code, psi = k.solve(p, R, G, L)
+        if code != FOUND:
+            return None
+        out = k.out
+        nodes = np.array([self.dec.S, out[7:10], out[10:13], p])
+        r1, r2 = ctx.lengths[0], ctx.lengths[1]
+        slack = np.array([r1 - math.dist(nodes[0], nodes[1]), r2 - math.dist(nodes[1], nodes[2])])
+        sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, "closed_form")
+        return self._finish_compiled(p, R, sol, 0.0, 0, psi)
+
+    def _solve_position_compiled(self, position, prev, common) -> IKResult | None:
+        """A position target without the convex solver: the chain's equilibrium through the
+        admissibility loop (Proposition 4's forces for a 3-link chain: ``+u`` on the elbow,
+        ``-u`` on the wrist), then the compiled decoding with a coarse elbow-circle scan. None
+        when the general path must decide."""
+        from catenary_pin.decode.kernel import FOUND
+
+        k, ctx = self.kernel, self.ctx
+        o, S = ctx.options, self.dec.S
+        z = position - S
+        dist = math.sqrt(float(z @ z))
+        reach, inner = self.reach
+        if not (1e-12 < dist <= reach * (1 + 1e-12)) or dist < inner - ctx.eps:
+            return None  # the general path reports it
+        aux = np.zeros((4, 3))
+        aux[1] = z / dist
+        aux[2] = -aux[1]
+        nodes, slack = np.empty((4, 3)), np.empty(3)
+        code, beta, solves = chain_admissible(common, aux, S, position, ctx.lengths,
+                                              float(o.alpha), float(o.beta_step),
+                                              float(o.beta_max), ctx.eps, nodes, slack)
+        if code != TAUT:
+            return None
+        code, psi = k.decode(nodes[1], nodes[2], position, None,
+                             k.L if prev is None else k.with_reference(prev), n_steps=1)
+        if code != FOUND:
+            return None
+        sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, CHAIN_BACKEND)
+        return self._finish_compiled(position, None, sol, beta, solves, psi)
+
+    def _finish_compiled(self, position, rotation, sol, beta, solves, psi) -> IKResult | None:
+        """The result of the kernel's angles (inside the limits) once Pinocchio FK confirms them;
+        None hands over to the general finish (polish, reports)."""
+        k, ctx = self.kernel, self.ctx
+        q = ctx.robot.configuration(k.out[:7])
+        pos_err, rot_err = k.fk_error(q, position, rotation if rotation is not None else _EYE3)
+        if rotation is None:
+            rot_err = 0.0
+        if pos_err > ctx.pos_tol or rot_err > ctx.options.orientation_tolerance:
+            return None
+        res = IKResult(
+            q=q, nodes=partial(ctx.robot.nodes, q.copy()), success=True, status=st.SUCCESS,
+            position_error=pos_err, orientation_error=rot_err, link_slack=sol.link_slack,
+            error_bound=len(ctx.robot.structure.link_lengths) * ctx.eps, beta=beta,
+            solves=solves, backend=sol.backend, elbow_rotation=psi)
+        res.extras["node_solution"] = sol.nodes
+        return res
+
+    # --- the general path ---------------------------------------------------------------------
+    def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
+        ctx = self.ctx
+        o, dec = ctx.options, self.dec
+        S = dec.S
+        common = field if field is not None else self.default_field
+        free = not hs and local is None
+        if rotation is None and self.kernel is not None and free and o.target_mode == "equal":
+            res = self._solve_position_compiled(position, prev, common)
+            if res is not None:
+                return res
+        if rotation is not None and ctx.backend.closed_forms and free:
+            W = dec.wrist_point(position, rotation)
+            prev_elbow = ctx.robot.nodes(ctx.robot.configuration(prev))[1] if prev is not None \
+                else None
+            sol, beta, solves = elbow_closed_form(S, W, ctx.lengths[:2], common, prev_elbow), 0, 0
+        elif rotation is not None:
+            W = dec.wrist_point(position, rotation)
+            prob = ctx.problem(ProblemShape(3, tuple(ctx.lengths[:2]), n_halfspaces=slots(len(hs)),
+                                            obstacle_slots=local is not None))
+            ctx.set_constraints(prob, local, hs)
+            sol, beta, solves = ctx.admissible(prob, common, S, W)
+        else:
+            prob = ctx.problem(ProblemShape(3, tuple(ctx.lengths), target=o.target_mode,
+                                            n_halfspaces=slots(len(hs)),
+                                            obstacle_slots=local is not None))
+            ctx.set_constraints(prob, local, hs)
+            sol, beta, solves = ctx.admissible(prob, common, S, position,
+                                               soft_weight=o.soft_weight)
+        res = ctx.from_solution(sol, beta, solves, prev)
+        final = rotation is not None or local is not None or o.target_mode != "equal"
+        decode_args = None
+        if res is None:
+            # Held nodes are exact by definition; the solver only meets them to its tolerance.
+            E = sol.nodes[1]
+            W = dec.wrist_point(position, rotation) if rotation is not None else sol.nodes[2]
+            tip = position if rotation is not None or o.target_mode == "equal" else sol.nodes[3]
+            # Position only: a coarse turn of the elbow first; the wrist directions come next.
+            turn = (True if rotation is not None else "coarse") if local is None else False
+            decode_args = (E, W, tip, position, rotation, prev, sol, beta, solves, turn, hs)
+            # The failure report, costly to build, only when nothing else is to be tried.
+            res = self.decode(*decode_args, report=final)
+        if final or (res is not None and res.success):
+            return res
+        out = self._fixed_wrist(position, prev, sol, common, solves, hs)
+        if out is not None:
+            return out
+        return res if res is not None else self.decode(*decode_args)
+
+    def _fixed_wrist(self, position, prev, sol, common, solves, hs) -> IKResult | None:
+        """Position only: the wrist's place on its sphere around the tip is redundant. When the
+        field's choice is slack or out of limits, hold the wrist on a few directions and solve
+        the one-free-node (elbow circle) problem, as for a full pose."""
+        ctx, S = self.ctx, self.dec.S
+        prob3 = ctx.problem(ProblemShape(3, tuple(ctx.lengths[:2]), n_halfspaces=slots(len(hs))))
+        ctx.set_constraints(prob3, None, hs)
+        r3 = ctx.lengths[2]
+        dirs = [unit(S - position), unit(position - S)]
+        if sol.nodes is not None:
+            dirs.insert(0, unit(sol.nodes[2] - position))
+        ref_axis = np.cross(dirs[-1], [0.0, 0.0, 1.0])
+        if np.linalg.norm(ref_axis) < 1e-6:
+            ref_axis = np.array([1.0, 0.0, 0.0])
+        for ang in np.deg2rad([30, 60, 90, 120, 150]):
+            for sgn in (1, -1):
+                dirs.append(rot(unit(ref_axis), sgn * ang) @ dirs[-2 if len(dirs) < 3 else 1])
+        # First, the wrist nearest the field's choice whose distance to the shoulder gives an
+        # elbow angle inside joint 4's limits (|W - S| depends on joint 4 only).
+        W0 = sol.nodes[2] if sol.nodes is not None else position + r3 * dirs[0]
+        W1 = self._wrist_in_elbow_range(position, W0)
+        if W1 is not None:
+            dirs.insert(0, W1 - position)
+        for dvec in dirs:
+            W = position + r3 * unit(dvec)
+            if hs and halfspace_violation(W[None], hs) > ctx.pos_tol:
+                continue  # a held wrist outside the workspace
+            if hs:
+                sol3, beta3, solves3 = ctx.admissible(prob3, common, S, W)
+            else:  # the same optimum in closed form: no convex solve needed
+                sol3, beta3, solves3 = elbow_closed_form(S, W, ctx.lengths[:2], common), 0, 0
+            solves += solves3
+            if sol3.status != "optimal" or np.max(sol3.link_slack) > ctx.eps:
+                continue
+            out = self.decode(sol3.nodes[1], W, position, position, None, prev, sol3, beta3,
+                              solves, "coarse", hs, report=False)
+            if out is not None and out.success:
+                out.extras["wrist_fixed"] = True
+                return out
+        return None
+
+    def _wrist_in_elbow_range(self, tip, W0):
+        """The point W with |W - tip| = r3 and |W - S| inside the range joint 4's limits allow,
+        nearest to ``W0`` (None when the two spheres do not meet)."""
+        S = self.dec.S
+        dmin, dmax = self.sw_range
+        dist = float(np.clip(np.linalg.norm(W0 - S), dmin, dmax))
+        circle = sphere_circle(S, tip, dist, float(self.ctx.lengths[2]))
+        if circle is None:
+            return None
+        on = point_on_circle(*circle, W0 - S)
+        return on if on is not None else circle[0] + circle[2] * perpendicular(circle[1])
+
+    # --- decoding -----------------------------------------------------------------------------
+    def decode(self, E, W, tip, position, rotation, prev, sol, beta, solves, may_turn, hs=(),
+               report=True) -> IKResult | None:
+        """Decode, turning the elbow into the limits if ``may_turn``; a turned elbow must stay in
+        the half-spaces ``hs``. Without ``report``, a failure returns None instead of a result
+        that says why."""
+        from catenary_pin.decode.kernel import FOUND, LIMITS
+
+        ctx = self.ctx
+        nodes = np.array([self.dec.S, E, W, tip])
+        ref = prev if prev is not None else np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
+        code = None
+        if self.kernel is not None and not hs:  # the kernel's scan ignores half-spaces
+            k = self.kernel
+            steps = 0 if not may_turn else (1 if may_turn == "coarse" else 2)
+            code, psi = k.decode(E, W, tip, rotation,
+                                 k.L if prev is None else k.with_reference(ref), steps)
+            if code == FOUND:
+                out = self._finish_compiled(position, rotation, sol, beta, solves, psi)
+                if out is not None:
+                    return out
+            best = k.out[:7].copy() if code == FOUND else None
+        if code is None or code not in (FOUND, LIMITS):  # singular cases: previous-value rules
+            best, psi = self._search(E, W, tip, rotation, ref, may_turn, hs)
+        if best is not None:
+            out = ctx.finish(best, prev, None, position, rotation, sol, beta, solves)
+            out.elbow_rotation = psi
+            return out
+        if not report:
+            return None
+        cands = self.dec.candidates(E, W, tip=tip, rotation=rotation, prev=ref)
+        if not cands:
+            return ctx.fail(st.INADMISSIBLE, "node solution does not decode (elbow triangle "
+                            "not closed)", prev, sol, beta, solves)
+        angles = min(cands, key=lambda a: np.abs(a - ref).sum())
+        # The polish may bring the nearest branch inside the limits: then it is a success.
+        out = ctx.finish(angles, prev, nodes, position, rotation, sol, beta, solves)
+        if not out.success:
+            out.success, out.status = False, st.JOINT_LIMITS
+            out.message = ("no configuration inside the joint limits on the elbow circle and "
+                           "the 8 decoding branches")
+        return out
+
+    def _best_at(self, psi, E, W, axis, tip, rotation, ref):
+        """The in-limit branch nearest to ``ref`` with the elbow turned by ``psi`` about S-W."""
+        ctx, dec = self.ctx, self.dec
+        Ep = dec.S + rot(axis, psi) @ (E - dec.S)
+        cands = dec.candidates(Ep, W, tip=tip, rotation=rotation, prev=ref)
+        if not cands:
+            return None
+        a = np.array(cands)
+        if ctx.options.joint_limits:
+            a = nearest_equivalent(a, ref, ctx.lo, ctx.hi, ctx.revolute)
+            a = a[np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=1)]
+        if not len(a):
+            return None
+        return a[np.argmin(np.abs(a - ref).sum(axis=1))]
+
+    def _search(self, E, W, tip, rotation, ref, may_turn, hs=()):
+        """Branches at the field's elbow first; then the elbow turned about S-W, nearest first
+        (5 degree steps, then 1 degree). With obstacles the elbow must stay where the constraints
+        put it (``may_turn`` False)."""
+        ctx, dec = self.ctx, self.dec
+        E = dec.project_elbow(E, W)  # exactly on the circle, so that every turn decodes exactly
+        axis = unit(W - dec.S)
+        a = self._best_at(0.0, E, W, axis, tip, rotation, ref)
+        if a is not None or not may_turn:
+            return a, 0.0
+        lo, hi = ctx.lo, ctx.hi
+        if ctx.options.joint_limits:
+            # Joint 4 depends on |W - S| only: if no value of it is inside its limits, turning
+            # the elbow cannot help.
+            q4s = dec.elbow_angles(float(np.linalg.norm(W - dec.S)))
+            q4s = [nearest_equivalent(np.array([v]), ref[3:4], lo[3:4], hi[3:4])[0] for v in q4s]
+            if not any(lo[3] - 1e-9 <= v <= hi[3] + 1e-9 for v in q4s):
+                return None, 0.0
+        steps = (5.0,) if may_turn == "coarse" else (5.0, 1.0)
+        normals, offsets = stack_halfspaces(hs)
+        for step in np.deg2rad(steps):
+            k = int(round(np.pi / step))
+            for psi in step * np.repeat(np.arange(1, k + 1), 2) * np.tile([1.0, -1.0], k):
+                if hs:  # a turned elbow must stay in the workspace
+                    Ep = dec.S + rot(axis, psi) @ (E - dec.S)
+                    if np.max(normals @ Ep - offsets) > ctx.pos_tol:
+                        continue
+                a = self._best_at(float(psi), E, W, axis, tip, rotation, ref)
+                if a is not None:
+                    return a, float(psi)
+        return None, 0.0

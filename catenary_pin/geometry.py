@@ -50,6 +50,8 @@ def perpendicular(v: np.ndarray, hint: np.ndarray | None = None) -> np.ndarray:
     ``v x e_y`` when ``v`` is within 30 degrees of ``e_x``; in 2-D, ``v`` turned by +90 degrees.
     """
     v = np.asarray(v, dtype=float)
+    if not norm(v) > 0:  # a zero (or NaN) vector: every direction is orthogonal to it
+        return np.eye(len(v))[0]
     if hint is not None:
         u = unit(v)
         h = hint - (hint @ u) * u

@@ -127,3 +127,34 @@ def embed3(p: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.concatenate([p, np.zeros(p.shape[:-1] + (1,))], axis=-1)
 
 
+def as_int(name: str, value, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise InvalidArgumentError(name, f"expected an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def as_float(name: str, value, positive: bool = True, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise InvalidArgumentError(name, f"expected a number, got {value!r}")
+    v = finite_real(value)
+    if v is None:
+        raise InvalidArgumentError(name, f"must be finite, got {value!r}")
+    if positive and (v < 0 or (v == 0 and not allow_zero)):
+        raise InvalidArgumentError(name, f"must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")
+    return v
+
+
+def as_choice(name: str, value, choices) -> str:
+    if value not in choices:
+        raise InvalidArgumentError(name, f"must be one of {', '.join(choices)}; got {value!r}")
+    return value
+
+
+def as_point(name: str, value) -> np.ndarray:
+    try:
+        p = np.array(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidArgumentError(name, f"expected 3 numbers, got {value!r}") from None
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise InvalidArgumentError(name, f"expected 3 finite numbers, got {value!r}")
+    return p

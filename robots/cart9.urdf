@@ -20,8 +20,8 @@
   </joint>
   <link name="link2">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0 0 -2.5" rpy="0 0 0"/><geometry><cylinder radius="0.5" length="5"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="0 0 -2.5" rpy="0 0 0"/><geometry><cylinder radius="0.5" length="5"/></geometry></collision>
+    <visual><origin xyz="0 0 -2.5" rpy="0 0 1.5707963267948966"/><geometry><cylinder radius="0.5" length="5"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="0 0 -2.5" rpy="0 0 1.5707963267948966"/><geometry><cylinder radius="0.5" length="5"/></geometry></collision>
   </link>
   <joint name="turn" type="revolute">
     <parent link="link1"/><child link="link2"/>
@@ -31,8 +31,8 @@
   </joint>
   <link name="link3">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
+    <visual><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
   </link>
   <joint name="joint3" type="revolute">
     <parent link="link2"/><child link="link3"/>
@@ -42,8 +42,8 @@
   </joint>
   <link name="link4">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
+    <visual><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
   </link>
   <joint name="joint4" type="revolute">
     <parent link="link3"/><child link="link4"/>
@@ -53,8 +53,8 @@
   </joint>
   <link name="link5">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
+    <visual><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
   </link>
   <joint name="joint5" type="revolute">
     <parent link="link4"/><child link="link5"/>
@@ -64,8 +64,8 @@
   </joint>
   <link name="link6">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
+    <visual><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
   </link>
   <joint name="joint6" type="revolute">
     <parent link="link5"/><child link="link6"/>
@@ -75,8 +75,8 @@
   </joint>
   <link name="link7">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
+    <visual><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
   </link>
   <joint name="joint7" type="revolute">
     <parent link="link6"/><child link="link7"/>
@@ -86,8 +86,8 @@
   </joint>
   <link name="link8">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
+    <visual><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
   </link>
   <joint name="joint8" type="revolute">
     <parent link="link7"/><child link="link8"/>
@@ -97,8 +97,8 @@
   </joint>
   <link name="link9">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="4 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
+    <visual><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="4 0 0" rpy="0 -1.5707963267948966 -3.1415926535897931"/><geometry><cylinder radius="0.5" length="8"/></geometry></collision>
   </link>
   <joint name="joint9" type="revolute">
     <parent link="link8"/><child link="link9"/>

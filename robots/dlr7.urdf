@@ -9,8 +9,8 @@
   </link>
   <link name="link1">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0 0 -0.5" rpy="0 0 0"/><geometry><cylinder radius="0.080000000000000002" length="1"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="0 0 -0.5" rpy="0 0 0"/><geometry><cylinder radius="0.080000000000000002" length="1"/></geometry></collision>
+    <visual><origin xyz="0 0 -0.5" rpy="0 0 1.5707963267948966"/><geometry><cylinder radius="0.080000000000000002" length="1"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="0 0 -0.5" rpy="0 0 1.5707963267948966"/><geometry><cylinder radius="0.080000000000000002" length="1"/></geometry></collision>
   </link>
   <joint name="joint1" type="revolute">
     <parent link="base_link"/><child link="link1"/>
@@ -29,8 +29,8 @@
   </joint>
   <link name="link3">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0 0 -1" rpy="0 0 0"/><geometry><cylinder radius="0.080000000000000002" length="2"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="0 0 -1" rpy="0 0 0"/><geometry><cylinder radius="0.080000000000000002" length="2"/></geometry></collision>
+    <visual><origin xyz="0 0 -1" rpy="0 0 1.5707963267948966"/><geometry><cylinder radius="0.080000000000000002" length="2"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="0 0 -1" rpy="0 0 1.5707963267948966"/><geometry><cylinder radius="0.080000000000000002" length="2"/></geometry></collision>
   </link>
   <joint name="joint3" type="revolute">
     <parent link="link2"/><child link="link3"/>
@@ -49,8 +49,8 @@
   </joint>
   <link name="link5">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0 0 -1" rpy="0 0 0"/><geometry><cylinder radius="0.080000000000000002" length="2"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="0 0 -1" rpy="0 0 0"/><geometry><cylinder radius="0.080000000000000002" length="2"/></geometry></collision>
+    <visual><origin xyz="0 0 -1" rpy="0 0 1.5707963267948966"/><geometry><cylinder radius="0.080000000000000002" length="2"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="0 0 -1" rpy="0 0 1.5707963267948966"/><geometry><cylinder radius="0.080000000000000002" length="2"/></geometry></collision>
   </link>
   <joint name="joint5" type="revolute">
     <parent link="link4"/><child link="link5"/>
@@ -69,8 +69,8 @@
   </joint>
   <link name="link7">
     <inertial><mass value="1"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0 0 -0.25" rpy="0 0 0"/><geometry><cylinder radius="0.080000000000000002" length="0.5"/></geometry><material name="grey"/></visual>
-    <collision><origin xyz="0 0 -0.25" rpy="0 0 0"/><geometry><cylinder radius="0.080000000000000002" length="0.5"/></geometry></collision>
+    <visual><origin xyz="0 0 -0.25" rpy="0 0 1.5707963267948966"/><geometry><cylinder radius="0.080000000000000002" length="0.5"/></geometry><material name="grey"/></visual>
+    <collision><origin xyz="0 0 -0.25" rpy="0 0 1.5707963267948966"/><geometry><cylinder radius="0.080000000000000002" length="0.5"/></geometry></collision>
   </link>
   <joint name="joint7" type="revolute">
     <parent link="link6"/><child link="link7"/>

@@ -28,6 +28,7 @@ from catenary_pin.nodes.fields import auxiliary_forces, common_field, remark2_fo
 from catenary_pin.nodes.shape import NodeProblemBackend, NodeSolution, ProblemShape
 from catenary_pin.robots.model import Robot
 from catenary_pin.robots.structure import Plane
+from catenary_pin.validate import embed3
 
 
 def slots(n: int) -> int:
@@ -135,8 +136,9 @@ class SolveContext:
         if prob.shape.obstacle_slots and local is not None:
             centre, normal = np.asarray(local.ball_center), np.asarray(local.plane_normal)
             offset = np.asarray(local.plane_offset, dtype=float)
-            if plane is not None and centre.shape[-1] == 3:
-                # World-frame constraints restricted to the motion plane.
+            if plane is not None:
+                # World-frame constraints (2-D ones read as z = 0) restricted to the motion plane.
+                centre, normal = embed3(centre), embed3(normal)
                 centre = plane.to_plane(centre)
                 offset = offset - normal @ plane.origin
                 normal = np.stack([normal @ plane.ex, normal @ plane.ey], axis=-1)

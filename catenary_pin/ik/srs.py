@@ -26,6 +26,7 @@ from catenary_pin.nodes.elbow import elbow_closed_form
 from catenary_pin.nodes.equilibrium import BACKEND as CHAIN_BACKEND
 from catenary_pin.nodes.equilibrium import TAUT
 from catenary_pin.nodes.equilibrium import admissible as chain_admissible
+from catenary_pin.nodes.fields import auxiliary_forces
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 from catenary_pin.validate import as_vector
 
@@ -95,8 +96,8 @@ class SRSStrategy:
 
     def _solve_position_compiled(self, position, prev, common) -> IKResult | None:
         """A position target without the convex solver: the chain's equilibrium through the
-        admissibility loop (Proposition 4's forces for a 3-link chain: ``+u`` on the elbow,
-        ``-u`` on the wrist), then the compiled decoding with a coarse elbow-circle scan. None
+        admissibility loop (Proposition 4's forces), the compiled twin of
+        :meth:`SolveContext.admissible <catenary_pin.ik.context.SolveContext.admissible>`, then the compiled decoding with a coarse elbow-circle scan. None
         when the general path must decide."""
         from catenary_pin.decode.kernel import FOUND
 
@@ -107,9 +108,7 @@ class SRSStrategy:
         reach, inner = self.reach
         if not (1e-12 < dist <= reach * (1 + 1e-12)) or dist < inner - ctx.eps:
             return None  # the general path reports it
-        aux = np.zeros((4, 3))
-        aux[1] = z / dist
-        aux[2] = -aux[1]
+        aux = auxiliary_forces(4, S, position, common, ctx.lengths)
         nodes, slack = np.empty((4, 3)), np.empty(3)
         code, beta, solves = chain_admissible(common, aux, S, position, ctx.lengths,
                                               float(o.alpha), float(o.beta_step),
@@ -201,9 +200,7 @@ class SRSStrategy:
         dirs = [unit(S - position), unit(position - S)]
         if sol.nodes is not None:
             dirs.insert(0, unit(sol.nodes[2] - position))
-        ref_axis = np.cross(dirs[-1], [0.0, 0.0, 1.0])
-        if np.linalg.norm(ref_axis) < 1e-6:
-            ref_axis = np.array([1.0, 0.0, 0.0])
+        ref_axis = perpendicular(dirs[-1], np.cross(dirs[-1], [0.0, 0.0, 1.0]))
         for ang in np.deg2rad([30, 60, 90, 120, 150]):
             for sgn in (1, -1):
                 dirs.append(rot(unit(ref_axis), sgn * ang) @ dirs[-2 if len(dirs) < 3 else 1])

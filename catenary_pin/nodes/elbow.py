@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from catenary_pin.geometry import cross, perpendicular, sphere_circle
+from catenary_pin.geometry import perpendicular, sphere_circle
 from catenary_pin.nodes.shape import NodeSolution
 
 
@@ -38,10 +38,8 @@ def elbow_closed_form(S, W, lengths, field, prev_elbow=None) -> NodeSolution:
     centre, z, rho = circle
     cp_ = c - (c @ z) * z
     if np.linalg.norm(cp_) < 1e-12:
-        cp_ = -(prev_elbow - S) if prev_elbow is not None else cross(z, [1.0, 0, 0])
-        cp_ = cp_ - (cp_ @ z) * z
-        if np.linalg.norm(cp_) < 1e-12:
-            cp_ = perpendicular(z)
+        # the previous elbow side, or the fixed rule of geometry.perpendicular
+        cp_ = perpendicular(z) if prev_elbow is None else -perpendicular(z, prev_elbow - S)
     E = centre - rho * cp_ / np.linalg.norm(cp_)
     nodes = np.array([S, E, W])
     slack = np.array(lengths[:2]) - np.linalg.norm(np.diff(nodes, axis=0), axis=1)

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from catenary_pin.errors import InvalidArgumentError
+from catenary_pin.geometry import perpendicular
 
 JOINT_TYPES = ("revolute", "prismatic_x")
 
@@ -162,8 +163,7 @@ def _cylinder(start: np.ndarray, end: np.ndarray, radius: float) -> str:
     if length < 1e-9:
         return ""
     z = v / length
-    x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], z)
-    x /= np.linalg.norm(x)
+    x = perpendicular(z)
     t = np.eye(4)
     t[:3, :3] = np.column_stack([x, np.cross(z, x), z])
     t[:3, 3] = (start + end) / 2

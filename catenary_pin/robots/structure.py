@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin.errors import UnsupportedStructureError
+from catenary_pin.geometry import perpendicular
 
 KINDS = ("planar", "cart", "srs")
 _ANGLE_TOL = 1e-7
@@ -175,12 +176,11 @@ def sample_configurations(model: pin.Model, count: int, seed: int = 0) -> list[n
 
 
 def _perpendicular_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    for ref in (np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0, 0, 1.0])):
-        ex = ref - (ref @ normal) * normal
-        if np.linalg.norm(ex) > 0.5:
-            ex /= np.linalg.norm(ex)
-            return ex, np.cross(normal, ex)
-    raise AssertionError("unreachable")
+    # World x projected on the plane (world y when the normal is near x): a planar robot in the
+    # world's xy plane gets plane coordinates equal to its world coordinates.
+    e = np.eye(3)
+    ex = perpendicular(normal, e[0] if np.linalg.norm(e[0] - normal[0] * normal) > 0.5 else e[1])
+    return ex, np.cross(normal, ex)
 
 
 class _Analysis:

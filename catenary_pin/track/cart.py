@@ -32,10 +32,6 @@ from catenary_pin.robots.model import Robot
 from catenary_pin.robots.structure import axis_lines
 from catenary_pin.track.common import (
     Progress,
-    as_choice,
-    as_float,
-    as_int,
-    as_point,
     fk_errors,
     ik_step,
     load,
@@ -43,6 +39,7 @@ from catenary_pin.track.common import (
 )
 from catenary_pin.track.result import INTERPOLATED, TrackResult
 from catenary_pin.track.scenario import Scenario
+from catenary_pin.validate import as_choice, as_float, as_int, as_point
 
 CART_START = (30.0, 0.0, 10.0)
 CART_TARGET = (20.0, 20.0, 30.0)

@@ -8,10 +8,9 @@ import sys
 
 import numpy as np
 
-from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.geometry import pose_error
 from catenary_pin.robots.model import Robot, load_robot
-from catenary_pin.validate import finite_real
+from catenary_pin.validate import as_float
 
 
 def _rz(a: float) -> np.ndarray:
@@ -31,39 +30,6 @@ def euler_zyz(phi: float, theta: float, psi: float) -> np.ndarray:
 
 ELLIPSE_EULER_ZYZ = (0.0, math.pi / 2, 0.0)
 """The end-effector attitude of Section 4.2.2, as Z-Y-Z Euler angles."""
-
-
-def as_int(name: str, value, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise InvalidArgumentError(name, f"expected an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def as_float(name: str, value, positive: bool = True, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise InvalidArgumentError(name, f"expected a number, got {value!r}")
-    v = finite_real(value)
-    if v is None:
-        raise InvalidArgumentError(name, f"must be finite, got {value!r}")
-    if positive and (v < 0 or (v == 0 and not allow_zero)):
-        raise InvalidArgumentError(name, f"must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")
-    return v
-
-
-def as_choice(name: str, value, choices) -> str:
-    if value not in choices:
-        raise InvalidArgumentError(name, f"must be one of {', '.join(choices)}; got {value!r}")
-    return value
-
-
-def as_point(name: str, value) -> np.ndarray:
-    try:
-        p = np.array(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidArgumentError(name, f"expected 3 numbers, got {value!r}") from None
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise InvalidArgumentError(name, f"expected 3 finite numbers, got {value!r}")
-    return p
 
 
 class Progress:

@@ -14,11 +14,10 @@ import numpy as np
 from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.track.common import (
     Progress,
-    as_float,
-    as_int,
 )
 from catenary_pin.track.result import TrackResult
 from catenary_pin.track.scenario import Scenario
+from catenary_pin.validate import as_float, as_int
 
 
 def _snake(angles: np.ndarray, values: np.ndarray) -> np.ndarray:

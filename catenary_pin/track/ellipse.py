@@ -16,13 +16,12 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin.errors import UnsupportedStructureError
+from catenary_pin.geometry import pose_error
 from catenary_pin.ik.solver import IKSolver
 from catenary_pin.robots.model import Robot
 from catenary_pin.track.common import (
     ELLIPSE_EULER_ZYZ,
     Progress,
-    as_float,
-    as_int,
     euler_zyz,
     ik_step,
     load,
@@ -30,6 +29,7 @@ from catenary_pin.track.common import (
 )
 from catenary_pin.track.result import TrackResult
 from catenary_pin.track.scenario import Scenario
+from catenary_pin.validate import as_float, as_int
 
 
 def ellipse_path(robot: Robot, samples: int = 240, scale: float = 1.0, distance: float = 0.58,
@@ -103,7 +103,7 @@ def run_ellipse(robot="pa10", samples: int = 240, scale: float = 1.0, distance: 
     out.compute_summary(
         closure_joint=float(np.max(np.abs(pin.difference(r.model, q0, qn)))),
         closure_position=float(np.linalg.norm(Mn.translation - M0.translation)),
-        closure_orientation=float(np.linalg.norm(pin.log3(M0.rotation.T @ Mn.rotation))),
+        closure_orientation=pose_error(M0, Mn.translation, Mn.rotation)[1],
     )
     return out
 

@@ -66,7 +66,8 @@ def perpendicular(v: np.ndarray, hint: np.ndarray | None = None) -> np.ndarray:
 
 
 def sphere_circle(c1: np.ndarray, c2: np.ndarray, r1: float, r2: float,
-                  slack: float = 0.0, clamp: bool = False) -> tuple[np.ndarray, np.ndarray, float] | None:
+                  slack: float = 0.0,
+                  clamp: bool = False) -> tuple[np.ndarray, np.ndarray, float] | None:
     r"""The circle where the spheres :math:`|x - c_1| = r_1` and :math:`|x - c_2| = r_2` meet.
 
     With :math:`d = |c_2 - c_1|` and :math:`z = (c_2 - c_1)/d`, the circle has centre

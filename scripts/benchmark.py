@@ -21,7 +21,7 @@ Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by na
   solver per robot, mode and backend, built (and warmed up on two targets drawn from another
   seed, so that every problem shape is compiled) before timing; the build time is reported
   separately. ``q_init`` is not used (the method needs no initial guess).
-* ``catenary-batch`` (full-pose S-R-S cases): :func:`catenary_pin.batch.solve_srs_batch` on all
+* ``catenary-batch`` (full-pose S-R-S cases): :func:`catenary_pin.solve_srs_batch` on all
   targets in one call, FK verification included; its time is the call's time per target.
 * ``pink``: ``pink.FrameTask`` on the end-effector frame (position cost 1, orientation cost 1 for
   a full pose, 0 for position only), ``pink.solve_ik`` with the configuration limits only (no
@@ -481,7 +481,7 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
 
 
 def run_batch(robot, n: int, seed: int, threads: int | None = None) -> dict:
-    """catenary_pin.batch.solve_srs_batch on ``n`` seeded full-pose targets in one call (FK
+    """catenary_pin.solve_srs_batch on ``n`` seeded full-pose targets in one call (FK
     verification included); the rate is targets over the call's wall time."""
     from catenary_pin.ik.batch import solve_srs_batch
 
@@ -571,7 +571,7 @@ def run_box(short: bool) -> dict:
 
 def _run_box_once(short: bool) -> dict:
     """Section 3.2 in 3-D: the PA-10 holds its attitude while its wrist moves 0.31 m along -x and a
-    0.04 m box sits where the free elbow would pass; :class:`catenary_pin.tracking.SafeTracker`
+    0.04 m box sits where the free elbow would pass; :class:`catenary_pin.track.SafeTracker`
     steps with coal distances and the local constraints (as in tests/test_obstacles.py)."""
     import catenary_pin.obstacles as col
     from catenary_pin.track.safe_tracker import SafeTracker

@@ -1,4 +1,4 @@
-"""Tests of catenary_pin.obstacles.shapes: coal distances against independent computations, the local
+"""Tests of catenary_pin.obstacles: coal distances against independent computations, the local
 constraints of Section 3.2 (Figure 17's two cases, 3-D), and the safety property that any node
 motion satisfying the constraints keeps every link capsule clear of every obstacle."""
 

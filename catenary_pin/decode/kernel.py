@@ -15,9 +15,9 @@ the reference; the in-limit branch nearest the reference wins. When none is in t
 turns about S-W, nearest turns first (5 degree steps, then 1 degree), as the scalar search does.
 
 The kernels are the arithmetic of the numpy code in :mod:`catenary_pin.decode.srs` and
-:mod:`catenary_pin.ik.batch`, written for scalars so that a solve costs microseconds. They settle only
-the regular case: singular geometry (S, E, W aligned, a gimbal lock, a field along S-W) returns a
-code and the caller takes the general path, which has the previous-value rules.
+:mod:`catenary_pin.ik.batch`, written for scalars so that a solve costs microseconds. They
+settle only the regular case: singular geometry (S, E, W aligned, a gimbal lock, a field along
+S-W) returns a code and the caller takes the general path, which has the previous-value rules.
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 """Many full-pose S-R-S targets in one call.
 
 For a full pose the node problem has one free node, the elbow, and its solution is closed form
-(:func:`catenary_pin.nodes.elbow.elbow_closed_form`): the minimiser of the linear field over the circle
-where :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet. Decoding is closed form too, so a
-whole batch is the compiled kernel of :mod:`catenary_pin.decode.kernel` over the rows (on a thread
-pool: the kernel releases the GIL); no convex solver runs.
+(:func:`catenary_pin.nodes.elbow.elbow_closed_form`): the minimiser of the linear field over
+the circle where :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet. Decoding is closed form
+too, so a whole batch is the compiled kernel of :mod:`catenary_pin.decode.kernel` over the rows
+(on a thread pool: the kernel releases the GIL); no convex solver runs.
 
 Every configuration is then checked by Pinocchio FK, one call per target. Targets the kernel does
 not settle -- singular geometry (S, E, W aligned, a gimbal lock), no branch inside the limits on

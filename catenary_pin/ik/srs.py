@@ -97,8 +97,8 @@ class SRSStrategy:
     def _solve_position_compiled(self, position, prev, common) -> IKResult | None:
         """A position target without the convex solver: the chain's equilibrium through the
         admissibility loop (Proposition 4's forces), the compiled twin of
-        :meth:`SolveContext.admissible <catenary_pin.ik.context.SolveContext.admissible>`, then the compiled decoding with a coarse elbow-circle scan. None
-        when the general path must decide."""
+        :meth:`catenary_pin.ik.context.SolveContext.admissible`, then the compiled decoding with
+        a coarse elbow-circle scan. None when the general path must decide."""
         from catenary_pin.decode.kernel import FOUND
 
         k, ctx = self.kernel, self.ctx

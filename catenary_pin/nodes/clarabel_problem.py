@@ -1,6 +1,7 @@
 """The node problem assembled for Clarabel directly, without cvxpy.
 
-:class:`DirectNodeProblem` has the interface of :class:`catenary_pin.nodes.cvxpy_problem.NodeProblem` and
+:class:`DirectNodeProblem` has the interface of
+:class:`catenary_pin.nodes.cvxpy_problem.NodeProblem` and
 solves the same second-order cone program, written in Clarabel's standard form
 
 .. math::

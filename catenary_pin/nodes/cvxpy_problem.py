@@ -48,7 +48,8 @@ class NodeProblem:
 
     def __init__(self, shape: ProblemShape, solver: str = "clarabel"):
         if solver not in SOLVERS:
-            raise UnknownBackendError(f"unknown cvxpy solver {solver!r}; available: {sorted(SOLVERS)}")
+            raise UnknownBackendError(f"unknown cvxpy solver {solver!r}; available: "
+                                      f"{sorted(SOLVERS)}")
         self.solver = solver
         if shape.dim not in (2, 3):
             raise InvalidArgumentError("dim", f"must be 2 or 3, got {shape.dim}")

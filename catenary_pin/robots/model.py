@@ -93,7 +93,7 @@ class Robot:
         urdf: path of the URDF used.
         model, data: the Pinocchio model and a data buffer.
         ee_frame: name of the end-effector frame; ``ee_frame_id`` its Pinocchio id.
-        structure: the :class:`~catenary_pin.structure.NodeStructure`.
+        structure: the :class:`~catenary_pin.robots.structure.NodeStructure`.
     """
 
     name: str

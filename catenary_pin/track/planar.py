@@ -5,7 +5,7 @@ its end effector at ``(10, 45)``; the common field is :math:`(\\cos\\theta, \\si
 :math:`\\theta = 5\\pi/8` (concavity towards the fourth quadrant). An operator script of moves
 from ``{stand by, N, E, S, W, NE, SE, SW, NW}`` (step 0.75) drives the end effector; each step is
 one convex solve (:class:`catenary_pin.IKSolver`, built once) with the local constraints
-(47)-(48) of the current configuration (:func:`catenary_pin.collision.local_constraints`, mode
+(47)-(48) of the current configuration (:func:`catenary_pin.obstacles.local_constraints`, mode
 ``"planes"``) and the three half-planes of the admissible region.
 
 Proposition 5 (a step that cannot be made safely): the end-effector target

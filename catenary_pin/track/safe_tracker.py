@@ -1,7 +1,7 @@
 """Collision-free tracking steps among obstacles (Section 3.2 and Proposition 5).
 
 A step from a collision-free configuration :math:`q'` towards a target solves the node problem
-once with the *local* constraints of :math:`q'` (:func:`catenary_pin.collision.local_constraints`):
+once with the *local* constraints of :math:`q'` (:func:`catenary_pin.obstacles.local_constraints`):
 each free node may move less than its links' distances to the obstacles, and each link stays on
 its side of a plane through the closest obstacle's witness point. Nodes the solver holds (the end
 effector; for a full-pose S-R-S arm also the wrist) are not constrained by the solver, so the

@@ -1,0 +1,68 @@
+"""The package works installed from its wheel, away from the checkout.
+
+The wheel is built from the checkout, installed with ``--no-deps --target`` into a temporary
+folder, and the main job runs from a folder outside the checkout with only that folder (and the
+test environment's site-packages, for the dependencies) on the path.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("wheel")
+    proc = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+         "-w", str(out), str(ROOT)], capture_output=True, text=True, timeout=600)
+    if proc.returncode != 0 and "setuptools" in proc.stderr:
+        # No build backend in this environment: let pip fetch one (the registries are reachable).
+        proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
+                               str(out), str(ROOT)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    (whl,) = out.glob("catenary_pin-*.whl")
+    return whl
+
+
+def test_wheel_holds_every_subpackage_and_the_robots(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    packages = {str(p.parent.relative_to(ROOT)).replace(os.sep, ".")
+                for p in (ROOT / "catenary_pin").rglob("__init__.py")}
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+                 ["packages"])
+    assert packages <= listed, f"pyproject.toml misses {sorted(packages - listed)}"
+    for pkg in packages:
+        assert f"{pkg.replace('.', '/')}/__init__.py" in names, pkg
+    for robot in ("planar7", "cart9", "dlr7", "pa10", "iiwa14"):
+        assert f"catenary_pin/robots/data/{robot}.urdf" in names, robot
+        assert f"catenary_pin/robots/data/{robot}.dh.json" in names, robot
+
+
+def test_main_job_runs_from_the_installed_wheel(wheel, tmp_path):
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
+                    str(target), str(wheel)], check=True, capture_output=True, timeout=300)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    # The installed copy comes first on the path (the editable finder of the test environment
+    # only answers after it); the assertion below checks which copy ran.
+    env = dict(os.environ, PYTHONPATH=str(target), PYTHONNOUSERSITE="1")
+    code = ("import sys, catenary_pin, pathlib; "
+            f"assert pathlib.Path(catenary_pin.__file__).is_relative_to({str(target)!r}), "
+            "catenary_pin.__file__; "
+            "from catenary_pin.track.__main__ import main; "
+            "sys.exit(main(['ellipse', '--samples', '12', '--quiet', '--out', 'run.json']))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert (elsewhere / "run.json").is_file()

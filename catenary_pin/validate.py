@@ -24,19 +24,57 @@ def finite_real(value) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def real_array(value, name: str, what: str = "vector") -> np.ndarray:
+    """``value`` as a float array, refusing what numpy would convert silently: strings (numeric
+    or not), bools and complex numbers (their imaginary part would be dropped)."""
+    if isinstance(value, (str, bytes, bool, np.bool_)) or value is None:
+        raise InvalidArgumentError(name, f"expected a numeric {what}, got {type(value).__name__}")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError, OverflowError) as e:
+        raise InvalidArgumentError(name, f"not a numeric {what} ({e})") from None
+    kind = raw.dtype.kind
+    if kind == "O":  # mixed Python objects: look at each entry
+        for x in raw.ravel():
+            if isinstance(x, (str, bytes, bool, np.bool_, complex, np.complexfloating)):
+                kind = "b" if isinstance(x, (bool, np.bool_)) else "c" if isinstance(
+                    x, (complex, np.complexfloating)) else "U"
+                break
+    if kind in "US":
+        raise InvalidArgumentError(name, f"expected a numeric {what}, got strings")
+    if kind == "b" or (isinstance(value, (list, tuple)) and _has_bool(value)):
+        raise InvalidArgumentError(name, f"expected a numeric {what}, got bools")
+    if kind == "c":
+        raise InvalidArgumentError(name, f"expected a real {what}, got complex numbers")
+    try:
+        return np.asarray(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError) as e:
+        raise InvalidArgumentError(name, f"not a numeric {what} ({e})") from None
+
+
+def _has_bool(value) -> bool:
+    return any(isinstance(x, (bool, np.bool_)) or (isinstance(x, (list, tuple)) and _has_bool(x))
+               for x in value)
+
+
 def as_vector(value, name: str, *dims: int) -> np.ndarray:
     """A finite float vector whose length is one of ``dims``."""
-    if isinstance(value, (str, bytes)) or value is None:
-        raise InvalidArgumentError(name, f"expected a numeric vector, got {type(value).__name__}")
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError) as e:
-        raise InvalidArgumentError(name, f"not a numeric vector ({e})") from None
+    v = real_array(value, name)
     if v.ndim != 1 or v.shape[0] not in dims:
         want = " or ".join(str(d) for d in dims)
         raise InvalidArgumentError(name, f"expected a vector of length {want}, got shape {v.shape}")
     if not np.all(np.isfinite(v)):
         raise InvalidArgumentError(name, "contains NaN or infinite values")
+    return v
+
+
+def as_field(value, name: str, *dims: int) -> np.ndarray:
+    """A field vector: finite and not zero (a zero field makes every stretched chain optimal, so
+    the node problem has no unique answer)."""
+    v = as_vector(value, name, *dims)
+    if not np.any(v):
+        raise InvalidArgumentError(name, "is zero: a zero field has no unique optimum; give a "
+                                   "direction (nodes are pulled along minus the field)")
     return v
 
 
@@ -47,13 +85,7 @@ def as_position(value, name: str, planar_dim: int) -> np.ndarray:
 def as_rotation(value, name: str, tol: float = 1e-6, project: bool = True) -> np.ndarray:
     """A proper rotation matrix (orthonormal to ``tol``, determinant +1), projected onto SO(3)
     unless ``project`` is False (a stored shape keeps the numbers it was given)."""
-    if isinstance(value, (str, bytes)) or value is None:
-        raise InvalidArgumentError(name,
-                                   f"expected a 3x3 rotation matrix, got {type(value).__name__}")
-    try:
-        R = np.asarray(value, dtype=float)
-    except (TypeError, ValueError, OverflowError) as e:
-        raise InvalidArgumentError(name, f"not a numeric matrix ({e})") from None
+    R = real_array(value, name, "3x3 rotation matrix")
     if R.shape != (3, 3):
         raise InvalidArgumentError(name, f"expected a 3x3 rotation matrix, got shape {R.shape}")
     if not np.all(np.isfinite(R)):
@@ -74,10 +106,7 @@ def as_rotation(value, name: str, tol: float = 1e-6, project: bool = True) -> np
 
 def as_array(value: Any, argument: str, shape: tuple[int | None, ...]) -> NDArray[np.float64]:
     """``value`` as a finite float array of the given shape (``None`` = any length)."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise InvalidArgumentError(argument, f"not an array of numbers ({exc})") from None
+    arr = np.array(real_array(value, argument, "array"), dtype=float)
     wrong = arr.ndim != len(shape) or any(
         s is not None and s != n for s, n in zip(shape, arr.shape, strict=True)
     )

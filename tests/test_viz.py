@@ -162,3 +162,86 @@ def test_delta_and_planar_scenes():
         w.show_result(planar)
         assert any(p.startswith("obstacles/") for p in w._created)
         assert any(p.startswith("halfspaces/") for p in w._created)
+
+
+def _local_addresses() -> list[str]:
+    """This machine's non-loopback IPv4 addresses (from the routing table, no network needed)."""
+    import socket
+
+    out = []
+    try:
+        names = socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET)
+        out = [a[4][0] for a in names if not a[4][0].startswith("127.")]
+    except OSError:
+        pass
+    with __import__("contextlib").suppress(OSError):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.connect(("10.255.255.255", 1))  # no packet is sent: this only picks a source address
+        out.append(s.getsockname()[0])
+        s.close()
+    return sorted({a for a in out if not a.startswith("127.")})
+
+
+def test_started_server_listens_on_loopback_only():
+    """meshcat's own server listens on every interface; ours only where its URL says."""
+    import socket
+    from urllib.parse import urlparse
+
+    from catenary_pin.viz.viewer import Viewer
+
+    with Viewer() as v:
+        web = urlparse(v.url())
+        zmq = urlparse(v.zmq_url)
+        assert web.hostname == zmq.hostname == "127.0.0.1"
+        for port in (web.port, zmq.port):
+            with socket.create_connection(("127.0.0.1", port), timeout=2):
+                pass
+            for addr in _local_addresses():
+                with pytest.raises(OSError):
+                    socket.create_connection((addr, port), timeout=2).close()
+
+
+def test_no_server_at_zmq_url_is_a_quick_error():
+    import time
+
+    from catenary_pin import CatenaryError
+    from catenary_pin.viz.server import ViewerConnectionError
+    from catenary_pin.viz.viewer import Viewer
+
+    t0 = time.monotonic()
+    with pytest.raises(ViewerConnectionError, match="no meshcat server answers"):
+        Viewer("tcp://127.0.0.1:1", timeout=1.0)
+    assert time.monotonic() - t0 < 30
+    assert issubclass(ViewerConnectionError, CatenaryError)
+
+
+def test_cli_viz_without_server_exits_2_with_one_line(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "catenary_pin.track", "ellipse", "--samples", "6", "--quiet",
+         "--viz", "--zmq-url", "tcp://127.0.0.1:1"], capture_output=True, text=True,
+        cwd=tmp_path, timeout=120, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no meshcat server answers" in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_floor_grid_is_under_the_robot():
+    """The grid goes where the robot stands: at its root, under every node of every step (it
+    once stood at the lowest path point, above a PA-10's base, so the arm hung from it)."""
+    import umsgpack
+
+    from catenary_pin.track import run_scenario
+    from catenary_pin.viz.viewer import Viewer
+
+    result = run_scenario("ellipse", samples=12)
+    v = Viewer(record=True)
+    v.show_result(result)
+    tree = v.vis.window.tree
+    grid = np.array(umsgpack.unpackb(tree["Grid"].transform)["matrix"]).reshape(4, 4).T
+    scene = np.array(umsgpack.unpackb(tree["meshcat"]["catenary"].transform)["matrix"]
+                     ).reshape(4, 4).T
+    floor = grid[2, 3] - scene[2, 3]  # the grid's height in world coordinates
+    assert floor == pytest.approx(0.0, abs=1e-12)  # the PA-10's base link stands on z = 0
+    lowest = min(float(np.min(np.asarray(s["nodes"])[:, 2])) for s in result.steps)
+    assert floor < lowest

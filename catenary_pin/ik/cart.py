@@ -13,11 +13,13 @@ import numpy as np
 
 from catenary_pin.decode.planar import planar_angles
 from catenary_pin.geometry import cross, rot, unit
+from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.planar import plane_reference
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.shape import ProblemShape
 from catenary_pin.robots.structure import Plane
+from catenary_pin.validate import as_field
 
 
 class CartStrategy:
@@ -35,6 +37,19 @@ class CartStrategy:
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         return {"target": position}
 
+    def _beyond_reach(self, position, base0, v) -> str:
+        """A certificate before any solve: the target farther from every cart position on the
+        track than the arm's reach (``math.hypot`` keeps huge targets from overflowing)."""
+        ctx = self.ctx
+        d = position - base0
+        s = float(np.clip(d @ v, ctx.lo[0], ctx.hi[0])) if np.isfinite(d @ v) else ctx.hi[0]
+        gap = math.hypot(*(position - base0 - (s * v if np.isfinite(s) else 0.0)))
+        reach = float(ctx.lengths.sum())
+        if not np.isfinite(s) or gap > reach * (1 + 1e-9) + ctx.eps:
+            return (f"target {gap:.6g} from the nearest cart position on the track, beyond the "
+                    f"arm's reach {reach:.6g}: no configuration reaches it")
+        return ""
+
     def cart_field(self, direction: np.ndarray) -> np.ndarray:
         """Vertical field (concavity) plus horizontal field along the base-to-target direction."""
         o = self.ctx.options
@@ -43,11 +58,16 @@ class CartStrategy:
         return c + sign * o.horizontal_weight * direction
 
     def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
+        if field is not None:
+            field = as_field(field, "field", self.field_dim)
         ctx = self.ctx
         s, o, z = ctx.robot.structure, ctx.options, ctx.zero
         w = z.axes[1]  # turn axis (vertical)
         v = z.axes[0]  # track direction
         base0 = z.nodes[0] - z.q0[0] * v  # node 0 at zero track displacement
+        far = self._beyond_reach(position, base0, v)
+        if far:
+            return ctx.fail(st.INFEASIBLE, far, prev)
         horiz = position - base0
         horiz = horiz - (horiz @ w) * w
         direction = unit(horiz) if np.linalg.norm(horiz) > 1e-9 else unit(z.nodes[-1] - z.nodes[0])

@@ -16,6 +16,7 @@ import numpy as np
 
 from catenary_pin.decode.angles import nearest_equivalent, within
 from catenary_pin.decode.zero import zero_geometry
+from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.geometry import pose_error, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.options import IKOptions
@@ -28,7 +29,7 @@ from catenary_pin.nodes.fields import auxiliary_forces, common_field, remark2_fo
 from catenary_pin.nodes.shape import NodeProblemBackend, NodeSolution, ProblemShape
 from catenary_pin.robots.model import Robot
 from catenary_pin.robots.structure import Plane
-from catenary_pin.validate import embed3
+from catenary_pin.validate import as_field, embed3
 
 
 def slots(n: int) -> int:
@@ -57,6 +58,8 @@ class SolveContext:
         self.eps = options.eps or 1e-5 * float(np.max(s.link_lengths))
         self.lengths = s.link_lengths + (4 * s.residual if s.approximate else 0.0)
         self.pos_tol = options.position_tolerance or 1e-7 * max(1.0, s.reach)
+        if options.field is not None:
+            as_field(options.field, "field", len(options.field))
 
     def problem(self, shape: ProblemShape) -> NodeProblemBackend:
         p = self.problems.get(shape)
@@ -76,6 +79,9 @@ class SolveContext:
             early = self._outside_reach(prob, base, target)
             if early is not None:
                 return early, 0.0, 0
+        if not np.any(common):
+            raise InvalidArgumentError("field", "has no component in the arm's plane: the node "
+                                       "problem has no unique optimum")
         cf = o.alpha * common_field(m, common)
         tgt = target if target is not None else base + unit(-common) * prob.lengths.sum()
         r2 = remark2_forces(m, base, tgt) if m >= 6 else None

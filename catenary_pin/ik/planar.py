@@ -10,6 +10,7 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.shape import ProblemShape
+from catenary_pin.validate import as_field
 
 
 def plane_reference(ctx: SolveContext, arm_axes: np.ndarray, uv0: np.ndarray):
@@ -57,6 +58,8 @@ class PlanarStrategy:
         return target - np.array([d @ plane.ex, d @ plane.ey])
 
     def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
+        if field is not None:
+            field = as_field(field, "field", self.field_dim)
         ctx = self.ctx
         s = ctx.robot.structure
         plane = s.plane

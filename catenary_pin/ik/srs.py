@@ -28,7 +28,7 @@ from catenary_pin.nodes.equilibrium import TAUT
 from catenary_pin.nodes.equilibrium import admissible as chain_admissible
 from catenary_pin.nodes.fields import auxiliary_forces
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
-from catenary_pin.validate import as_vector
+from catenary_pin.validate import as_field
 
 _EYE3 = np.eye(3)
 
@@ -73,15 +73,19 @@ class SRSStrategy:
 
         k, ctx = self.kernel, self.ctx
         try:
-            p = np.asarray(position, dtype=float)
-            R = np.asarray(rotation, dtype=float)
+            p, R = np.asarray(position), np.asarray(rotation)
         except (TypeError, ValueError, OverflowError):
             return None  # the general path names the bad argument
-        if p.shape != (3,) or R.shape != (3, 3):
+        # Real numbers only (complex, strings and bools go to the general path, which refuses
+        # them), in the shapes the kernel reads.
+        if (p.shape != (3,) or R.shape != (3, 3) or p.dtype.kind not in "fiu"
+                or R.dtype.kind not in "fiu" or isinstance(position, (list, tuple))
+                and any(isinstance(x, bool) for x in position)):
             return None
+        p, R = p.astype(float, copy=False), R.astype(float, copy=False)
         G = L = None
         if field is not None:
-            G = k.with_field(as_vector(field, "field", 3))
+            G = k.with_field(as_field(field, "field", 3))
         if q_prev is not None:
             L = k.with_reference(ctx.robot.chain_angles(ctx.robot.check_q(q_prev, "q_prev")))
         code, psi = k.solve(p, R, G, L)
@@ -142,6 +146,8 @@ class SRSStrategy:
 
     # --- the general path ---------------------------------------------------------------------
     def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
+        if field is not None:
+            field = as_field(field, "field", self.field_dim)
         ctx = self.ctx
         o, dec = ctx.options, self.dec
         S = dec.S

@@ -20,6 +20,9 @@ cvxpy problem is DPP-compliant and compiled once (``NodeProblem.builds`` counts 
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 import time
 import warnings
 
@@ -200,10 +203,28 @@ class NodeProblem:
                             message)
 
 
+@contextlib.contextmanager
+def _c_stdout_silenced(active: bool):
+    """SCS's C code prints some failures ("could not determine problem status") to file
+    descriptor 1 whatever ``verbose`` says; a library must not write to its caller's stdout."""
+    if not active:
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def _solve_once(problem: cp.Problem, name: str) -> tuple[str, str]:
     solver, opts = SOLVERS[name]
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _c_stdout_silenced(name == "scs"):
             warnings.simplefilter("ignore", UserWarning)  # inaccuracy is reported, not warned
             problem.solve(solver=solver, **opts)
     except cp.error.SolverError as e:

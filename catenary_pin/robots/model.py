@@ -10,9 +10,17 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from catenary_pin.errors import InvalidArgumentError, RobotNotFoundError, URDFError
+from catenary_pin.errors import (
+    InvalidArgumentError,
+    RobotNotFoundError,
+    UnsupportedStructureError,
+    URDFError,
+)
 from catenary_pin.robots.structure import NodeStructure, analyse, axis_lines
-from catenary_pin.validate import finite_real
+from catenary_pin.validate import finite_real, real_array
+
+#: Largest accepted joint value: beyond it a float cannot resolve a fraction of a turn.
+Q_BOUND = 1e6
 
 
 def _robots_dir() -> Path:
@@ -162,15 +170,19 @@ class Robot:
 
     # --- joint-space helpers --------------------------------------------------------------------
     def check_q(self, q, name: str = "q") -> np.ndarray:
-        try:
-            q = np.asarray(q, dtype=float)
-        except (TypeError, ValueError, OverflowError) as e:
-            raise InvalidArgumentError(name, f"not a numeric vector ({e})") from None
-        if q.shape != (self.model.nq,):
-            raise InvalidArgumentError(name, f"expected shape ({self.model.nq},), got {q.shape}")
-        if not np.all(np.isfinite(q)):
+        """``q`` as a finite configuration vector; the error names ``name``."""
+        if isinstance(q, np.ndarray) and q.dtype == np.float64 and q.shape == (self.model.nq,):
+            v = q  # the common case, checked without a conversion
+        else:
+            v = real_array(q, name)
+        if v.shape != (self.model.nq,):
+            raise InvalidArgumentError(name, f"expected shape ({self.model.nq},), got {v.shape}")
+        if not np.all(np.isfinite(v)):
             raise InvalidArgumentError(name, "contains NaN or infinite values")
-        return q
+        if np.max(np.abs(v), initial=0.0) > Q_BOUND:
+            raise InvalidArgumentError(name, f"values beyond {Q_BOUND:g}: no joint angle or "
+                                       "position that far keeps float precision")
+        return v
 
     def _chain_slots(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``idx_q`` of each chain joint, which of them are continuous (cos, sin), the neutral
@@ -332,6 +344,7 @@ def load_robot(
     else:
         fid = _tip_off_axis(model, fid, notes)
     chain = _chain_to(model, model.frames[fid].parentJoint)
+    _check_urdf_joints(path, model, chain)
     _unset_limits(model, chain, notes)
     if not chain:
         raise URDFError(f"frame {model.frames[fid].name!r} is not carried by a moving joint")
@@ -366,7 +379,7 @@ def _tip_off_axis(model: pin.Model, fid: int, notes: list[str]) -> int:
     q = pin.neutral(model)
     pin.computeJointJacobians(model, data, q)
     pin.framesForwardKinematics(model, data, q)
-    col = data.J[:, model.joints[j].idx_v]
+    col = np.asarray(data.J).reshape(6, model.nv)[:, model.joints[j].idx_v]  # (6,) when nv = 1
     w = col[3:]
     if np.linalg.norm(w) < 1e-9:
         return fid
@@ -385,6 +398,34 @@ def _tip_off_axis(model: pin.Model, fid: int, notes: list[str]) -> int:
     )
     frame_in_joint = f.placement
     return _add_tip(model, fid, frame_in_joint.actInv(com))
+
+
+def _check_urdf_joints(path: Path, model: pin.Model, chain: list[int]) -> None:
+    """Refuse what Pinocchio would load as something else: a mimic joint becomes a free joint
+    (a solution would break the mimic relation), and inverted limits leave no admissible value."""
+    import xml.etree.ElementTree as ET
+
+    names = {model.names[j] for j in chain}
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        raise URDFError(f"cannot parse URDF {path}: {e}") from None
+    for joint in root.iter("joint"):
+        name = joint.get("name")
+        if name not in names:
+            continue
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            raise UnsupportedStructureError(
+                f"joint {name!r} mimics {mimic.get('joint')!r}: mimic joints are not supported "
+                "(the node problem would move it freely); remove the mimic or fix the joint")
+    for j in chain:
+        jm = model.joints[j]
+        for i in range(jm.idx_q, jm.idx_q + jm.nq):
+            lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+            if lo > hi:
+                raise URDFError(f"joint {model.names[j]!r} in {path.name}: lower limit {lo:g} is "
+                                f"above the upper limit {hi:g}")
 
 
 def _unset_limits(model: pin.Model, chain: list[int], notes: list[str]) -> None:

@@ -111,7 +111,7 @@ def axis_lines(model: pin.Model, data: pin.Data, q: np.ndarray, joints) -> list[
     pin.computeJointJacobians(model, data, q)
     lines = []
     for j in joints:
-        col = data.J[:, model.joints[j].idx_v]
+        col = np.asarray(data.J).reshape(6, model.nv)[:, model.joints[j].idx_v]  # (6,) when nv = 1
         v, w = col[:3], col[3:]
         nw = np.linalg.norm(w)
         if nw > 1e-9:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import inspect
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,7 +26,7 @@ from catenary_pin.track.output import format_summary, write_csv, write_json
 from catenary_pin.track.registry import available_scenarios, run_scenario
 from catenary_pin.track.result import TrackResult
 
-COMMON = ("scenario", "out", "csv", "plot", "poses", "quiet", "viz", "html", "zmq_url")
+COMMON = ("scenario", "out", "csv", "plot", "poses", "quiet", "viz", "html", "zmq_url", "host")
 """Destinations of the options every scenario shares (the rest go to the scenario)."""
 
 
@@ -43,10 +44,14 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--zmq-url", dest="zmq_url", default=None, metavar="URL",
                    help="with --viz: meshcat server to connect to (default: "
                         "$CATENARY_MESHCAT_URL, else start one)")
+    g.add_argument("--host", default="127.0.0.1", metavar="ADDRESS",
+                   help="with --viz and no --zmq-url: interface the started meshcat server "
+                        "listens on (default 127.0.0.1; another address opens the viewer to the "
+                        "network, with a warning)")
     g.add_argument("--html", metavar="FILE.html",
                    help="write a self-contained HTML page of the animation")
     parser = argparse.ArgumentParser(
-        prog="python -m catenary_pin.track",
+        prog=PROG,
         description="Tracking scenarios of the catenary IK paper (Section 4), on Pinocchio.",
         epilog="Exit status: 0 all steps succeeded, 1 some failed, 2 bad arguments.")
     sub = parser.add_subparsers(dest="scenario", metavar="SCENARIO", required=True)
@@ -86,7 +91,7 @@ def show_viz(result: TrackResult, args: argparse.Namespace) -> None:
     """``--viz``: play ``result`` in meshcat; wait for Enter only when stdin is a terminal."""
     from catenary_pin.viz.viewer import Viewer
 
-    viewer = Viewer(args.zmq_url)
+    viewer = Viewer(args.zmq_url, host=args.host)
     try:
         viewer.show_result(result, ghosts=args.poses)
         print(f"meshcat viewer: {viewer.url()}", flush=True)
@@ -100,6 +105,40 @@ def show_viz(result: TrackResult, args: argparse.Namespace) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; Ctrl-C ends it with status 130 and one line, SIGTERM with 143
+    (temporary output files are removed on the way out)."""
+    previous = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except _Terminated:
+        print(f"{PROG}: terminated", file=sys.stderr)
+        return 143
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+PROG = "python -m catenary_pin.track"
+
+
+class _Terminated(BaseException):  # noqa: N818 - a signal, not an error
+    """SIGTERM, raised in the main thread so that ``finally`` blocks clean up."""
+
+
+def _terminate(signum, frame) -> None:
+    raise _Terminated
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # exits with status 2 on bad arguments
     if args.poses < 2:

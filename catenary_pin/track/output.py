@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import glob
 import io
 import math
 import os
@@ -32,7 +33,8 @@ def atomic_write(path: str | os.PathLike, write: Callable[[io.IOBase], None],
     """Call ``write(file)`` on a temporary file next to ``path``, then rename it to ``path``."""
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    _remove_stale(folder, path.name)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp")
     try:
         mode = "wb" if binary else "w"
         kw = {} if binary else {"encoding": "utf-8", "newline": ""}
@@ -47,6 +49,28 @@ def atomic_write(path: str | os.PathLike, write: Callable[[io.IOBase], None],
             os.unlink(tmp)
         raise
     return path
+
+
+def _remove_stale(folder: Path, name: str) -> None:
+    """Temporary files of earlier writes of ``name`` whose process is gone (SIGKILL leaves them:
+    no handler runs); a live writer's file is left alone."""
+    for tmp in folder.glob(f".{glob.escape(name)}.*.tmp"):
+        pid = tmp.name[len(name) + 2:].split(".", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def write_json(result: TrackResult, path: str | os.PathLike, indent: int | None = 1) -> Path:

@@ -93,9 +93,12 @@ def parse_moves(moves=None, moves_file=None) -> list[str]:
         raise InvalidArgumentError("moves", "give moves or moves_file, not both")
     if moves_file is not None:
         try:
-            lines = Path(moves_file).read_text().splitlines()
+            lines = Path(moves_file).read_text(encoding="utf-8").splitlines()
         except OSError as e:
             raise InvalidArgumentError("moves_file", f"cannot read {moves_file}: {e}") from None
+        except UnicodeDecodeError as e:
+            raise InvalidArgumentError("moves_file", f"{moves_file} is not UTF-8 text (byte "
+                                       f"{e.start}: {e.reason})") from None
         moves = [ln.split("#", 1)[0].strip() for ln in lines]
         moves = [m for m in moves if m]
     if moves is None:
@@ -184,8 +187,8 @@ def run(moves=None, moves_file=None, interactive: bool = False, step: float = 0.
             "status": o.status,
             "success": o.success,
             "solved": True,
-            "message": "" if o.reached_fraction == 1.0 else
-                       f"moved {o.reached_fraction:.3g} of the step (Proposition 5)",
+            "message": o.message or ("" if o.reached_fraction == 1.0 else
+                       f"moved {o.reached_fraction:.3g} of the step (Proposition 5)"),
             "position_error": float(np.linalg.norm(ee - o.target_position)),
             "orientation_error": None,
             "solve_time_s": o.solve_time,

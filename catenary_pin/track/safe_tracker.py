@@ -29,6 +29,9 @@ import catenary_pin.obstacles as col
 from catenary_pin.ik import result as st
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.solver import IKSolver
+from catenary_pin.validate import as_rotation, as_vector
+
+COLLISION = "collision"  # the start configuration already collides: no safe step exists
 
 
 @dataclass
@@ -45,6 +48,7 @@ class StepOutcome:
     solve_time: float
     solves: int
     constraints: list = field(default_factory=list)
+    message: str = ""
 
     @property
     def success(self) -> bool:
@@ -113,13 +117,23 @@ class SafeTracker:
         node is on the right side by construction and only the free node is constrained.
         """
         r = self.robot
-        q = np.asarray(q, dtype=float)
+        q = r.check_q(q, "q")
+        goal = as_vector(position, "position", *((2, 3) if self.dim == 2 else (3,)))
+        if goal.shape == (2,):
+            goal = np.array([goal[0], goal[1], 0.0])
+        if rotation is not None:
+            rotation = as_rotation(rotation, "rotation")
         nodes = r.nodes(q)
         M = r.ee_pose(q)
         x0 = M.translation
-        goal = np.asarray(position, dtype=float)
-        if goal.shape == (2,):
-            goal = np.array([goal[0], goal[1], 0.0])
+        d0, link = col.min_distance(nodes, self.link_radius, self.obstacles)[:2]
+        if d0 <= 0:
+            # Proposition 5 steps from a collision-free configuration; this one is not.
+            return StepOutcome(q, None, COLLISION, 0.0, x0, M.rotation if rotation is not None
+                               else None, d0, math.inf,
+                               col.halfspace_violation(nodes, self.halfspaces), 0.0, 0, [],
+                               f"the start configuration collides (link {link}, distance "
+                               f"{d0:.3g}): a safe step needs a collision-free start")
         dR = None if rotation is None else pin.log3(M.rotation.T @ rotation)
         times, solves, records = 0.0, 0, []
         for delta in [1.0] + [0.5**k for k in range(1, self.halvings + 1)]:

@@ -40,6 +40,8 @@ from typing import Any
 
 import numpy as np
 
+from catenary_pin.viz import server
+
 __all__ = [
     "ENV_ZMQ_URL",
     "FIELD_COLOR",
@@ -161,6 +163,15 @@ def default_field(result) -> np.ndarray:
 
 def _result_points(result) -> np.ndarray:
     pts = []
+    model = getattr(result, "model", None)
+    if model is not None and hasattr(model, "model"):
+        # The robot's root (its base link stands on it): the floor grid goes there, not at the
+        # lowest node (an S-R-S arm's first node is its shoulder, above the base).
+        import pinocchio as pin
+
+        data = model.model.createData()
+        pin.forwardKinematics(model.model, data, pin.neutral(model.model))
+        pts.append(np.array([data.oMi[0].translation, data.oMi[1].translation]))
     for s in result.steps:
         pts.append(skeleton(s, None)[0])
         if s.get("target_position") is not None:
@@ -385,7 +396,11 @@ class Viewer(_ResultViews):
     Args:
         zmq_url: ZMQ URL of a running meshcat server (``meshcat-server`` prints it). None: the
             environment variable :data:`ENV_ZMQ_URL` if set, else a server is started (a
-            subprocess on 127.0.0.1, stopped by :meth:`close` or at exit).
+            subprocess listening on ``host`` only, stopped by :meth:`close` or at exit). A
+            server that does not answer within ``timeout`` seconds raises
+            :class:`~catenary_pin.viz.server.ViewerConnectionError`.
+        host: interface of a started server: 127.0.0.1 (default, this machine only); another
+            address opens the viewer to the network, with a warning.
         record: draw into memory only (no server; :meth:`static_html` still works). Used by
             :func:`export_html`.
         open: open the viewer page in a web browser.
@@ -393,15 +408,23 @@ class Viewer(_ResultViews):
     """
 
     def __init__(self, zmq_url: str | None = None, *, record: bool = False, open: bool = False,
-                 quiet: bool = True):
+                 quiet: bool = True, host: str = server.LOOPBACK, timeout: float = 5.0):
         import meshcat
 
         self._meshcat = meshcat
+        self._server = None
         if record:
             self.vis = meshcat.Visualizer(window=_RecordingWindow())
         else:
             if zmq_url is None:
                 zmq_url = os.environ.get(ENV_ZMQ_URL) or None
+            if zmq_url is None:
+                self._server, zmq_url, _ = server.start(host)
+            try:
+                server.probe(zmq_url, timeout)
+            except server.ViewerConnectionError:
+                self.close()
+                raise
             out = io.StringIO() if quiet else sys.stdout
             with contextlib.redirect_stdout(out):
                 self.vis = meshcat.Visualizer(zmq_url=zmq_url)
@@ -425,7 +448,7 @@ class Viewer(_ResultViews):
 
     @property
     def started_server(self) -> bool:
-        return getattr(self.vis.window, "server_proc", None) is not None
+        return self._server is not None
 
     def wait(self) -> None:
         """Block until a browser is connected."""
@@ -433,11 +456,12 @@ class Viewer(_ResultViews):
 
     def close(self) -> None:
         """Stop the server this viewer started (a server it connected to keeps running)."""
-        proc = getattr(self.vis.window, "server_proc", None)
+        proc = self._server
         if proc is not None and proc.poll() is None:
             proc.kill()
             proc.wait()
-        sock = getattr(self.vis.window, "zmq_socket", None)
+        vis = getattr(self, "vis", None)
+        sock = getattr(getattr(vis, "window", None), "zmq_socket", None)
         if sock is not None:
             sock.close(linger=0)
 

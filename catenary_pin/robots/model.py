@@ -344,7 +344,7 @@ def load_robot(
     else:
         fid = _tip_off_axis(model, fid, notes)
     chain = _chain_to(model, model.frames[fid].parentJoint)
-    _check_urdf_joints(path, model, chain)
+    _check_limits(path, model, chain)
     _unset_limits(model, chain, notes)
     if not chain:
         raise URDFError(f"frame {model.frames[fid].name!r} is not carried by a moving joint")
@@ -358,6 +358,7 @@ def load_robot(
     scale = max(1.0, sum(np.linalg.norm(model.jointPlacements[j].translation) for j in chain))
     default_tol = 1e-9 * scale
     structure = analyse(model, fid, chain, tolerance or default_tol, default_tol)
+    _refuse_mimic(path, model, chain)  # after the structure: its report names more joints
     return Robot(
         name=name, urdf=path, model=model, data=model.createData(),
         ee_frame=model.frames[fid].name, ee_frame_id=fid, structure=structure, notes=notes,
@@ -400,9 +401,8 @@ def _tip_off_axis(model: pin.Model, fid: int, notes: list[str]) -> int:
     return _add_tip(model, fid, frame_in_joint.actInv(com))
 
 
-def _check_urdf_joints(path: Path, model: pin.Model, chain: list[int]) -> None:
-    """Refuse what Pinocchio would load as something else: a mimic joint becomes a free joint
-    (a solution would break the mimic relation), and inverted limits leave no admissible value."""
+def _refuse_mimic(path: Path, model: pin.Model, chain: list[int]) -> None:
+    """Pinocchio loads a mimic joint as a free joint: a solution would break the relation."""
     import xml.etree.ElementTree as ET
 
     names = {model.names[j] for j in chain}
@@ -419,6 +419,10 @@ def _check_urdf_joints(path: Path, model: pin.Model, chain: list[int]) -> None:
             raise UnsupportedStructureError(
                 f"joint {name!r} mimics {mimic.get('joint')!r}: mimic joints are not supported "
                 "(the node problem would move it freely); remove the mimic or fix the joint")
+
+
+def _check_limits(path: Path, model: pin.Model, chain: list[int]) -> None:
+    """Inverted limits leave no admissible value: every solve would say joint_limits."""
     for j in chain:
         jm = model.joints[j]
         for i in range(jm.idx_q, jm.idx_q + jm.nq):

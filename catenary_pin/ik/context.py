@@ -61,6 +61,10 @@ class SolveContext:
         if options.field is not None:
             as_field(options.field, "field", len(options.field))
 
+    def check_field(self, field, dim: int) -> np.ndarray:
+        """A per-solve field: a non-zero vector of the strategy's dimension."""
+        return as_field(field, "field", dim)
+
     def problem(self, shape: ProblemShape) -> NodeProblemBackend:
         p = self.problems.get(shape)
         if p is None:

@@ -26,7 +26,8 @@ from catenary_pin.track.output import format_summary, write_csv, write_json
 from catenary_pin.track.registry import available_scenarios, run_scenario
 from catenary_pin.track.result import TrackResult
 
-COMMON = ("scenario", "out", "csv", "plot", "poses", "quiet", "viz", "html", "zmq_url", "host")
+COMMON = ("scenario", "out", "csv", "plot", "poses", "quiet", "viz", "html", "zmq_url", "host",
+          "interpolate")
 """Destinations of the options every scenario shares (the rest go to the scenario)."""
 
 
@@ -39,6 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--poses", type=int, default=16, metavar="K",
                    help="poses drawn in the figure (default 16)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
+    g.add_argument("--interpolate", type=int, default=None, metavar="N",
+                   help="add a joint trajectory through the successful samples, N "
+                        "configurations per interval, continuous in position and velocity "
+                        "(PCHIP; written to the JSON as 'interpolation')")
     g.add_argument("--viz", action="store_true",
                    help="play the run in a meshcat viewer (prints its URL)")
     g.add_argument("--zmq-url", dest="zmq_url", default=None, metavar="URL",
@@ -152,7 +157,20 @@ def _main(argv: Sequence[str] | None = None) -> int:
     except CatenaryError as e:
         print(f"{parser.prog} {args.scenario}: error: {e}", file=sys.stderr)
         return 2
+    if args.interpolate is not None:
+        from catenary_pin.track.interpolate import interpolate
+
+        try:
+            traj = interpolate(result, args.interpolate)
+        except CatenaryError as e:
+            print(f"{parser.prog} {args.scenario}: error: {e}", file=sys.stderr)
+            return 2
+        result.extra["interpolation"] = traj.to_dict()
     print(format_summary(result), flush=True)
+    if args.interpolate is not None:
+        print(f"interpolation: {len(traj.t)} configurations ({args.interpolate} per interval), "
+              f"largest deviation from the path {traj.max_path_deviation:.3e}, velocity jump at "
+              f"the samples {traj.max_velocity_jump:.1e}", flush=True)
     try:
         write_outputs(result, args)
     except OSError as e:

@@ -116,7 +116,7 @@ def test_far_cart_target_is_refused_before_any_solver(capfd):
     assert out.out == "" and out.err == ""
 
 
-# --- SafeTracker inputs ----------------------------------------------------------------------------
+# --- SafeTracker inputs ---------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def tracker():
     r = cp.load_robot("pa10")
@@ -193,7 +193,7 @@ def test_stale_temporary_files_of_dead_writers_are_removed(tmp_path):
     assert (tmp_path / "run.json").read_text() == "{}"
 
 
-# --- one solver, several threads ---------------------------------------------------------------------
+# --- one solver, several threads --------------------------------------------------------------
 def test_shared_solver_never_returns_a_wrong_answer():
     """Overlapping calls raise ConcurrentUseError; every answer returned is the one a solver of
     its own gives (the race once turned 14/2400 cart9 successes into 'infeasible')."""

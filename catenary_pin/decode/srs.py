@@ -98,8 +98,12 @@ class SRSDecoder:
         C = dist_sw**2 - self.a @ self.a - self.b @ self.b - 2 * (self.a @ bpar)
         return _sincos_solve(A, B, C)
 
-    def shoulder_rotation(self, q4, E, W, R_prev):
-        """Rotation of the shoulder mapping the neutral triangle (S, E0, W(q4)) onto (S, E, W)."""
+    def shoulder_rotation(self, q4, E, W, R_prev, roll: float = 0.0):
+        """Rotation of the shoulder mapping the neutral triangle (S, E0, W(q4)) onto (S, E, W).
+
+        With S, E, W aligned (a stretched or folded elbow) the roll about the arm is free: the
+        previous one is kept, turned by ``roll`` (the arm angle of a straight arm, which the
+        limit search scans as it scans the elbow circle of a bent one)."""
         u = self.a
         v = self.a + rot(self.w[3], q4) @ self.b
         x, y = E - self.S, W - self.S
@@ -107,7 +111,7 @@ class SRSDecoder:
         f1, ok1 = _frame(x, y)
         if not (ok0 and ok1):
             # S, E, W aligned: the roll about the arm is free; keep the previous one.
-            f1, _ = _frame(x, R_prev @ f0[:, 1])
+            f1, _ = _frame(x, rot(x / norm(x), roll) @ R_prev @ f0[:, 1])
         return f1 @ f0.T
 
     def project_elbow(self, E: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -123,14 +127,16 @@ class SRSDecoder:
         on = point_on_circle(*circle, E - self.S)
         return E if on is None else on
 
-    def candidates(self, E, W, tip=None, rotation=None, prev=None):
-        """All joint vectors (chain order) that put the nodes at S, E, W and the tip/attitude."""
+    def candidates(self, E, W, tip=None, rotation=None, prev=None, roll: float = 0.0):
+        """All joint vectors (chain order) that put the nodes at S, E, W and the tip/attitude
+        (``roll``: the arm's turn about S-W when S, E, W are aligned, see
+        :meth:`shoulder_rotation`)."""
         prev = self.z.q0 if prev is None else prev
         E = self.project_elbow(E, W)
         R_prev = rot(self.w[0], prev[0]) @ rot(self.w[1], prev[1]) @ rot(self.w[2], prev[2])
         out = []
         for q4 in self.elbow_angles(float(norm(W - self.S))):
-            R123 = self.shoulder_rotation(q4, E, W, R_prev)
+            R123 = self.shoulder_rotation(q4, E, W, R_prev, roll)
             R4 = rot(self.w[3], q4)
             sh = split_rotation(R123, self.w[0], self.w[1], self.w[2], tuple(prev[:3]))
             if rotation is not None:

@@ -440,6 +440,8 @@ def _unset_limits(model: pin.Model, chain: list[int], notes: list[str]) -> None:
             continue
         i = jm.idx_q
         if model.lowerPositionLimit[i] == model.upperPositionLimit[i]:
-            model.lowerPositionLimit[i], model.upperPositionLimit[i] = -np.pi, np.pi
+            # Unlimited, not [-pi, pi]: a tracked angle then unwraps past +-pi instead of
+            # jumping by 2 pi (random configurations still sample [-pi, pi]).
+            model.lowerPositionLimit[i], model.upperPositionLimit[i] = -np.inf, np.inf
             notes.append(f"joint {model.names[j]!r} has lower = upper limit in the URDF; "
-                         "treated as unlimited ([-pi, pi])")
+                         "treated as unlimited")

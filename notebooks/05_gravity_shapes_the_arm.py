@@ -209,7 +209,10 @@ table(rows, header=("theta", "min distance", "all nodes on the target's side"))
 # `halfspaces=[((1, 0, 0), xmax), ((-1, 0, 0), -xmin)]`. With a **vertical** field the chain folds
 # along the stripe and never presses against the walls: the constraints are not even needed. With a
 # horizontal field the chain would bulge out of the stripe; with the walls imposed it is pressed
-# against them and cannot stretch all its links (status `inadmissible`).
+# against them, and the paper's auxiliary forces cannot stretch all its links. The solver's last
+# admissibility stage then holds an intermediate node (chosen from the slack pattern) and solves
+# the two shorter chains: the arm lies along the wall, every link stretched
+# (`res.extras["admissibility"]` names the stage).
 
 # %%
 xmin, xmax, target_c = -4.0, 8.0, (3.0, 50.0)

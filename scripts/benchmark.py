@@ -5,12 +5,15 @@ Usage::
 
     python scripts/benchmark.py                      # 200 targets per case
     python scripts/benchmark.py --short --json b.json  # CI: 10 targets per case, no time checks
+    pip install -e '.[drake]'  # the Drake peer (its own extra: a large wheel)
 
-Cases: for each robot (``--robots``, default ``pa10 iiwa14``) a full-pose case and a
-position-only case, on the same targets: the Pinocchio FK poses of configurations drawn uniformly
-inside the URDF joint limits (``Robot.random_configuration``, seeded by ``--seed``), so that a
-solution inside the limits exists for every target. Plus the planar obstacle scenario of
-``catenary_pin.track.planar`` (per-step solve times of catenary_pin only; no peers).
+Cases: for each robot (``--robots``, default ``pa10 iiwa14 iiwa14_drake.urdf``, the last a
+third-party file read from ``../shared/real-robots`` and skipped with the reason when that folder
+is absent) a full-pose case and a position-only case, on the same targets: the Pinocchio FK poses
+of configurations drawn uniformly inside the URDF joint limits (``Robot.random_configuration``,
+seeded by ``--seed``), so that a solution inside the limits exists for every target. Plus the
+planar obstacle scenario of ``catenary_pin.track.planar`` (per-step solve times of catenary_pin
+only; no peers).
 
 Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by name by
 :func:`solve`):
@@ -36,6 +39,27 @@ Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by na
 * ``ikpy``: an ``ikpy.chain.Chain`` from the robot's URDF (fixed links inactive),
   ``inverse_kinematics(position, rotation, orientation_mode="all")`` (``None`` for position
   only), joint vector mapped to the Pinocchio ``q`` by joint name.
+* ``rtb-lm``, ``rtb-nr``: roboticstoolbox-python's compiled ``ik_LM`` (Chan's damping) and
+  ``ik_NR`` on the ``ETS`` from the robot's URDF (``URDF_file`` + ``Robot``, base to the
+  end-effector link), ``tol`` such that the stopping residual bounds the error by 0.5e-6 (as for
+  the other iterative peers), mask ``(1, 1, 1, 0, 0, 0)`` for position only, its default 30
+  iterations x 100 searches (random in-limit restarts after the first from ``q_init``),
+  ``joint_limits=True``.
+* ``drake-snopt``: Drake's ``InverseKinematics`` (``with_joint_limits=True``) on a
+  ``MultibodyPlant`` parsed from the URDF (root link welded to the world), a position constraint
+  with equal bounds and, for a full pose, an orientation constraint with ``theta_bound = 0``,
+  solved by SNOPT from ``q_init`` with major feasibility and optimality tolerances 1e-9. Its
+  time includes building the program (about 0.1-0.15 ms of the 1-3 ms).
+* ``fk-floor``: not a solver: the floor of any verified answer, one
+  ``pin.framesForwardKinematics`` of an in-limit configuration from Python, reading the
+  end-effector frame and one ``np.linalg.norm``; interleaved with the peers, so that every median
+  is also reported as a ratio to it (``x floor``).
+
+A peer that is not installed (pink, ikpy: the ``bench`` extra; roboticstoolbox: the ``bench``
+extra; Drake: ``pip install -e '.[drake]'``, kept apart because its wheel is large) or cannot load
+the robot is reported as ``skipped`` or ``n/a`` with the reason. Every peer's joint order is
+mapped to the Pinocchio ``q`` by joint name and its FK is checked against Pinocchio's before it
+runs.
 
 Every iterative peer starts from the same configuration: the neutral configuration (all zeros)
 clipped into the joint limits. Every answer is judged by the same function, :func:`judge`:
@@ -45,7 +69,9 @@ inside the URDF limits (``1e-9`` rad of slack for round-off). Times are wall tim
 (``time.perf_counter``) of the solve call only; median and 95th percentile are taken over the
 solved targets. The peers run interleaved by blocks of 20 targets, in a rotating order, so that a
 slow spell of a shared machine lands on all of them alike while each runs warm within a block.
-The ratio is the peer's median over catenary-auto's median on the same case. Each scenario (one
+The ratio is the peer's median over catenary-auto's median on the same case; ``x floor`` the
+peer's median over fk-floor's (for the batch: the time per pose over the robot's full-pose
+floor). Each scenario (one
 peer) runs three times; the run with the median per-step median is reported, with all three
 medians.
 """
@@ -84,8 +110,23 @@ REFERENCE = "catenary-auto"
 CATENARY_BACKENDS = {"catenary-auto": "auto", "catenary-clarabel": "clarabel",
                      "catenary-scs": "scs", "catenary-direct": "clarabel_direct",
                      "catenary-closed": "closed_form"}
-PEER_NAMES = ("catenary-auto", "catenary-clarabel", "catenary-direct", "catenary-closed",
-              "catenary-scs", "catenary-batch", "pink", "clik", "ikpy")
+PEER_NAMES = ("fk-floor", "catenary-auto", "catenary-clarabel", "catenary-direct",
+              "catenary-closed", "catenary-scs", "catenary-batch", "pink", "clik", "ikpy",
+              "rtb-lm", "rtb-nr", "drake-snopt")
+FLOOR = "fk-floor"  # one Pinocchio FK + reading the frame + one norm: a verified answer's floor
+# roboticstoolbox: E = 0.5 e^T diag(mask) e <= tol, e = (position error, angle-axis error); this
+# tol bounds |e| by 0.5e-6, as the iterative peers' own stopping test (_converged).
+RTB_TOL = 0.5 * (0.5 * 1e-6) ** 2
+RTB_ILIMIT = 30  # roboticstoolbox's defaults: 30 iterations per search, 100 searches (restarts
+RTB_SLIMIT = 100  # from random in-limit configurations after the first, from q_init)
+RTB_MASK_FULL = np.ones(6)
+RTB_MASK_POSITION = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+# SNOPT's default feasibility and optimality tolerances (1e-6) leave Drake's orientation
+# constraint (on the trace of R, flat at theta = 0) with errors near 1e-3 rad; 1e-9 is the
+# tighter tolerances gain nothing more (40 iiwa14 full poses: 50 % -> 78 % solved).
+DRAKE_SNOPT_TOL = 1e-9
+THIRD_PARTY = ROOT.parent / "shared" / "real-robots"
+THIRD_PARTY_DEFAULT = "iiwa14_drake.urdf"
 BATCH_TARGETS = 100_000  # the throughput case: one call on this many targets
 BLOCK = 20  # targets each peer solves in a row before the next peer's turn
 BATCH = "catenary-batch"  # one vectorised call for all targets, not a per-target solver
@@ -374,6 +415,194 @@ def solve_ikpy(robot, target: Target, q_init):
     return q, dt
 
 
+def _urdf_joint_of_link(path: Path) -> dict[str, str]:
+    """Child link name -> name of the joint above it, from the URDF."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    return {j.find("child").get("link"): j.get("name") for j in root.findall("joint")}
+
+
+def _check_fk(robot, fk, index, what: str) -> None:
+    """A peer's own FK (``fk(x) -> 4x4``, ``x`` in its joint order, ``index[i]`` the Pinocchio
+    ``q`` index of its joint ``i``) must match Pinocchio's at random configurations."""
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        q = robot.random_configuration(rng)
+        T = np.asarray(fk(q[index]), dtype=float)
+        M = robot.ee_pose(q)
+        if T.shape != (4, 4) or np.linalg.norm(T[:3, 3] - M.translation) > 1e-9 or \
+                np.linalg.norm(T[:3, :3] - M.rotation) > 1e-9:
+            raise PeerUnavailable(f"{what}'s FK of the end-effector frame {robot.ee_frame!r} "
+                                  "does not match Pinocchio's", "n/a")
+
+
+def _rtb_setup(robot):
+    """A roboticstoolbox ``ETS`` from the robot's URDF (``URDF_file`` + ``Robot``, what the
+    deprecated ``Robot.URDF`` does), base to the end-effector link, and the map from its joint
+    order to the Pinocchio ``q``; its FK checked against Pinocchio's."""
+    key = ("rtb", robot.name)
+    if key not in _CACHE:
+        try:
+            import roboticstoolbox as rtb
+        except ImportError as e:
+            _CACHE[key] = PeerUnavailable("roboticstoolbox not installed (pip install "
+                                          f"roboticstoolbox-python): {e}")
+        else:
+            try:
+                path = str(Path(robot.urdf).resolve())
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    try:
+                        from roboticstoolbox.models.URDF.URDFRobot import URDF_file
+                    except ImportError:  # before 1.5: Robot.URDF (deprecated since)
+                        rob = rtb.Robot.URDF(path)
+                    else:
+                        elinks, name, _ = URDF_file(path)
+                        rob = rtb.Robot(elinks, name=name)
+                    ets = rob.ets(end=robot.ee_frame)
+                joint_of = _urdf_joint_of_link(Path(robot.urdf))
+                index = np.empty(ets.n, dtype=int)
+                for link in rob.links:
+                    if link.isjoint and link.jindex is not None and link.jindex < ets.n:
+                        jname = joint_of.get(link.name)
+                        if jname is None or not robot.model.existJointName(jname):
+                            raise PeerUnavailable(f"rtb link {link.name!r} has no joint of the "
+                                                  "model", "n/a")
+                        index[link.jindex] = robot.model.joints[
+                            robot.model.getJointId(jname)].idx_q
+                if ets.n != robot.model.nq or sorted(index) != list(range(robot.model.nq)):
+                    raise PeerUnavailable(f"rtb chain has {ets.n} joints, the model "
+                                          f"{robot.model.nq}", "n/a")
+                _check_fk(robot, ets.fkine, index, "roboticstoolbox")
+                _CACHE[key] = (ets, index)
+            except PeerUnavailable as e:
+                _CACHE[key] = e
+            except Exception as e:  # rtb's URDF reader
+                _CACHE[key] = PeerUnavailable(f"roboticstoolbox cannot load {robot.urdf.name}: "
+                                              f"{type(e).__name__}: {e}", "n/a")
+    got = _CACHE[key]
+    if isinstance(got, PeerUnavailable):
+        raise got
+    return got
+
+
+def _solve_rtb(robot, target: Target, q_init, method: str):
+    ets, index = _rtb_setup(robot)
+    x0 = np.asarray(q_init, dtype=float)[index]
+    T = target.pose.homogeneous
+    mask = RTB_MASK_FULL if target.full else RTB_MASK_POSITION
+    call = ets.ik_LM if method == "LM" else ets.ik_NR
+    t0 = time.perf_counter()
+    sol = call(T, q0=x0, ilimit=RTB_ILIMIT, slimit=RTB_SLIMIT, tol=RTB_TOL, mask=mask,
+               joint_limits=True)
+    dt = time.perf_counter() - t0
+    q = np.array(q_init, dtype=float)
+    q[index] = np.asarray(sol[0], dtype=float)
+    return q, dt
+
+
+def solve_rtb_lm(robot, target: Target, q_init):
+    return _solve_rtb(robot, target, q_init, "LM")
+
+
+def solve_rtb_nr(robot, target: Target, q_init):
+    return _solve_rtb(robot, target, q_init, "NR")
+
+
+def _drake_setup(robot):
+    """A Drake ``MultibodyPlant`` from the robot's URDF (root link welded to the world), the
+    end-effector frame, the map from its positions to the Pinocchio ``q``, SNOPT and its
+    options; its FK checked against Pinocchio's."""
+    key = ("drake", robot.name)
+    if key not in _CACHE:
+        try:
+            from pydrake.multibody.parsing import Parser
+            from pydrake.multibody.plant import MultibodyPlant
+            from pydrake.solvers import SnoptSolver, SolverOptions
+        except ImportError as e:
+            _CACHE[key] = PeerUnavailable("drake not installed (pip install "
+                                          f"'catenary_pin[drake]'): {e}")
+        else:
+            try:
+                snopt = SnoptSolver()
+                if not (snopt.available() and snopt.enabled()):
+                    raise PeerUnavailable("this drake build has no SNOPT")
+                plant = MultibodyPlant(0.0)
+                Parser(plant).AddModels(str(Path(robot.urdf).resolve()))
+                root = plant.GetBodyByName(_urdf_root_link(Path(robot.urdf)))
+                plant.WeldFrames(plant.world_frame(), root.body_frame())
+                plant.Finalize()
+                if plant.num_positions() != robot.model.nq:
+                    raise PeerUnavailable(f"drake plant has {plant.num_positions()} positions, "
+                                          f"the model {robot.model.nq}", "n/a")
+                # Drake's position j is Pinocchio's q[index[j]].
+                index = np.empty(plant.num_positions(), dtype=int)
+                for jid in range(1, robot.model.njoints):
+                    jname = robot.model.names[jid]
+                    joint = plant.GetJointByName(jname)
+                    index[joint.position_start()] = robot.model.joints[jid].idx_q
+                ee = plant.GetFrameByName(robot.ee_frame)
+                ctx = plant.CreateDefaultContext()
+
+                def fk(x):
+                    plant.SetPositions(ctx, x)
+                    return plant.CalcRelativeTransform(ctx, plant.world_frame(),
+                                                       ee).GetAsMatrix4()
+
+                _check_fk(robot, fk, index, "drake")
+                opts = SolverOptions()
+                for name in ("Major feasibility tolerance", "Major optimality tolerance"):
+                    opts.SetOption(snopt.solver_id(), name, DRAKE_SNOPT_TOL)
+                _CACHE[key] = (plant, ee, index, snopt, opts)
+            except PeerUnavailable as e:
+                _CACHE[key] = e
+            except Exception as e:  # drake's parser
+                _CACHE[key] = PeerUnavailable(f"drake cannot load {robot.urdf.name}: "
+                                              f"{type(e).__name__}: {e}", "n/a")
+    got = _CACHE[key]
+    if isinstance(got, PeerUnavailable):
+        raise got
+    return got
+
+
+def solve_drake(robot, target: Target, q_init):
+    from pydrake.math import RotationMatrix
+    from pydrake.multibody.inverse_kinematics import InverseKinematics
+
+    plant, ee, index, snopt, opts = _drake_setup(robot)
+    x0 = np.asarray(q_init, dtype=float)[index]
+    p = target.position
+    t0 = time.perf_counter()
+    ik = InverseKinematics(plant, with_joint_limits=True)
+    world = plant.world_frame()
+    ik.AddPositionConstraint(ee, np.zeros(3), world, p, p)
+    if target.full:
+        ik.AddOrientationConstraint(world, RotationMatrix(target.pose.rotation), ee,
+                                    RotationMatrix(), 0.0)
+    res = snopt.Solve(ik.prog(), x0, opts)
+    x = res.GetSolution(ik.q())
+    dt = time.perf_counter() - t0
+    q = np.array(q_init, dtype=float)
+    q[index] = x
+    return q, dt
+
+
+def _solve_floor(robot, target: Target, q_init):
+    return q_init, fk_floor(robot, q_init, target.position)
+
+
+def fk_floor(robot, q, position) -> float:
+    """The floor of any verified answer: one Pinocchio FK of ``q`` from Python
+    (``framesForwardKinematics``), reading the end-effector frame and one norm; seconds."""
+    model, data, fid = robot.model, robot.data, robot.ee_frame_id
+    t0 = time.perf_counter()
+    pin.framesForwardKinematics(model, data, q)
+    M = data.oMf[fid]
+    np.linalg.norm(M.translation - position)
+    return time.perf_counter() - t0
+
+
 PEERS = {
     "catenary-auto": solve_catenary_auto,
     "catenary-clarabel": solve_catenary_clarabel,
@@ -383,10 +612,15 @@ PEERS = {
     "pink": solve_pink,
     "clik": solve_clik,
     "ikpy": solve_ikpy,
+    "rtb-lm": solve_rtb_lm,
+    "rtb-nr": solve_rtb_nr,
+    "drake-snopt": solve_drake,
 }
 
 
 def get_peer(name: str):
+    if name == FLOOR:
+        return _solve_floor
     try:
         return PEERS[name]
     except KeyError:
@@ -409,6 +643,14 @@ def prepare(peer: str, robot, full: bool, seed: int) -> float:
         _pink_setup(robot, full)
     elif peer == "ikpy":
         _ikpy_setup(robot)
+    elif peer.startswith("rtb"):
+        _rtb_setup(robot)
+    elif peer.startswith("drake"):
+        _drake_setup(robot)
+    if peer == FLOOR:
+        for _ in range(100):
+            fk_floor(robot, q0, warm[0].position)
+        return time.perf_counter() - t0
     for t in warm:
         solve(peer, robot, t, q0)
     return time.perf_counter() - t0
@@ -430,6 +672,8 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
     full = mode == "pose"
     targets = [Target(M, full) for M in poses]
     q0 = initial_configuration(robot)
+    rng = np.random.default_rng(seed + 104729)
+    floor_q = [robot.random_configuration(rng) for _ in targets]  # FK floor: in-limit q's
     rows, live = [], []
     for peer in peers:
         if peer == BATCH:
@@ -447,9 +691,13 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
         row["_times"], row["_errs"], row["failures"], row["n_success"] = [], [], {}, 0
     for b, start in enumerate(range(0, len(targets), BLOCK)):
         k = b % max(1, len(live))
-        for row, t in ((row, t) for row in live[k:] + live[:k]
-                       for t in targets[start:start + BLOCK]):
-            peer = row["peer"]
+        for row, i in ((row, i) for row in live[k:] + live[:k]
+                       for i in range(start, min(start + BLOCK, len(targets)))):
+            peer, t = row["peer"], targets[i]
+            if peer == FLOOR:  # not a solver: its time only, judged by nothing
+                row["n_success"] += 1
+                row["_times"].append(1e3 * fk_floor(robot, floor_q[i], t.position))
+                continue
             try:
                 q, sec = solve(peer, robot, t, q0)
                 ok, why = judge(robot, q, t)
@@ -474,9 +722,18 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
                    median_orientation_error=float(np.median(e[:, 1])) if len(e) and full
                    else None)
     ref = next((r for r in rows if r["peer"] == REFERENCE and r.get("median_ms")), None)
+    floor = next((r for r in rows if r["peer"] == FLOOR and r.get("median_ms")), None)
     for r in rows:
         if ref is not None and r["median_ms"] is not None:
             r["ratio"] = r["median_ms"] / ref["median_ms"]
+        r["floor_ratio"] = None
+        r["p95_floor_ratio"] = None
+        if floor is not None and r["median_ms"] is not None:
+            r["floor_ratio"] = r["median_ms"] / floor["median_ms"]
+            r["p95_floor_ratio"] = r["p95_ms"] / floor["median_ms"]
+        if r["peer"] == FLOOR:
+            r["note"] = ("pin.framesForwardKinematics + data.oMf[frame] + one np.linalg.norm, "
+                         "from Python, at in-limit configurations")
     return rows
 
 
@@ -491,9 +748,9 @@ def run_batch(robot, n: int, seed: int, threads: int | None = None) -> dict:
     R = np.array([M.rotation for M in poses])
     solver = IKSolver(robot, backend="closed_form")
     solve_srs_batch(robot, P[:2], R[:2], solver=solver)  # warm-up (compiled kernels)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     res = solve_srs_batch(robot, P, R, solver=solver, threads=threads)
-    total = time.perf_counter() - t0
+    total, cpu = time.perf_counter() - t0, time.process_time() - c0
     fails: dict = {}
     n_ok = 0
     for q, t in zip(res.q, targets, strict=True):
@@ -510,6 +767,9 @@ def run_batch(robot, n: int, seed: int, threads: int | None = None) -> dict:
             "targets_per_s": n / total if total > 0 else None,
             "settled_one_by_one": int(res.fallback.sum()),
             "threads": res.threads,
+            # CPU time of all the process's threads per target: what the call costs whatever
+            # else the machine runs (its wall time on T idle cores is about cpu / T).
+            "cpu_us_per_target": 1e6 * cpu / max(1, n),
             "note": f"one call on {n} targets (seed {seed + 1}); median and p95 are the call "
                     "time / targets"}
 
@@ -683,6 +943,25 @@ def target_summary(rows) -> list[dict]:
                         "case": r["case"], "value": f"{r['targets_per_s']:,.0f} /s on "
                         f"{r['n_targets']} targets, {r['success_rate']:.2f} % success",
                         "met": r["targets_per_s"] >= 200_000 and r["n_targets"] >= 10_000})
+    # Issue 16: ratios to the FK-check floor measured in the same run.
+    for r in rows:
+        if r["peer"] == REFERENCE and r["mode"] == "pose" and r.get("floor_ratio"):
+            out.append({"target": "issue 16.1 full pose single query: median <= 3x the FK floor",
+                        "case": r["case"], "value": f"{r['floor_ratio']:.1f}x "
+                        f"({_us(r['median_ms'])})", "met": r["floor_ratio"] <= 3.0})
+    for r in rows:
+        if r["peer"] == REFERENCE and r["mode"] == "position" and r.get("p95_floor_ratio"):
+            out.append({"target": "issue 16.2 position only: p95 <= 25x the FK floor",
+                        "case": r["case"], "value": f"{r['p95_floor_ratio']:.1f}x "
+                        f"({_us(r['p95_ms'])})", "met": r["p95_floor_ratio"] <= 25.0})
+    for r in rows:
+        if r["peer"] == BATCH and r.get("floor_ratio") and r.get("targets_per_s"):
+            out.append({"target": "issue 16.3 batch: <= 0.5x the FK floor per pose, FK included",
+                        "case": r["case"], "value": f"{r['floor_ratio']:.2f}x "
+                        f"({r['targets_per_s']:,.0f} /s on {r['threads']} threads, "
+                        f"{r['n_targets']} targets)",
+                        "met": r["floor_ratio"] <= 0.5 and r["n_targets"] >= 10_000
+                        and r["success_rate"] == 100.0})
     return out
 
 
@@ -708,7 +987,8 @@ def machine() -> dict:
     except OSError:
         pass
     libs = {d: _version(d) for d in ("catenary_pin", "pin", "numpy", "cvxpy", "clarabel", "scs",
-                                     "pin-pink", "qpsolvers", "proxsuite", "ikpy", "scipy")}
+                                     "pin-pink", "qpsolvers", "proxsuite", "ikpy", "scipy",
+                                     "roboticstoolbox-python", "drake", "numba")}
     return {"processor": cpu, "cpu_count": os.cpu_count(), "platform": platform.platform(),
             "python": platform.python_version(), "libraries": libs}
 
@@ -718,23 +998,24 @@ def _fmt(x, spec):
 
 
 def format_table(rows) -> str:
-    head = f"{'case':<20} {'peer':<26} {'success %':>9} {'median ms':>10} {'p95 ms':>10} " \
-           f"{'ratio':>8}  note"
+    head = f"{'case':<22} {'peer':<26} {'success %':>9} {'median ms':>10} {'p95 ms':>10} " \
+           f"{'ratio':>8} {'x floor':>8}  note"
     lines = [head, "-" * len(head)]
     for r in rows:
         if r["status"] != "ok":
-            lines.append(f"{r['case']:<20} {r['peer']:<26} {r['status']:>9} {'':>10} {'':>10} "
-                         f"{'':>8}  {r['reason']}")
+            lines.append(f"{r['case']:<22} {r['peer']:<26} {r['status']:>9} {'':>10} {'':>10} "
+                         f"{'':>8} {'':>8}  {r['reason']}")
             continue
         note = ", ".join(f"{k}: {v}" for k, v in r.get("failures", {}).items())
         if "steps" in r:
             note = f"{r['steps']} steps (per-step solve)"
         if r.get("targets_per_s"):
             note = (f"{r['targets_per_s']:,.0f} targets/s ({r['n_targets']} targets, "
-                    f"{r['threads']} threads)" + (f"; {note}" if note else ""))
-        lines.append(f"{r['case']:<20} {r['peer']:<26} {r['success_rate']:>9.1f} "
-                     f"{_fmt(r['median_ms'], '10.3f')} {_fmt(r['p95_ms'], '10.3f')} "
-                     f"{_fmt(r['ratio'], '8.2f')}  {note}")
+                    f"{r['threads']} threads, CPU {r['cpu_us_per_target']:.2f} us/target)"
+                    + (f"; {note}" if note else ""))
+        lines.append(f"{r['case']:<22} {r['peer']:<26} {r['success_rate']:>9.1f} "
+                     f"{_fmt(r['median_ms'], '10.4f')} {_fmt(r['p95_ms'], '10.4f')} "
+                     f"{_fmt(r['ratio'], '8.2f')} {_fmt(r.get('floor_ratio'), '8.2f')}  {note}")
     return "\n".join(lines)
 
 
@@ -745,7 +1026,10 @@ def parse_args(argv=None):
     p.add_argument("--short", action="store_true",
                    help="CI mode: 10 targets per case and a 10-move planar scenario")
     p.add_argument("--json", metavar="FILE", default=None, help="write the results as JSON")
-    p.add_argument("--robots", nargs="+", default=["pa10", "iiwa14"])
+    p.add_argument("--robots", nargs="+", default=["pa10", "iiwa14", THIRD_PARTY_DEFAULT],
+                   help="bundled names, example-robot-data names, URDF paths, or file names in "
+                        f"{THIRD_PARTY} (skipped with the reason when absent); default: pa10 "
+                        f"iiwa14 {THIRD_PARTY_DEFAULT}")
     p.add_argument("--peers", nargs="+", default=list(PEER_NAMES),
                    help=f"peers to run (default: {' '.join(PEER_NAMES)})")
     p.add_argument("--modes", nargs="+", default=["pose", "position"],
@@ -761,7 +1045,7 @@ def parse_args(argv=None):
     if a.targets < 1:
         p.error("--targets must be at least 1")
     for name in a.peers:
-        if name not in PEERS and name != BATCH:
+        if name not in PEERS and name not in (BATCH, FLOOR):
             p.error(f"unknown peer {name!r}; known peers: {', '.join(PEER_NAMES)}")
     if a.batch_targets < 1:
         p.error("--batch-targets must be at least 1")
@@ -771,23 +1055,52 @@ def parse_args(argv=None):
     return a
 
 
+def resolve_robot(name: str):
+    """``(robot, None)``, or ``(None, reason)`` for a third-party file that is absent here."""
+    path = Path(name)
+    if name.endswith(".urdf") and not path.is_file() and path.name == name:
+        path = THIRD_PARTY / name
+        if not path.is_file():
+            return None, f"{path} absent (the third-party robots folder ../shared/real-robots)"
+        return load_robot(path), None
+    return load_robot(name), None
+
+
+def skipped_rows(name: str, modes, peers, reason: str) -> list[dict]:
+    stem = Path(name).stem
+    return [{"case": f"{stem}/{mode}", "robot": stem, "mode": mode, "peer": peer,
+             "status": "skipped", "reason": reason, "n_targets": 0, "n_success": 0,
+             "success_rate": None, "median_ms": None, "p95_ms": None, "ratio": None,
+             "floor_ratio": None, "build_s": None, "failures": {}}
+            for mode in modes for peer in peers]
+
+
 def main(argv=None) -> int:
     a = parse_args(argv)
-    rows = []
+    rows, robots = [], []
     for name in a.robots:
-        robot = load_robot(name)
+        robot, reason = resolve_robot(name)
+        if robot is None:
+            print(f"[{name}] skipped: {reason}", file=sys.stderr, flush=True)
+            rows.extend(skipped_rows(name, a.modes, a.peers, reason))
+            continue
+        robots.append(robot)
         poses = make_targets(robot, a.targets, a.seed)
         for mode in a.modes:
-            print(f"[{name}/{mode}] {a.targets} targets ...", file=sys.stderr, flush=True)
+            print(f"[{robot.name}/{mode}] {a.targets} targets ...", file=sys.stderr, flush=True)
             rows.extend(run_case(robot, mode, poses, a.peers, a.seed))
     if BATCH in a.peers and "pose" in a.modes:
-        for name in a.robots:
-            robot = load_robot(name)
+        for robot in robots:
             if robot.kind == "srs":
-                print(f"[{name}/pose] batch of {a.batch_targets} ...", file=sys.stderr,
+                print(f"[{robot.name}/pose] batch of {a.batch_targets} ...", file=sys.stderr,
                       flush=True)
-                rows.append(run_batch(robot, a.batch_targets, a.seed))
-                rows.append(run_batch(robot, a.batch_targets, a.seed, threads=1))
+                floor = next((r for r in rows if r["case"] == f"{robot.name}/pose"
+                              and r["peer"] == FLOOR and r.get("median_ms")), None)
+                for threads in (None, 1):
+                    row = run_batch(robot, a.batch_targets, a.seed, threads=threads)
+                    row["floor_ratio"] = None if floor is None else \
+                        row["median_ms"] / floor["median_ms"]
+                    rows.append(row)
     if not (a.no_planar or a.no_scenarios):
         print("[planar7/obstacles] ...", file=sys.stderr, flush=True)
         rows.append(run_planar(a.short))
@@ -813,7 +1126,8 @@ def main(argv=None) -> int:
     print("libraries: " + ", ".join(f"{k} {v}" for k, v in m["libraries"].items() if v))
     print(f"success: FK position <= {POS_TOL:g} m, orientation <= {ROT_TOL:g} rad (pose), "
           "inside the URDF limits; times: median / p95 over solved targets; "
-          f"ratio: median / {REFERENCE} median on the same case")
+          f"ratio: median / {REFERENCE} median on the same case; x floor: median / {FLOOR} "
+          "median on the same case (batch: time per pose / the robot's full-pose floor)")
     for line in PUBLISHED:
         print("reference, " + line)
     out = {
@@ -825,6 +1139,12 @@ def main(argv=None) -> int:
                    "clik": {"dt": CLIK_DT, "damping": CLIK_DAMP, "limits": "clipped each step"},
                    "pink": {"dt": PINK_DT, "lm_damping": PINK_LM_DAMPING,
                             "limits": "configuration"},
+                   "rtb": {"tol": RTB_TOL, "ilimit": RTB_ILIMIT, "slimit": RTB_SLIMIT,
+                           "joint_limits": True},
+                   "drake": {"solver": "SNOPT", "major_feasibility_tolerance": DRAKE_SNOPT_TOL,
+                             "major_optimality_tolerance": DRAKE_SNOPT_TOL,
+                             "time": "InverseKinematics built and solved per target"},
+                   "fk_floor": "pin.framesForwardKinematics + data.oMf[frame] + np.linalg.norm",
                    "initial_configuration": "neutral clipped into the joint limits",
                    "reference_peer": REFERENCE},
         "rows": rows,

@@ -2,11 +2,18 @@
 
     python3 scripts/bootstrap.py             # runtime, test and benchmark dependencies
     python3 scripts/bootstrap.py --no-system # skip the Debian packages (chromium)
+    python3 scripts/bootstrap.py --no-warm   # do not fill numba's cache
 
 Only python3 with venv and pip is needed. The Python install is skipped when pyproject.toml has
 not changed since the last successful one (a hash stamp in .venv). The visualisation tests drive
 Debian's chromium; when it is missing and we are root on a Debian-like system, it is installed
 with apt-get (otherwise those tests skip and say why).
+
+Last, every numba kernel is compiled into numba's on-disk cache (``python -m
+catenary_pin._numba_warm``: tens of seconds the first time or after a kernel changes, about a
+second when the cache is current), so that the first solve of the main job loads the kernels
+instead of compiling them. The benchmark's Drake peer is not installed here (its own extra:
+``.venv/bin/python -m pip install -e '.[drake]'``).
 """
 
 from __future__ import annotations
@@ -29,6 +36,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-system", action="store_true",
                         help="do not apt-get install chromium for the browser tests")
+    parser.add_argument("--no-warm", action="store_true",
+                        help="do not compile the numba kernels into their cache")
     args = parser.parse_args()
     if not args.no_system:
         install_chromium()
@@ -38,14 +47,27 @@ def main() -> int:
         venv.EnvBuilder(with_pip=True).create(VENV)
     digest = hashlib.sha256((ROOT / "pyproject.toml").read_bytes() + extras.encode()).hexdigest()
     stamp = VENV / ".catenary_pin_stamp"
-    if stamp.exists() and stamp.read_text() == digest:
-        return 0
-    pip = [str(PY), "-m", "pip", "install", "--disable-pip-version-check", "-q"]
-    subprocess.run(pip + ["--upgrade", "pip"], check=True)
-    subprocess.run(pip + ["-e", f"{ROOT}[{extras}]"], check=True)
-    stamp.write_text(digest)
-    print("environment ready: .venv", flush=True)
+    if not (stamp.exists() and stamp.read_text() == digest):
+        pip = [str(PY), "-m", "pip", "install", "--disable-pip-version-check", "-q"]
+        subprocess.run(pip + ["--upgrade", "pip"], check=True)
+        subprocess.run(pip + ["-e", f"{ROOT}[{extras}]"], check=True)
+        stamp.write_text(digest)
+        print("environment ready: .venv", flush=True)
+    if not args.no_warm:
+        warm_kernels()
     return 0
+
+
+def warm_kernels() -> None:
+    """Fill numba's cache with every kernel (best effort: a failure only warns, and the kernels
+    then compile on first use)."""
+    proc = subprocess.run([str(PY), "-m", "catenary_pin._numba_warm", "--quiet"], cwd=ROOT,
+                          capture_output=True, text=True)
+    if proc.returncode == 0:
+        print((proc.stdout.strip().splitlines() or ["kernels ready"])[-1], flush=True)
+    else:
+        print("warning: could not fill numba's cache (the kernels will compile on first use):\n"
+              + proc.stderr[-2000:], flush=True)
 
 
 def install_chromium() -> None:

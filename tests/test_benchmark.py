@@ -12,8 +12,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "benchmark.py"
-PEERS = ("catenary-auto", "catenary-clarabel", "catenary-scs", "pink", "clik", "ikpy")
+PEERS = ("catenary-auto", "catenary-clarabel", "catenary-scs", "pink", "clik", "ikpy", "rtb-lm",
+         "rtb-nr", "drake-snopt")
+OPTIONAL = {"pink": "pink", "ikpy": "ikpy", "rtb-lm": "roboticstoolbox",
+            "rtb-nr": "roboticstoolbox", "drake-snopt": "pydrake"}  # peer -> module
 CASES = ("pa10/pose", "pa10/position", "iiwa14/pose", "iiwa14/position")
+THIRD_PARTY = ROOT.parent / "shared" / "real-robots" / "iiwa14_drake.urdf"
 ROW_KEYS = {"case", "robot", "mode", "peer", "status", "reason", "n_targets", "n_success",
             "success_rate", "median_ms", "p95_ms", "ratio", "build_s", "failures"}
 
@@ -53,9 +57,13 @@ def test_structure(bench):
         rows = [r for r in data["rows"] if r["case"] == case]
         assert len(rows) == 1 and rows[0]["steps"] > 0 and rows[0]["median_ms"] > 0
     assert "success %" in stdout and "published, not measured" in stdout
-    # The issue's targets, each with a measured figure (met or not: no timing is asserted).
+    # The issues' targets, each with a measured figure (met or not: no timing is asserted).
     kinds = {t["target"].split(":")[0] for t in data["targets"]}
-    assert len(kinds) == 4, kinds
+    assert {"S-R-S full pose", "general node problem", "batch S-R-S full pose",
+            "issue 16.1 full pose single query", "issue 16.2 position only",
+            "issue 16.3 batch"} <= kinds, kinds
+    assert ">= 10x faster than pink at >= its success" in kinds or \
+        importlib.util.find_spec("pink") is None, kinds
     assert all(isinstance(t["met"], bool) and t["value"] for t in data["targets"])
     assert "issue targets (measured in this run):" in stdout
 
@@ -93,7 +101,41 @@ def test_catenary_solves_every_short_target(bench, case):
     assert _row(data, case, "catenary-auto")["ratio"] == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("peer", ("pink", "clik", "ikpy"))
+@pytest.mark.parametrize("case", CASES)
+def test_fk_floor_rows(bench, case):
+    """The FK-check floor runs beside the peers; every solved row has its ratio to it."""
+    data, stdout = bench
+    floor = _row(data, case, "fk-floor")
+    assert floor["status"] == "ok" and floor["median_ms"] > 0
+    assert floor["floor_ratio"] == pytest.approx(1.0)
+    auto = _row(data, case, "catenary-auto")
+    assert auto["floor_ratio"] == pytest.approx(auto["median_ms"] / floor["median_ms"])
+    assert "x floor" in stdout
+
+
+def test_third_party_robot_rows(bench):
+    data, _ = bench
+    rows = [r for r in data["rows"] if r["robot"] == "iiwa14_drake"]
+    assert rows
+    if not THIRD_PARTY.is_file():
+        assert all(r["status"] == "skipped" and "absent" in r["reason"] for r in rows)
+        return
+    for case in ("iiwa14_drake/pose", "iiwa14_drake/position"):
+        r = _row(data, case, "catenary-auto")
+        assert r["status"] == "ok" and r["success_rate"] == 100.0, r["failures"]
+    assert _row(data, "iiwa14_drake/pose", "catenary-batch")["success_rate"] == 100.0
+
+
+def test_absent_third_party_robot_is_skipped():
+    mod = _load("benchmark_absent")
+    robot, reason = mod.resolve_robot("no_such_robot_here.urdf")
+    assert robot is None and "absent" in reason
+    rows = mod.skipped_rows("no_such_robot_here.urdf", ["pose"], ["catenary-auto"], reason)
+    assert rows[0]["status"] == "skipped" and ROW_KEYS <= set(rows[0])
+    assert "skipped" in mod.format_table(rows)
+
+
+@pytest.mark.parametrize("peer", ("pink", "clik", "ikpy", "rtb-lm", "rtb-nr", "drake-snopt"))
 @pytest.mark.parametrize("case", CASES)
 def test_peer_rows(bench, case, peer):
     data, _ = bench
@@ -107,7 +149,7 @@ def test_peer_rows(bench, case, peer):
 
 def test_missing_peer_reported_as_skipped(bench):
     data, _ = bench
-    for peer, module in (("pink", "pink"), ("ikpy", "ikpy")):
+    for peer, module in OPTIONAL.items():
         installed = importlib.util.find_spec(module) is not None
         for case in CASES:
             r = _row(data, case, peer)
@@ -115,10 +157,15 @@ def test_missing_peer_reported_as_skipped(bench):
                 assert r["status"] == "skipped" and "not installed" in r["reason"]
 
 
-def test_unknown_peer_is_refused():
-    spec = importlib.util.spec_from_file_location("benchmark", SCRIPT)
+def _load(name):
+    spec = importlib.util.spec_from_file_location(name, SCRIPT)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
+    return mod
+
+
+def test_unknown_peer_is_refused():
+    mod = _load("benchmark")
     with pytest.raises(mod.UnknownPeerError, match="known peers"):
         mod.get_peer("trac-ik")
     with pytest.raises(SystemExit):
@@ -126,16 +173,17 @@ def test_unknown_peer_is_refused():
 
 
 def test_uninstalled_peer_row_is_skipped(monkeypatch):
-    spec = importlib.util.spec_from_file_location("benchmark_nopeers", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    for name in ("pink", "pink.limits", "pink.tasks", "ikpy", "ikpy.chain"):
+    mod = _load("benchmark_nopeers")
+    for name in ("pink", "pink.limits", "pink.tasks", "ikpy", "ikpy.chain", "roboticstoolbox",
+                 "pydrake", "pydrake.multibody", "pydrake.multibody.parsing",
+                 "pydrake.multibody.plant", "pydrake.solvers"):
         monkeypatch.setitem(sys.modules, name, None)  # import raises ImportError
     from catenary_pin import load_robot
 
     robot = load_robot("pa10")
     poses = mod.make_targets(robot, 1, 0)
-    rows = mod.run_case(robot, "pose", poses, ["pink", "ikpy"], 0)
-    assert [r["status"] for r in rows] == ["skipped", "skipped"]
+    peers = ["pink", "ikpy", "rtb-lm", "drake-snopt"]
+    rows = mod.run_case(robot, "pose", poses, peers, 0)
+    assert [r["status"] for r in rows] == ["skipped"] * len(peers)
     assert all("not installed" in r["reason"] for r in rows)
     assert "skipped" in mod.format_table(rows)

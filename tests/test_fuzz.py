@@ -821,6 +821,128 @@ def test_valid_delta():
 
 
 # --- 3. counts ------------------------------------------------------------------------------------
+# --- 4. completeness: a reachable target succeeds -------------------------------------------------
+COMPLETE = settings(max_examples=120, deadline=None,
+                    phases=[Phase.explicit, Phase.reuse, Phase.generate],
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_reachable_targets_succeed(name):
+    """FK of an in-limit configuration is reachable by construction: it must succeed (full pose
+    for S-R-S arms, position for every robot), FK-confirmed inside the limits."""
+    r = _robot(name)
+    solver = _solver(name)
+    lo, hi = r.chain_limits()
+    lo = np.where(np.isfinite(lo), lo, -np.pi)
+    hi = np.where(np.isfinite(hi), hi, np.pi)
+    modes = [True, False] if name in SRS else [False]
+
+    @COMPLETE
+    @given(st.lists(st.floats(0.0, 1.0), min_size=len(lo), max_size=len(lo)),
+           st.sampled_from(modes))
+    def inner(u, full):
+        COUNTS[f"reachable targets [{name}]"] += 1
+        q = r.configuration(lo + (hi - lo) * np.asarray(u))
+        M = r.ee_pose(q)
+        rotation = M.rotation if full else None
+        res = solver.solve(M.translation, rotation)
+        label = f"{name} q={np.round(r.chain_angles(q), 6).tolist()} full={full}"
+        assert res.success, f"{label}: reachable target not solved: {res.status}: {res.message}"
+        check_result(r, res, M.translation, rotation, False, label)
+
+    _run(f"reachable targets [{name}]", inner)
+
+
+# --- 5. the near-orthonormal acceptance band ---------------------------------------------------
+@pytest.mark.parametrize("name", SRS)
+def test_near_orthonormal_band(name):
+    """A rotation off SO(3) by up to 1e-7 is accepted (projected, then solved against the
+    projection); one off by 1e-5 or more is refused, naming 'rotation'."""
+    r = _robot(name)
+    solver = _solver(name)
+
+    @INVALID
+    @given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
+        lambda q: np.linalg.norm(q) > 0.1), st.lists(st.floats(-1.0, 1.0), min_size=9,
+                                                      max_size=9), st.floats(-7.5, -4.5))
+    def inner(qv, noise, log_eps):
+        COUNTS[f"near-orthonormal band [{name}]"] += 1
+        R = quat_to_rot(np.asarray(qv))
+        E = np.asarray(noise).reshape(3, 3)
+        E = E / max(np.abs(E).max(), 1e-12) * 10.0**log_eps
+        Rn = R + E
+        dev = float(np.abs(Rn.T @ Rn - np.eye(3)).max())
+        p = r.ee_pose(r.neutral()).translation
+        if dev <= 1e-6:
+            res = solver.solve(p, Rn)
+            assert res.status in STATUSES
+        else:
+            expect_error(lambda: solver.solve(p, Rn), "rotation")
+
+    _run(f"near-orthonormal band [{name}]", inner)
+
+
+# --- 6. the command line's argument surface ----------------------------------------------------
+CLI_CASES = [
+    ["ellipse", "--samples", "2"], ["ellipse", "--samples", "abc"], ["ellipse", "--scale", "nan"],
+    ["ellipse", "--robot", "no_such_robot"], ["ellipse", "--robot", "/no/such.urdf"],
+    ["ellipse", "--poses", "1"], ["ellipse", "--out", "/no/such/dir/run.json"],
+    ["cart", "--horizontal", "sideways"], ["cart", "--steps", "0"], ["cart", "--start", "1", "2"],
+    ["cart", "--centring", "-1"], ["delta", "--n", "0"], ["delta", "--low", "inf"],
+    ["planar", "--step", "-0.5"], ["planar", "--moves-file", "/no/such/file"],
+    ["nosuch"], ["ellipse", "--interpolate", "0", "--samples", "6"], [],
+]
+
+
+@pytest.mark.parametrize("args", CLI_CASES, ids=lambda a: " ".join(a) or "(none)")
+def test_cli_argument_surface(args, tmp_path):
+    """Bad arguments: exit status 2, a short error on stderr, never a traceback."""
+    import subprocess
+    import sys
+
+    COUNTS["cli arguments"] += 1
+    proc = subprocess.run([sys.executable, "-m", "catenary_pin.track", *args, "--quiet"]
+                          if args and args[0] != "nosuch" else
+                          [sys.executable, "-m", "catenary_pin.track", *args],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 2, (args, proc.returncode, proc.stderr[-500:])
+    assert "Traceback" not in proc.stderr, proc.stderr
+    assert "error" in proc.stderr.lower()
+
+
+# --- 7. SafeTracker inputs ---------------------------------------------------------------------
+def test_safe_tracker_inputs():
+    from catenary_pin.track.safe_tracker import SafeTracker
+
+    r = _robot("pa10")
+    tracker = SafeTracker(_solver("pa10"), [co.Box([0.45, 0.25, 0.5], [0.04, 0.04, 0.04])],
+                          link_radius=0.03)
+    q = r.configuration(np.array([0.0, 0.4, 0.0, 1.2, 0.0, 0.5, 0.0]))
+
+    M = r.ee_pose(q)
+    p_ok, R_ok = M.translation.copy(), M.rotation.copy()
+
+    @INVALID
+    @given(st.one_of(vectors(3, bad_lengths=[1, 2, 4]), st.just(p_ok)),
+           st.one_of(st.just(R_ok), st.sampled_from(_bad_rotations_list())))
+    def inner(goal, rotation):
+        COUNTS["SafeTracker inputs"] += 1
+        if goal is p_ok and rotation is R_ok:
+            out = tracker.step(q, goal, rotation)  # the one valid combination
+            assert out.status in (*STATUSES, "collision") and out.success
+            return
+        expect_error(lambda: tracker.step(q, goal, rotation), "position", "rotation")
+
+    _run("SafeTracker inputs", inner)
+
+
+def _bad_rotations_list():
+    R = np.eye(3)
+    return [2 * R, R @ np.diag([1.0, 1.0, -1.0]), np.full((3, 3), np.nan), np.ones((2, 2)),
+            R + 1e-3, R + 1e-5j]
+
+
 def test_zz_case_counts():
     """Runs last (file order): the per-property table and the total, as a warning and printed."""
     per_property: Counter = Counter()

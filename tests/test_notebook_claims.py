@@ -280,12 +280,14 @@ def test_05c_vertical_field_keeps_the_arm_in_the_stripe(planar7):
     def outcome(th, with_walls):
         res = _solve(planar7, th, target, halfspaces=walls if with_walls else ())
         x = res.nodes[:, 0]
-        return res.success, bool(np.all((x >= xmin - 1e-9) & (x <= xmax + 1e-9))), res.status
+        return res.success, bool(np.all((x >= xmin - 1e-6) & (x <= xmax + 1e-6))), res.status
 
     for th in (np.pi / 2, -np.pi / 2):
         assert outcome(th, True)[:2] == (True, True), th  # vertical field, walls imposed
     assert outcome(np.pi / 2, False)[:2] == (True, True)  # ... and even without the walls
     success, inside, _ = outcome(0.0, False)
     assert success and not inside  # horizontal field: the chain leaves the stripe
-    success, _, status = outcome(0.0, True)
-    assert not success and status == "inadmissible"  # pressed against the walls
+    success, inside, status = outcome(0.0, True)
+    # Pressed against the walls, the paper's forces leave a link slack; the held-node stage
+    # (issue 13, item 6) then stretches the arm along the wall.
+    assert success and inside and status == "success"

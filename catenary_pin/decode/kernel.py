@@ -18,16 +18,23 @@ The kernels are the arithmetic of the numpy code in :mod:`catenary_pin.decode.sr
 :mod:`catenary_pin.ik.batch`, written for scalars so that a solve costs microseconds. They
 settle only the regular case: singular geometry (S, E, W aligned, a gimbal lock, a field along
 S-W) returns a code and the caller takes the general path, which has the previous-value rules.
+
+A branch is tested on its middle joints (2 and 6) before its angles are split out: most branches
+that fail, and nearly every turn of the elbow-circle scan, fail there. The kernels are cached on
+disk by numba (:mod:`catenary_pin._numba_cache`); ``python -m catenary_pin._numba_warm`` fills
+that cache. The batch's FK check reads the end-effector frame straight from the Pinocchio Data
+that ``framesForwardKinematics`` wrote (:meth:`PoseKernel.fk_frames`).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 
-import numba as nb
 import numpy as np
 import pinocchio as pin
 
+from catenary_pin._numba_cache import jit as _cached_jit
 from catenary_pin.geometry import perpendicular as orthogonal_unit
 
 FOUND = 0  # a branch inside the limits; angles valid
@@ -36,7 +43,7 @@ SINGULAR = 2  # degenerate geometry: the general path decides
 LIMITS = 3  # no branch inside the limits on the scanned circle
 UNCHECKED = 4  # not finite, or not a rotation to 1e-12: the general path validates the input
 
-_jit = nb.njit(cache=True, nogil=True, fastmath=False)
+_jit = _cached_jit(nogil=True, fastmath=False)
 _EYE = np.eye(3)  # a placeholder attitude for position targets
 
 # Vectors are 3-tuples and matrices row-major 9-tuples: numba keeps them in registers, where
@@ -124,7 +131,7 @@ def _t(A):
 def _sincos(A, B, C):
     """Both solutions ``x`` of ``A cos x + B sin x = C`` as ``(x, cos x, sin x)``, and whether
     they exist (the cosines and sines by the angle-sum formulas: no trigonometric calls)."""
-    rho = math.hypot(A, B)
+    rho = math.sqrt(A * A + B * B)
     none = (0.0, 1.0, 0.0)
     if rho < 1e-12:
         return False, none, none
@@ -148,7 +155,7 @@ def _angle_about(axis, v, t, tol2=1e-18):
     if _dot(vp, vp) <= tol2 or _dot(tp, tp) <= tol2:
         return math.nan, 1.0, 0.0
     y, x = _dot(axis, _cross(vp, tp)), _dot(vp, tp)
-    r = math.hypot(x, y)
+    r = math.sqrt(x * x + y * y)
     return math.atan2(y, x), x / r, y / r
 
 
@@ -166,14 +173,38 @@ def _split1(w1, w2, w3, x3, Rw3, Rx3, bcs, tol2):
 
 
 @_jit
+def _middle(R, w1, w2, w3):
+    """The two middle angles ``b`` of :func:`_split` (same arithmetic) and whether they exist."""
+    p = _dot(w3, w2)
+    return _sincos(_dot(w1, _sub(w3, _scale(p, w2))), _dot(w1, _cross(w2, w3)),
+                   _dot(w1, _mv(R, w3)) - p * _dot(w1, w2))
+
+
+@_jit
+def _middle_in_limits(mid, j, L):
+    """Whether one of the middle angles ``mid`` (:func:`_middle`) shifts into joint ``j``'s
+    limits, as :func:`_in_limits` shifts and tests it."""
+    ok, b1, b2 = mid
+    if not ok:
+        return False
+    x1 = _shift(b1[0], L[2, j], L[0, j], L[1, j])
+    x2 = _shift(b2[0], L[2, j], L[0, j], L[1, j])
+    return (L[0, j] - 1e-9 <= x1 <= L[1, j] + 1e-9) or (L[0, j] - 1e-9 <= x2 <= L[1, j] + 1e-9)
+
+
+@_jit
 def _split(R, w1, w2, w3, x3, tol2):
     """Both ``(a, b, c)`` with ``R = rot(w1, a) rot(w2, b) rot(w3, c)`` (Davenport angles), and
     False at a gimbal lock or when ``R`` is out of the axes' reach. ``x3`` is a unit vector
     orthogonal to ``w3``."""
-    p = _dot(w3, w2)
+    return _split_mid(R, w1, w2, w3, x3, tol2, _middle(R, w1, w2, w3))
+
+
+@_jit
+def _split_mid(R, w1, w2, w3, x3, tol2, mid):
+    """:func:`_split` with its middle angles ``mid`` already computed (:func:`_middle`)."""
     Rw3, Rx3 = _mv(R, w3), _mv(R, x3)
-    ok, b1, b2 = _sincos(_dot(w1, _sub(w3, _scale(p, w2))), _dot(w1, _cross(w2, w3)),
-                         _dot(w1, Rw3) - p * _dot(w1, w2))
+    ok, b1, b2 = mid
     ok1, s1 = _split1(w1, w2, w3, x3, Rw3, Rx3, b1, tol2)
     ok2, s2 = _split1(w1, w2, w3, x3, Rw3, Rx3, b2, tol2)
     return ok and ok1 and ok2, s1, s2
@@ -223,23 +254,42 @@ def _wrist_for_tip(R14, W, tip, q7, w5, w6, w7, t0, tol2):
 
 
 @_jit
-def _best_branch(E, W, Rt, tip, full, d, G, L, strict, out):
-    """The in-limit branch nearest the reference for elbow ``E`` into ``out[:7]``; its cost, inf
-    when none is in the limits. A branch that does not decode (singular geometry) makes it -1
-    when ``strict``, else is skipped. With ``full`` the wrist meets the attitude ``Rt``, else it
-    points the last link at ``tip``."""
-    S, a0, b0 = _v(G[0]), _v(G[1]), _v(G[2])
-    w1, w2, w3, w4 = _v(G[3]), _v(G[4]), _v(G[5]), _v(G[6])
-    w5, w6, w7 = _v(G[7]), _v(G[8]), _v(G[9])
-    x3, x7 = _v(G[10]), _v(G[11])
-    Ree0 = (G[12, 0], G[12, 1], G[12, 2], G[13, 0], G[13, 1], G[13, 2],
-            G[14, 0], G[14, 1], G[14, 2])
+def _elbow_joint(q4cs, a0, b0, w4, L):
+    """One value of joint 4 (``(angle, cos, sin)``): shifted into the limits, whether it is
+    inside, its rotation, and whether the neutral arm frame ``F0`` exists, with ``F0^T``."""
+    x4 = _shift(q4cs[0], L[2, 3], L[0, 3], L[1, 3])
+    inside = L[0, 3] - 1e-9 <= x4 <= L[1, 3] + 1e-9
+    R4 = _rot_cs(w4, q4cs[1], q4cs[2])
+    ok, F0 = _frame(a0, _add(a0, _mv(R4, b0)))
+    return x4, inside, R4, ok, _t(F0)
+
+
+@_jit
+def _joint4(d, G, L):
+    """Both values of joint 4 for the shoulder-wrist distance ``d`` (:func:`_elbow_joint`), and
+    whether they exist. They do not depend on where the elbow is on its circle: computed once
+    per target, not once per turn of the scan."""
+    a0, b0, w4 = _v(G[1]), _v(G[2]), _v(G[6])
     bpar = _dot(b0, w4)
     ok, q4a, q4b = _sincos(2.0 * (_dot(a0, b0) - bpar * _dot(a0, w4)),
                            2.0 * _dot(a0, _cross(w4, b0)),
                            d * d - _dot(a0, a0) - _dot(b0, b0) - 2.0 * bpar * _dot(a0, w4))
-    if not ok:
-        return -1.0 if strict else math.inf
+    return ok, _elbow_joint(q4a, a0, b0, w4, L), _elbow_joint(q4b, a0, b0, w4, L)
+
+
+@_jit
+def _best_branch(E, W, Rt, tip, full, j4a, j4b, G, L, strict, out):
+    """The in-limit branch nearest the reference for elbow ``E`` into ``out[:7]``; its cost, inf
+    when none is in the limits. ``j4a``, ``j4b``: joint 4's two values (:func:`_joint4`). A
+    branch that does not decode (singular geometry) makes it -1 when ``strict``, else is
+    skipped. With ``full`` the wrist meets the attitude ``Rt``, else it points the last link at
+    ``tip``."""
+    S = _v(G[0])
+    w1, w2, w3 = _v(G[3]), _v(G[4]), _v(G[5])
+    w5, w6, w7 = _v(G[7]), _v(G[8]), _v(G[9])
+    x3, x7 = _v(G[10]), _v(G[11])
+    Ree0 = (G[12, 0], G[12, 1], G[12, 2], G[13, 0], G[13, 1], G[13, 2],
+            G[14, 0], G[14, 1], G[14, 2])
     ok, F1 = _frame(_sub(E, S), _sub(W, S))
     # Near-singular geometry (S, E, W within 1e-6 rad of a line, a gimbal lock within 1e-6)
     # goes to the general path when ``strict``: its previous-value rules decide there.
@@ -252,18 +302,31 @@ def _best_branch(E, W, Rt, tip, full, d, G, L, strict, out):
         return -1.0 if strict else math.inf
     best = math.inf
     for i4 in range(2):
-        q4cs = q4a if i4 == 0 else q4b
-        x4 = _shift(q4cs[0], L[2, 3], L[0, 3], L[1, 3])
-        if not (L[0, 3] - 1e-9 <= x4 <= L[1, 3] + 1e-9):
+        x4, inside, R4, ok, F0t = j4a if i4 == 0 else j4b
+        if not inside:
             continue  # joint 4 out of its limits: no branch of this elbow sign can do
-        R4 = _rot_cs(w4, q4cs[1], q4cs[2])
-        ok, F0 = _frame(a0, _add(a0, _mv(R4, b0)))
         if not ok:
             if strict:
                 return -1.0
             continue
-        R123 = _mm(F1, _t(F0))
-        ok, s1, s2 = _split(R123, w1, w2, w3, x3, tol2)
+        R123 = _mm(F1, F0t)
+        R14 = _mm(R123, R4)
+        # Most branches that fail, fail on a middle joint (2 or 6; the iiwa's are limited to
+        # +-120 degrees), and in the elbow-circle scan nearly all turns do: those two values come
+        # first, as _split computes them, and the splits only when both can be in the limits.
+        # The branch would be rejected all the same; only a gimbal lock on a branch outside the
+        # limits is not reported as singular (it could not be chosen: no previous-value rule
+        # applies to it).
+        mid_s = _middle(R123, w1, w2, w3)
+        if not _middle_in_limits(mid_s, 1, L):
+            continue
+        R567, mid_w = R14, mid_s  # position targets: the wrist is _wrist_for_tip's
+        if full:
+            R567 = _mm(_mm(_t(R14), Rt), _t(Ree0))
+            mid_w = _middle(R567, w5, w6, w7)
+            if not _middle_in_limits(mid_w, 5, L):
+                continue
+        ok, s1, s2 = _split_mid(R123, w1, w2, w3, x3, tol2, mid_s)
         if not ok:
             if strict:
                 return -1.0
@@ -272,9 +335,8 @@ def _best_branch(E, W, Rt, tip, full, d, G, L, strict, out):
         in2, h2, c2 = _in_limits(s2, 0, L)
         if not (in1 or in2):
             continue  # the shoulder is out of its limits: skip the wrist
-        R14 = _mm(R123, R4)
         if full:
-            ok, u1, u2 = _split(_mm(_mm(_t(R14), Rt), _t(Ree0)), w5, w6, w7, x7, tol2)
+            ok, u1, u2 = _split_mid(R567, w5, w6, w7, x7, tol2, mid_w)
         else:
             ok, u1, u2 = _wrist_for_tip(R14, W, tip, L[2, 6], w5, w6, w7, _v(G[17]), tol2)
         if not ok:
@@ -357,7 +419,10 @@ def solve_pose(p, R, G, L, out):
 def _decode(E, W, Rt, tip, full, d, z, G, L, n_steps, out):
     """Branches at elbow ``E``; when none is in the limits, the elbow turned about the unit S-W
     axis ``z``, nearest turns first: 5 degree steps, then (``n_steps`` 2) 1 degree steps."""
-    cost = _best_branch(E, W, Rt, tip, full, d, G, L, True, out)
+    ok, j4a, j4b = _joint4(d, G, L)
+    if not ok:
+        return SINGULAR, 0.0
+    cost = _best_branch(E, W, Rt, tip, full, j4a, j4b, G, L, True, out)
     if cost < 0.0:
         return SINGULAR, 0.0
     if cost < math.inf:
@@ -371,7 +436,7 @@ def _decode(E, W, Rt, tip, full, d, z, G, L, n_steps, out):
             for sgn in (1.0, -1.0):
                 psi = sgn * i * step
                 Er = _add(S, _mv(_rodrigues(z, psi), Ez))
-                if _best_branch(Er, W, Rt, tip, full, d, G, L, False, out) < math.inf:
+                if _best_branch(Er, W, Rt, tip, full, j4a, j4b, G, L, False, out) < math.inf:
                     return FOUND, psi
     return LIMITS, 0.0
 
@@ -432,6 +497,49 @@ def pose_errors(H, P, Rs, out):
         out[n, 0], out[n, 1] = e[0], e[1]
 
 
+@_jit
+def confirm_frames(F, rows, P, Rs, pos_tol, rot_tol, pos_err, rot_err, success):
+    """Errors of the placements ``F`` (M, 12: Pinocchio's storage, the rotation column by column,
+    then the translation) against targets ``rows`` (M,) of ``P`` (N, 3) and ``Rs`` (N, 3, 3),
+    written at those rows of ``pos_err``, ``rot_err`` and ``success`` (both within tolerance)."""
+    for m in range(F.shape[0]):
+        f, n = F[m], rows[m]
+        R = (f[0], f[3], f[6], f[1], f[4], f[7], f[2], f[5], f[8])
+        e = _pose_error((f[9], f[10], f[11]), R, _v(P[n]), _m(Rs[n]))
+        pos_err[n], rot_err[n] = e[0], e[1]
+        success[n] = e[0] <= pos_tol and e[1] <= rot_tol
+
+
+@_jit
+def rotation_defects(Rs):
+    """``max |R^T R - I|`` (entrywise) and the smallest determinant over ``Rs`` (N, 3, 3)."""
+    dev, det = 0.0, math.inf
+    for n in range(Rs.shape[0]):
+        R = _m(Rs[n])
+        for i in range(3):
+            for j in range(3):
+                g = R[i] * R[j] + R[3 + i] * R[3 + j] + R[6 + i] * R[6 + j]
+                dev = max(dev, abs(g - (1.0 if i == j else 0.0)))
+        det = min(det, _dot((R[0], R[1], R[2]), _cross((R[3], R[4], R[5]), (R[6], R[7], R[8]))))
+    return dev, det
+
+
+def _frame_memory(data, fid):
+    """The 12 doubles of ``data.oMf[fid]`` (rotation column-major, then translation) as a byte
+    view of Pinocchio's own storage, which ``framesForwardKinematics`` overwrites in place; None
+    when the binding does not expose it that way (then FK is read through the SE3 objects)."""
+    M = data.oMf[fid]
+    R, t = M.rotation, M.translation
+    try:
+        ra, ta = R.__array_interface__["data"][0], t.__array_interface__["data"][0]
+    except (AttributeError, KeyError, TypeError):
+        return None
+    if R.dtype != np.float64 or t.dtype != np.float64 or not R.flags.f_contiguous \
+            or ta - ra != 9 * 8 or R.flags.owndata or t.flags.owndata:
+        return None
+    return memoryview((ctypes.c_double * 12).from_address(ra)).cast("B")
+
+
 class PoseKernel:
     """The compiled full-pose path of one solver: the robot's constants packed once, the kernel
     call and the Pinocchio FK check.
@@ -479,6 +587,36 @@ class PoseKernel:
         pin.forwardKinematics(self.model, self.data, q)
         M = pin.updateFramePlacement(self.model, self.data, self.fid)
         return pose_error(M.translation, M.rotation, p, R)
+
+    def fk_frames(self, Q) -> np.ndarray:
+        """End-effector placements (N, 12) of configurations ``Q`` (N, nq) by Pinocchio FK, one
+        ``pin.framesForwardKinematics`` call per row, the frame read from the Data it wrote:
+        each row is Pinocchio's rotation (column-major) and translation."""
+        m, fid = self.model, self.fid
+        d = m.createData()  # kept alive while its storage is read
+        fk = pin.framesForwardKinematics
+        view = _frame_memory(d, fid)
+        n = len(Q)
+        if view is not None and n:
+            buf = bytearray()
+            put = buf.extend
+            for q in Q:
+                fk(m, d, q)
+                put(view)
+            F = np.frombuffer(buf, dtype=np.float64).reshape(n, 12)
+            # The view must be the frame Pinocchio wrote: compare the last row with the SE3
+            # accessor (exactly: the same doubles).
+            M = d.oMf[fid]
+            last = np.concatenate([M.rotation.ravel(order="F"), M.translation])
+            if np.array_equal(F[-1], last):
+                return F
+        F = np.empty((n, 12))
+        for i, q in enumerate(Q):
+            fk(m, d, q)
+            M = d.oMf[fid]
+            F[i, :9] = M.rotation.ravel(order="F")
+            F[i, 9:] = M.translation
+        return F
 
     def fk_placements(self, Q) -> np.ndarray:
         """End-effector placements (N, 4, 4) of configurations ``Q`` (N, nq), by Pinocchio FK."""

@@ -6,9 +6,13 @@ the circle where :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet. Decoding 
 too, so a whole batch is the compiled kernel of :mod:`catenary_pin.decode.kernel` over the rows
 (on a thread pool: the kernel releases the GIL); no convex solver runs.
 
-Every configuration is then checked by Pinocchio FK, one call per target. Targets the kernel does
-not settle -- singular geometry (S, E, W aligned, a gimbal lock), no branch inside the limits on
-the elbow circle, or not confirmed by FK -- go through :class:`catenary_pin.IKSolver` one by one
+Every configuration is then checked by Pinocchio FK, one ``pin.framesForwardKinematics`` call per
+target, on the calling thread while the pool solves the next chunks (Pinocchio's Python calls hold
+the GIL; the kernel does not). The end-effector placement is read straight from the Pinocchio
+Data that the call wrote (:meth:`~catenary_pin.decode.kernel.PoseKernel.fk_frames`), so that a
+target costs one FK call and a 96-byte copy on that thread. Targets the kernel does not settle
+-- singular geometry (S, E, W aligned, a gimbal lock), no branch inside the limits on the elbow
+circle, or not confirmed by FK -- go through :class:`catenary_pin.IKSolver` one by one
 (previous-value rules, Gauss-Newton polish, failure reports), so the batch reports exactly what
 the scalar solver would.
 """
@@ -23,12 +27,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from catenary_pin.decode.kernel import FOUND, pose_errors, solve_poses
+from catenary_pin.decode.kernel import FOUND, confirm_frames, rotation_defects, solve_poses
 from catenary_pin.errors import InvalidArgumentError, UnsupportedStructureError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.solver import IKSolver
 from catenary_pin.robots.model import Robot
 from catenary_pin.validate import as_vector
+
+FK_BLOCK = 1024  # targets confirmed by FK between two releases of the GIL
 
 
 @dataclass
@@ -68,19 +74,23 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
         raise InvalidArgumentError("positions", f"expected shape (N, 3), got {P.shape}")
     if Rt.shape != (len(P), 3, 3):
         raise InvalidArgumentError("rotations", f"expected shape ({len(P)}, 3, 3), got {Rt.shape}")
-    if not np.all(np.isfinite(P)):
+    if not np.isfinite(P).all():
         raise InvalidArgumentError("positions", "contain NaN or infinite values")
-    if not np.all(np.isfinite(Rt)):
+    if not np.isfinite(Rt).all():
         raise InvalidArgumentError("rotations", "contain NaN or infinite values")
-    dev = np.abs(np.swapaxes(Rt, 1, 2) @ Rt - np.eye(3)).max(axis=(1, 2)) if len(P) else []
-    if len(P) and (np.max(dev) > 1e-6 or np.min(np.linalg.det(Rt)) < 0):
-        raise InvalidArgumentError("rotations", "not all proper rotation matrices")
+    if len(P):
+        dev, det = rotation_defects(Rt)
+        if dev > 1e-6 or det < 0:
+            raise InvalidArgumentError("rotations", "not all proper rotation matrices")
     if threads is not None and (isinstance(threads, bool)
                                 or not isinstance(threads, numbers.Integral) or threads < 1):
         raise InvalidArgumentError("threads", f"must be a positive integer, got {threads!r}")
     field = as_vector(field, "field", 3)
     if solver is None:
-        solver = IKSolver(robot, backend="closed_form", field=tuple(field))
+        # The limit-boundary search (a measure-zero set of targets, tens of ms per failure) is off:
+        # a map's or a batch's poses that the limits reject are reported as joint_limits at once.
+        solver = IKSolver(robot, backend="closed_form", field=tuple(field),
+                          limit_boundary=False)
     elif not isinstance(solver, IKSolver):
         raise InvalidArgumentError("solver", f"expected an IKSolver, got {type(solver).__name__}")
     elif solver.robot is not robot:
@@ -101,15 +111,18 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
         tol = (solver.pos_tol, solver.options.orientation_tolerance)
         used = _thread_count(n, None if threads is None else int(threads))
         for a, b in _kernel_chunks(P, Rt, G, kernel.L, out, codes, used):
-            # Pinocchio FK of chunk [a, b) while the pool solves the next ones.
-            found = a + np.flatnonzero(codes[a:b] == FOUND)
-            Q = robot.configurations(out[found, :7])
-            H = kernel.fk_placements(Q)  # Pinocchio FK, target by target
-            err = np.empty((len(found), 2))
-            pose_errors(H, P[found], Rt[found], err)
-            q_out[found] = Q
-            pos_err[found], rot_err[found] = err[:, 0], err[:, 1]
-            success[found] = (err[:, 0] <= tol[0]) & (err[:, 1] <= tol[1])
+            # Pinocchio FK of chunk [a, b) while the pool solves the next ones, in blocks: the
+            # GIL is let go between them (sleep(0)), or a pool thread that needs it to start its
+            # next chunk would wait for the interpreter's switch interval (5 ms) each time.
+            for c in range(a, b, FK_BLOCK):
+                e = min(c + FK_BLOCK, b)
+                found = c + np.flatnonzero(codes[c:e] == FOUND)
+                Q = robot.configurations(out[found, :7])
+                F = kernel.fk_frames(Q)  # Pinocchio FK, target by target
+                confirm_frames(F, found, P, Rt, tol[0], tol[1], pos_err, rot_err, success)
+                q_out[found] = Q
+                if used > 1:
+                    time.sleep(0)
     status = np.where(success, st.SUCCESS, st.SOLVER_ERROR).astype(object)
     # Everything else, one by one through the scalar solver (singular cases, limits, polish).
     fallback = ~success

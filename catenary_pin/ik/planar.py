@@ -10,7 +10,6 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.shape import ProblemShape
-from catenary_pin.validate import as_field
 
 
 def plane_reference(ctx: SolveContext, arm_axes: np.ndarray, uv0: np.ndarray):
@@ -36,11 +35,13 @@ class PlanarStrategy:
         return {"target": p}
 
     def field(self, field) -> np.ndarray:
+        """The solve's field, else the option's, else :math:`\theta`'s; a vector, or one row
+        per node in plane coordinates (Remark 1)."""
         o = self.ctx.options
         if field is not None:
             return field
-        if o.field is not None:
-            return np.asarray(o.field, dtype=float)
+        if self.ctx.option_field is not None:
+            return self.ctx.option_field
         theta = np.pi / 2 if o.theta is None else o.theta
         return np.array([np.cos(theta), np.sin(theta)])
 
@@ -59,7 +60,7 @@ class PlanarStrategy:
 
     def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
         if field is not None:
-            field = as_field(field, "field", self.field_dim)
+            field = self.ctx.check_field(field, self.field_dim)
         ctx = self.ctx
         s = ctx.robot.structure
         plane = s.plane
@@ -87,7 +88,9 @@ class PlanarStrategy:
                              n_halfspaces=slots(len(hs)), obstacle_slots=local is not None)
         prob = ctx.problem(shape)
         ctx.set_constraints(prob, local, hs, plane=plane)
-        sol, beta, solves = ctx.admissible(prob, self.field(field), np.zeros(2), target,
+        hint = None if prev is None else (  # held-node candidates when tracking
+            lambda: plane.to_plane(ctx.robot.nodes(ctx.robot.configuration(prev))))
+        sol, beta, solves = ctx.admissible(prob, self.field(field), np.zeros(2), target, hint,
                                            soft_weight=o.soft_weight, fixed=fixed)
         res = ctx.from_solution(sol, beta, solves, prev)
         if res is not None:
@@ -96,5 +99,43 @@ class PlanarStrategy:
             sol.nodes[-1] = target
         angles = planar_angles(sol.nodes, self.phi0, self.signs)
         goal = plane.to_world(sol.nodes[-1] if o.target_mode == "soft" else target)
-        return ctx.finish(angles, prev, plane.to_world(sol.nodes), goal, rotation, sol, beta,
-                          solves)
+        out = ctx.finish(angles, prev, plane.to_world(sol.nodes), goal, rotation, sol, beta,
+                         solves)
+        if len(sol.nodes) == 3 and local is None and (not out.success or prev is not None):
+            out = self._other_elbow(out, sol, prev, goal, rotation, beta, solves, hs)
+        return out
+
+    def _other_elbow(self, out, sol, prev, goal, rotation, beta, solves, hs) -> IKResult:
+        """A two-link arm has two elbows for a target, mirror images about the base-target line.
+        The mirror elbow is taken when the field's side fails (outside the limits), or, with
+        ``q_prev``, when the field's side would flip the elbow (a jump of more than 0.25 rad)
+        and the mirror, inside the limits and half-spaces, moves the joints less than half as
+        much."""
+        ctx = self.ctx
+        plane = ctx.robot.structure.plane
+        if out.success:
+            step0 = float(np.max(np.abs(ctx.robot.chain_angles(out.q) - prev)))
+            if step0 <= 0.25:
+                return out
+        else:
+            step0 = np.inf
+        b, e, t = sol.nodes
+        u = (t - b) / max(np.linalg.norm(t - b), 1e-300)
+        mirror = b + 2 * ((e - b) @ u) * u - (e - b)
+        nodes = np.array([b, mirror, t])
+        if hs and max(float(h.values(plane.to_world(mirror))) for h in hs) > ctx.pos_tol:
+            return out
+        alt = ctx.finish(planar_angles(nodes, self.phi0, self.signs), prev,
+                         plane.to_world(nodes), goal, rotation, sol, beta, solves)
+        if not alt.success:
+            return out
+        if prev is None:
+            alt.extras["mirrored_elbow"] = True
+            return alt
+        step = float(np.max(np.abs(ctx.robot.chain_angles(alt.q) - prev)))
+        if step >= 0.5 * step0:
+            return out
+        alt.extras["continuity"] = {"field_step": step0, "step": step, "mirrored_elbow": True}
+        alt.message = (f"continuity: the field's elbow side would move a joint by {step0:.3g} "
+                       f"rad; the mirror elbow moves it by {step:.3g}")
+        return alt

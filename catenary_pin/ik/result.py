@@ -13,7 +13,9 @@ JOINT_LIMITS = "joint_limits"  # admissible node solutions exist, none decodes i
 SOLVER_ERROR = "solver_error"  # every backend failed numerically
 FK_MISMATCH = "fk_mismatch"  # decoding did not reproduce the target under Pinocchio FK
 PARTIAL = "partial"  # obstacles: moved only part of the way towards the target (Proposition 5)
-STATUSES = (SUCCESS, INFEASIBLE, INADMISSIBLE, JOINT_LIMITS, SOLVER_ERROR, FK_MISMATCH, PARTIAL)
+COLLISION = "collision"  # obstacles: no collision-free configuration found (or certified none)
+STATUSES = (SUCCESS, INFEASIBLE, INADMISSIBLE, JOINT_LIMITS, SOLVER_ERROR, FK_MISMATCH, PARTIAL,
+            COLLISION)
 
 
 @dataclass
@@ -37,6 +39,9 @@ class IKResult:
     elbow_rotation: float = 0.0  # S-R-S: angle the limit search turned the elbow by
     refined: bool = False
     reached_fraction: float = 1.0  # obstacles: delta of Proposition 5
+    # obstacles: smallest signed distance of the link capsules to the obstacles (coal), NaN when
+    # the solver has no obstacles
+    min_distance: float = np.nan
     extras: dict = field(default_factory=dict)
 
     def __bool__(self) -> bool:  # pragma: no cover - convenience

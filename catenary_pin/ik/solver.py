@@ -27,6 +27,7 @@ import numpy as np
 from catenary_pin.errors import ConcurrentUseError, InvalidArgumentError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.cart import CartStrategy
+from catenary_pin.ik.collision import CollisionSolver
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.options import IKOptions, check_options, known_options
 from catenary_pin.ik.planar import PlanarStrategy
@@ -35,7 +36,7 @@ from catenary_pin.ik.srs import SRSStrategy
 from catenary_pin.nodes.constraints import as_halfspaces
 from catenary_pin.nodes.shape import NodeProblemBackend, ProblemShape
 from catenary_pin.robots.model import Robot
-from catenary_pin.validate import as_position, as_rotation, as_vector
+from catenary_pin.validate import as_position, as_rotation
 
 STRATEGIES = {"srs": SRSStrategy, "planar": PlanarStrategy, "cart": CartStrategy}
 
@@ -58,6 +59,11 @@ class IKSolver:
         self.ctx = SolveContext(robot, self.options)
         self.strategy = STRATEGIES[self.kind](self.ctx)
         self._busy = threading.Lock()
+        # Obstacles: a layer that checks the free answer and searches when it collides.
+        self.collision = None
+        if self.options.obstacles or self.options.certify:
+            self.collision = CollisionSolver(robot, self.ctx, self.strategy, self._solve_free,
+                                             self.options)
 
     # --- what the strategies hold, for tests and tools --------------------------------------
     @property
@@ -109,6 +115,9 @@ class IKSolver:
             field: common field for this solve (overrides the option).
             local: local obstacle constraints (:class:`catenary_pin.obstacles.LocalConstraints`).
             halfspaces: workspace half-spaces for this solve (override the option).
+
+        With ``obstacles``, success also means that every link capsule is clear of them
+        (``res.min_distance``); status ``collision`` otherwise (:mod:`catenary_pin.ik.collision`).
         """
         if not self._busy.acquire(blocking=False):
             raise ConcurrentUseError(
@@ -119,6 +128,14 @@ class IKSolver:
             self._busy.release()
 
     def _solve(self, position, rotation, q_prev, field, local, halfspaces) -> IKResult:
+        if self.collision is None:
+            return self._solve_free(position, rotation, q_prev, field, local, halfspaces)
+        t0 = time.perf_counter()
+        res = self.collision.solve(position, rotation, q_prev, field, local, halfspaces)
+        res.solve_time = time.perf_counter() - t0
+        return res
+
+    def _solve_free(self, position, rotation, q_prev, field, local, halfspaces) -> IKResult:
         t0 = time.perf_counter()
         strategy, ctx = self.strategy, self.ctx
         if (rotation is not None and getattr(strategy, "kernel", None) is not None
@@ -138,7 +155,7 @@ class IKSolver:
             q_prev = r.check_q(q_prev, "q_prev")
         hs = self.options.halfspaces if halfspaces is None else as_halfspaces(halfspaces)
         if field is not None:
-            field = as_vector(field, "field", strategy.field_dim)
+            field = ctx.check_field(field, strategy.field_dim)
         if local is not None:
             self._check_local(local)
         prev = r.chain_angles(q_prev) if q_prev is not None else None

@@ -15,32 +15,30 @@ from functools import partial
 
 import numpy as np
 
-from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.decode.srs import SRSDecoder
 from catenary_pin.geometry import perpendicular, point_on_circle, rot, sphere_circle, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
-from catenary_pin.nodes.constraints import halfspace_violation, stack_halfspaces
+from catenary_pin.ik.srs_search import JUMP, SRSSearch, _fibonacci_sphere, _jump
+from catenary_pin.nodes.constraints import halfspace_violation
 from catenary_pin.nodes.elbow import elbow_closed_form
 from catenary_pin.nodes.equilibrium import BACKEND as CHAIN_BACKEND
 from catenary_pin.nodes.equilibrium import TAUT
 from catenary_pin.nodes.equilibrium import admissible as chain_admissible
 from catenary_pin.nodes.fields import auxiliary_forces
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
-from catenary_pin.validate import as_field
 
 _EYE3 = np.eye(3)
-
-
-class SRSStrategy:
+class SRSStrategy(SRSSearch):
     field_dim = 3
 
     def __init__(self, ctx: SolveContext):
         self.ctx = ctx
         o, robot = ctx.options, ctx.robot
         self.dec = SRSDecoder(robot)
-        self.default_field = np.array(o.field if o.field is not None else (0.0, 0.0, -1.0))
+        self.default_field = (ctx.option_field if ctx.option_field is not None
+                              else np.array((0.0, 0.0, -1.0)))  # or one row per node (Remark 1)
         total = float(ctx.lengths.sum())
         self.reach = (total, max(0.0, 2 * float(ctx.lengths.max()) - total))
         # Shoulder-wrist distances that joint 4's limits allow (|W - S| depends on it only),
@@ -49,13 +47,20 @@ class SRSStrategy:
         d = [np.linalg.norm(self.dec.a + rot(self.dec.w[3], g) @ self.dec.b) for g in grid]
         span = max(d) - min(d)
         self.sw_range = (min(d) + 0.02 * span, max(d) - 0.02 * span)
+        # The distances at joint 4's limits themselves (the range's edges, where it ends).
+        self.sw_extremes = tuple(float(np.linalg.norm(self.dec.a + rot(self.dec.w[3], g)
+                                                      @ self.dec.b))
+                                 for g in (max(ctx.lo[3], -np.pi), min(ctx.hi[3], np.pi)))
         self.kernel = None
         # The compiled path: exact link lengths only (an approximate structure's widened balls
         # need the general path's polish); it always applies the joint limits.
-        if ctx.backend.closed_forms and not robot.approximate and o.joint_limits:
+        if (ctx.backend.closed_forms and not robot.approximate and o.joint_limits
+                and not ctx.node_constraints):
             from catenary_pin.decode.kernel import PoseKernel  # numba compiles on first use
 
-            self.kernel = PoseKernel(robot, self.dec, ctx.lo, ctx.hi, tuple(self.default_field),
+            elbow_row = self.default_field if self.default_field.ndim == 1 else \
+                self.default_field[1]  # a full pose's field acts on the elbow only
+            self.kernel = PoseKernel(robot, self.dec, ctx.lo, ctx.hi, tuple(elbow_row),
                                      np.clip(ctx.zero.q0, ctx.lo, ctx.hi))
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
@@ -83,14 +88,16 @@ class SRSStrategy:
                 and any(isinstance(x, bool) for x in position)):
             return None
         p, R = p.astype(float, copy=False), R.astype(float, copy=False)
-        G = L = None
+        G = L = prev = None
         if field is not None:
-            G = k.with_field(as_field(field, "field", 3))
+            f = ctx.check_field(field, 3)
+            G = k.with_field(f if f.ndim == 1 else f[1])  # a full pose: the elbow's row
         if q_prev is not None:
-            L = k.with_reference(ctx.robot.chain_angles(ctx.robot.check_q(q_prev, "q_prev")))
+            prev = ctx.robot.chain_angles(ctx.robot.check_q(q_prev, "q_prev"))
+            L = k.with_reference(prev)
         code, psi = k.solve(p, R, G, L)
-        if code != FOUND:
-            return None
+        if code != FOUND or (prev is not None and _jump(k.out[:7], prev) > JUMP):
+            return None  # the general path decides (a jump: it looks for a continuous answer)
         out = k.out
         nodes = np.array([self.dec.S, out[7:10], out[10:13], p])
         r1, r2 = ctx.lengths[0], ctx.lengths[1]
@@ -121,7 +128,7 @@ class SRSStrategy:
             return None
         code, psi = k.decode(nodes[1], nodes[2], position, None,
                              k.L if prev is None else k.with_reference(prev), n_steps=1)
-        if code != FOUND:
+        if code != FOUND or (prev is not None and _jump(k.out[:7], prev) > JUMP):
             return None
         sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, CHAIN_BACKEND)
         return self._finish_compiled(position, None, sol, beta, solves, psi)
@@ -147,13 +154,14 @@ class SRSStrategy:
     # --- the general path ---------------------------------------------------------------------
     def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
         if field is not None:
-            field = as_field(field, "field", self.field_dim)
+            field = self.ctx.check_field(field, self.field_dim)
         ctx = self.ctx
         o, dec = ctx.options, self.dec
         S = dec.S
         common = field if field is not None else self.default_field
-        free = not hs and local is None
-        if rotation is None and self.kernel is not None and free and o.target_mode == "equal":
+        free = not hs and local is None and not ctx.node_constraints
+        if (rotation is None and self.kernel is not None and free and o.target_mode == "equal"
+                and np.ndim(common) == 1):
             res = self._solve_position_compiled(position, prev, common)
             if res is not None:
                 return res
@@ -184,7 +192,8 @@ class SRSStrategy:
             W = dec.wrist_point(position, rotation) if rotation is not None else sol.nodes[2]
             tip = position if rotation is not None or o.target_mode == "equal" else sol.nodes[3]
             # Position only: a coarse turn of the elbow first; the wrist directions come next.
-            turn = (True if rotation is not None else "coarse") if local is None else False
+            turn = ((True if rotation is not None else "coarse")
+                    if local is None and not ctx.node_constraints else False)
             decode_args = (E, W, tip, position, rotation, prev, sol, beta, solves, turn, hs)
             # The failure report, costly to build, only when nothing else is to be tried.
             res = self.decode(*decode_args, report=final)
@@ -220,7 +229,7 @@ class SRSStrategy:
             W = position + r3 * unit(dvec)
             if hs and halfspace_violation(W[None], hs) > ctx.pos_tol:
                 continue  # a held wrist outside the workspace
-            if hs:
+            if hs or ctx.node_constraints:
                 sol3, beta3, solves3 = ctx.admissible(prob3, common, S, W)
             else:  # the same optimum in closed form: no convex solve needed
                 sol3, beta3, solves3 = elbow_closed_form(S, W, ctx.lengths[:2], common), 0, 0
@@ -232,13 +241,43 @@ class SRSStrategy:
             if out is not None and out.success:
                 out.extras["wrist_fixed"] = True
                 return out
+        if hs:
+            return None
+        # Then the whole sphere of wrist places around the tip (a Fibonacci lattice, nearest to
+        # the field's choice first), each with the full elbow-circle search: a joint at its limit
+        # (the shoulder's elevation, say) can leave only a small patch of wrist places.
+        lattice = _fibonacci_sphere(256 if self.kernel is not None else 64)
+        for dvec in lattice[np.argsort(-(lattice @ unit(W0 - position)))]:
+            W = position + r3 * dvec
+            sol3 = elbow_closed_form(S, W, ctx.lengths[:2], common)
+            if sol3.status != "optimal":
+                continue
+            out = self.decode(sol3.nodes[1], W, position, position, None, prev, sol3, 0.0,
+                              solves, True, hs, report=False)
+            if out is not None and out.success:
+                out.extras["wrist_fixed"] = True
+                return out
+        # Last, the wrist at an extreme shoulder-wrist distance (joint 4 at a limit, the inner or
+        # outer edge of the workspace) with the full elbow-circle and boundary search.
+        for dist in self.sw_extremes:
+            W = self._wrist_in_elbow_range(position, W0, (dist, dist))
+            if W is None:
+                continue
+            sol3 = elbow_closed_form(S, W, ctx.lengths[:2], common)
+            if sol3.status != "optimal":
+                continue
+            out = self.decode(sol3.nodes[1], W, position, position, None, prev, sol3, 0.0,
+                              solves, True, hs, report=False)
+            if out is not None and out.success:
+                out.extras["wrist_fixed"] = True
+                return out
         return None
 
-    def _wrist_in_elbow_range(self, tip, W0):
-        """The point W with |W - tip| = r3 and |W - S| inside the range joint 4's limits allow,
-        nearest to ``W0`` (None when the two spheres do not meet)."""
+    def _wrist_in_elbow_range(self, tip, W0, sw_range=None):
+        """The point W with |W - tip| = r3 and |W - S| inside the range joint 4's limits allow
+        (or ``sw_range``), nearest to ``W0`` (None when the two spheres do not meet)."""
         S = self.dec.S
-        dmin, dmax = self.sw_range
+        dmin, dmax = self.sw_range if sw_range is None else sw_range
         dist = float(np.clip(np.linalg.norm(W0 - S), dmin, dmax))
         circle = sphere_circle(S, tip, dist, float(self.ctx.lengths[2]))
         if circle is None:
@@ -266,14 +305,22 @@ class SRSStrategy:
             if code == FOUND:
                 out = self._finish_compiled(position, rotation, sol, beta, solves, psi)
                 if out is not None:
-                    return out
+                    return self._keep_continuity(out, E, W, tip, position, rotation, prev, sol,
+                                                 beta, solves, may_turn, hs)
             best = k.out[:7].copy() if code == FOUND else None
         if code is None or code not in (FOUND, LIMITS):  # singular cases: previous-value rules
             best, psi = self._search(E, W, tip, rotation, ref, may_turn, hs)
+        if best is None and may_turn is True and not hs and ctx.options.limit_boundary:
+            best, psi = self._on_the_boundary(E, W, tip, rotation, ref)
         if best is not None:
             out = ctx.finish(best, prev, None, position, rotation, sol, beta, solves)
             out.elbow_rotation = psi
-            return out
+            if not out.success and ctx.options.refine and (ctx.robot.approximate
+                                                           or rotation is None):
+                out = self._polish_everywhere(E, W, tip, position, rotation, prev, sol, beta,
+                                              solves, ref) or out
+            return self._keep_continuity(out, E, W, tip, position, rotation, prev, sol, beta,
+                                         solves, may_turn, hs)
         if not report:
             return None
         cands = self.dec.candidates(E, W, tip=tip, rotation=rotation, prev=ref)
@@ -283,55 +330,11 @@ class SRSStrategy:
         angles = min(cands, key=lambda a: np.abs(a - ref).sum())
         # The polish may bring the nearest branch inside the limits: then it is a success.
         out = ctx.finish(angles, prev, nodes, position, rotation, sol, beta, solves)
+        if not out.success and ctx.options.refine and (ctx.robot.approximate or rotation is None):
+            out = self._polish_everywhere(E, W, tip, position, rotation, prev, sol, beta,
+                                          solves, ref) or out
         if not out.success:
             out.success, out.status = False, st.JOINT_LIMITS
             out.message = ("no configuration inside the joint limits on the elbow circle and "
                            "the 8 decoding branches")
         return out
-
-    def _best_at(self, psi, E, W, axis, tip, rotation, ref):
-        """The in-limit branch nearest to ``ref`` with the elbow turned by ``psi`` about S-W."""
-        ctx, dec = self.ctx, self.dec
-        Ep = dec.S + rot(axis, psi) @ (E - dec.S)
-        cands = dec.candidates(Ep, W, tip=tip, rotation=rotation, prev=ref)
-        if not cands:
-            return None
-        a = np.array(cands)
-        if ctx.options.joint_limits:
-            a = nearest_equivalent(a, ref, ctx.lo, ctx.hi, ctx.revolute)
-            a = a[np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=1)]
-        if not len(a):
-            return None
-        return a[np.argmin(np.abs(a - ref).sum(axis=1))]
-
-    def _search(self, E, W, tip, rotation, ref, may_turn, hs=()):
-        """Branches at the field's elbow first; then the elbow turned about S-W, nearest first
-        (5 degree steps, then 1 degree). With obstacles the elbow must stay where the constraints
-        put it (``may_turn`` False)."""
-        ctx, dec = self.ctx, self.dec
-        E = dec.project_elbow(E, W)  # exactly on the circle, so that every turn decodes exactly
-        axis = unit(W - dec.S)
-        a = self._best_at(0.0, E, W, axis, tip, rotation, ref)
-        if a is not None or not may_turn:
-            return a, 0.0
-        lo, hi = ctx.lo, ctx.hi
-        if ctx.options.joint_limits:
-            # Joint 4 depends on |W - S| only: if no value of it is inside its limits, turning
-            # the elbow cannot help.
-            q4s = dec.elbow_angles(float(np.linalg.norm(W - dec.S)))
-            q4s = [nearest_equivalent(np.array([v]), ref[3:4], lo[3:4], hi[3:4])[0] for v in q4s]
-            if not any(lo[3] - 1e-9 <= v <= hi[3] + 1e-9 for v in q4s):
-                return None, 0.0
-        steps = (5.0,) if may_turn == "coarse" else (5.0, 1.0)
-        normals, offsets = stack_halfspaces(hs)
-        for step in np.deg2rad(steps):
-            k = int(round(np.pi / step))
-            for psi in step * np.repeat(np.arange(1, k + 1), 2) * np.tile([1.0, -1.0], k):
-                if hs:  # a turned elbow must stay in the workspace
-                    Ep = dec.S + rot(axis, psi) @ (E - dec.S)
-                    if np.max(normals @ Ep - offsets) > ctx.pos_tol:
-                        continue
-                a = self._best_at(float(psi), E, W, axis, tip, rotation, ref)
-                if a is not None:
-                    return a, float(psi)
-        return None, 0.0

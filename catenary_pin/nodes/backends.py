@@ -52,6 +52,12 @@ class WithFallback:
     def set_local(self, *args) -> None:
         self._record("set_local", args)
 
+    def set_node_constraints(self, *args) -> None:
+        self._record("set_node_constraints", args)
+
+    def node_rows(self):
+        return self.primary.node_rows()
+
     def violation(self, nodes) -> float:
         return self.primary.violation(nodes)
 
@@ -61,7 +67,7 @@ class WithFallback:
             return sol
         if self.fallback is None:
             self.fallback = self._make_fallback()
-        for name in ("reset_constraints", "set_halfspaces", "set_local"):
+        for name in ("reset_constraints", "set_halfspaces", "set_local", "set_node_constraints"):
             if name in self._calls:
                 getattr(self.fallback, name)(*self._calls[name])
         sol2 = self.fallback.solve(*args, **kw)

@@ -14,6 +14,9 @@ are constants and eliminated), the track coordinate ``s`` and its absolute value
 base) and the target distance ``t`` (soft target). A node held by two equalities (say a fixed node
 that is also the equality target) and the track base stay variables, with zero cones.
 
+The general linear rows on the nodes ((10) in the zero cone, (9) in the nonnegative one) store a
+dense block over every variable node; their terms on held nodes move into ``b``.
+
 The sparsity pattern of ``A`` (every slot, active or not, has its entries stored, zeros included)
 and the cone list are fixed in ``__init__``. A solve only writes numbers: ``q`` (the field and
 the weights), ``b`` (base, target, fixed points, radii, centres, offsets, track bounds) and the
@@ -32,7 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from catenary_pin.errors import InvalidArgumentError
-from catenary_pin.nodes.constraints import INACTIVE_RADIUS, slot_violation
+from catenary_pin.nodes.constraints import INACTIVE_RADIUS, node_slot_violation, slot_violation
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 BACKEND = "clarabel_direct"
@@ -77,7 +80,40 @@ class _Rows:
         return np.array([[self.entry(r, c) for c in cols] for r in rows], dtype=int)
 
 
-class DirectNodeProblem:
+class _NodeRows:
+    """The node-constraint rows of :class:`DirectNodeProblem` ((10) and (9)), kept as numbers
+    that a solve writes into ``A`` and ``b``."""
+
+    shape: ProblemShape
+
+    def _reset_node_rows(self) -> None:
+        sh = self.shape
+        m, d = sh.n_nodes, sh.dim
+        self._node_G = {"eq": np.zeros((sh.n_node_eq, m, d)),
+                        "in": np.zeros((sh.n_node_ineq, m, d))}
+        self._node_g = {"eq": np.zeros(sh.n_node_eq), "in": np.ones(sh.n_node_ineq)}
+
+    def set_node_constraints(self, G_eq, g_eq, G_in, g_in) -> None:
+        """The rows of (10) and (9) (from
+        :func:`~catenary_pin.nodes.constraints.stack_node_constraints`); unused slots inactive."""
+        sh = self.shape
+        for kind, G, g, n in (("eq", G_eq, g_eq, sh.n_node_eq), ("in", G_in, g_in, sh.n_node_ineq)):
+            G = np.asarray(G, dtype=float).reshape(-1, sh.n_nodes, sh.dim)
+            g = np.asarray(g, dtype=float).reshape(-1)
+            if len(g) > n:
+                raise InvalidArgumentError("node_constraints", f"{len(g)} {kind} rows given, the "
+                                           f"problem has {n} slots")
+            self._node_G[kind] = np.zeros((n, sh.n_nodes, sh.dim))
+            self._node_G[kind][: len(g)] = G
+            self._node_g[kind] = np.zeros(n) if kind == "eq" else np.ones(n)
+            self._node_g[kind][: len(g)] = g
+
+    def node_rows(self):
+        """The node-constraint rows in use, as ``(G_eq, g_eq, G_in, g_in)``."""
+        return self._node_G["eq"], self._node_g["eq"], self._node_G["in"], self._node_g["in"]
+
+
+class DirectNodeProblem(_NodeRows):
     """The node SOCP of one :class:`ProblemShape`, assembled for Clarabel; re-solved in place."""
 
     builds = 0  # class-wide count of assembled patterns
@@ -153,6 +189,11 @@ class DirectNodeProblem:
                         [R.entry(r, self._s, 0.0) for r in rows], dtype=int
                     )  # + s u on the right: A entry -u
                 self._eq_rows.append((rows, src))
+        # (10): sum_i G_i p_i == g, a dense block over the variable nodes.
+        var_cols = np.concatenate([self._col[i] for i in var_nodes]) if var_nodes else \
+            np.zeros(0, dtype=int)
+        self._node_eq_rows = R.take(shape.n_node_eq)
+        self._node_eq_idx = R.dense(self._node_eq_rows, var_cols)
         if R.n > nz0:
             cones.append(clarabel.ZeroConeT(R.n - nz0))
 
@@ -177,6 +218,9 @@ class DirectNodeProblem:
             for i in self.free:
                 rows = R.take(shape.planes_per_node)
                 self._planes.append((i, rows, R.dense(rows, self._col[i])))
+        # (9): sum_i G_i p_i <= g.
+        self._node_in_rows = R.take(shape.n_node_ineq)
+        self._node_in_idx = R.dense(self._node_in_rows, var_cols)
         if R.n > nl0:
             cones.append(clarabel.NonnegativeConeT(R.n - nl0))
 
@@ -232,6 +276,8 @@ class DirectNodeProblem:
             self._track_dir_pos = self._pos[self._track_dir_idx]
         self._hs_pos = [(r, self._pos[idx.ravel()]) for r, idx in self._hs]
         self._plane_pos = [(i, r, self._pos[idx.ravel()]) for i, r, idx in self._planes]
+        self._node_eq_pos = self._pos[self._node_eq_idx.ravel()]
+        self._node_in_pos = self._pos[self._node_in_idx.ravel()]
 
         self.reset_constraints()
         self._solver = None
@@ -253,6 +299,7 @@ class DirectNodeProblem:
         self._ball_radius = np.full(m, INACTIVE_RADIUS)
         self._plane_normal = np.zeros((m, sh.planes_per_node, d))
         self._plane_offset = np.ones((m, sh.planes_per_node))
+        self._reset_node_rows()
 
     def set_halfspaces(self, normals: np.ndarray, offsets: np.ndarray) -> None:
         """Half-spaces ``normal . p <= offset`` on every free node (unused slots inactive)."""
@@ -282,7 +329,7 @@ class DirectNodeProblem:
 
     def violation(self, nodes: np.ndarray) -> float:
         """Largest violation of the half-spaces and local constraints by ``nodes`` at the free
-        nodes (where they apply); at most 0 when all hold."""
+        nodes (where they apply) and of the node constraints; at most 0 when all hold."""
         free = list(self.free)
         P = np.asarray(nodes, dtype=float)[free]
         hs = (self._hs_A, self._hs_h) if self.shape.n_halfspaces else None
@@ -290,7 +337,8 @@ class DirectNodeProblem:
         if self.shape.obstacle_slots:
             local = (self._ball_center[free], self._ball_radius[free], self._plane_normal[free],
                      self._plane_offset[free])
-        return slot_violation(P, hs, local)
+        return max(slot_violation(P, hs, local),
+                   node_slot_violation(np.asarray(nodes, dtype=float), *self.node_rows()))
 
     # --- assembly --------------------------------------------------------------------------------
     def _new_solver(self, q: np.ndarray, b: np.ndarray):
@@ -306,6 +354,8 @@ class DirectNodeProblem:
             data[pos] = 1.0 / np.sqrt(d)
         for _, _, pos in self._plane_pos:
             data[pos] = 1.0 / np.sqrt(d)
+        data[self._node_eq_pos] = 1.0 / np.sqrt(d)
+        data[self._node_in_pos] = 1.0 / np.sqrt(d)
 
     def _fill_A(self, track_direction: np.ndarray | None) -> None:
         data = self.A.data  # values only: indices and indptr never change
@@ -315,6 +365,11 @@ class DirectNodeProblem:
             data[pos] = self._hs_A.ravel()
         for i, _, pos in self._plane_pos:
             data[pos] = self._plane_normal[i].ravel()
+        var = self._var_nodes
+        for kind, pos in (("eq", self._node_eq_pos), ("in", self._node_in_pos)):
+            if len(pos):
+                G = self._node_G[kind][:, var, :]
+                data[pos] = G.reshape(len(self._node_g[kind]), -1).ravel()
 
     def _fill_b(self, const: dict, pts: dict, base, target, lo: float, hi: float) -> np.ndarray:
         b = self._b_static.copy()
@@ -333,6 +388,12 @@ class DirectNodeProblem:
         for i, head, tail in self._balls:
             b[head] = self._ball_radius[i]
             b[tail] += self._ball_center[i]
+        for kind, rows in (("eq", self._node_eq_rows), ("in", self._node_in_rows)):
+            if len(rows):
+                g = self._node_g[kind].copy()
+                for i, p in const.items():  # held nodes' terms move to the right-hand side
+                    g -= self._node_G[kind][:, i, :] @ p
+                b[rows] = g
         return b
 
     def _source_value(self, src, base, target, fixed_pts):
@@ -381,6 +442,12 @@ class DirectNodeProblem:
                 return NodeSolution("infeasible", None, None, np.nan, np.nan,
                                     time.perf_counter() - t0, BACKEND,
                                     f"{BACKEND}: link {i} between held nodes is too short")
+        if not self.n_variables and node_slot_violation(
+                np.array([const[i] for i in range(m)]), *self.node_rows()) > \
+                _CONSTANT_LINK_TOL * max(1.0, float(self.lengths.sum())):
+            return NodeSolution("infeasible", None, None, np.nan, np.nan,
+                                time.perf_counter() - t0, BACKEND,
+                                f"{BACKEND}: held nodes violate a node constraint")
         message = ""
         x = np.zeros(0)
         if self.n_variables:

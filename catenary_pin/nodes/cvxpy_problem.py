@@ -8,7 +8,11 @@ With nodes :math:`p_0, \\dots, p_m` (rows of ``P``), link lengths :math:`r_i` an
     \\min_P \\; \\sum_i c_i^\\top p_i + \\gamma_N t + \\gamma_K |s|
     \\quad\\text{s.t.}\\quad \\|p_{i} - p_{i-1}\\| \\le r_i,\\;
     p_0 = b + s\\,u,\\; p_k = \\bar p_k \\,(k \\in F),\\; \\|p_m - \\bar p_m\\| \\le t,\\;
-    A p_i \\le h\\,(i \\text{ free}),\\; \\|p_i - o_i\\| \\le \\rho_i,\\; N_{ij} p_i \\le n_{ij}.
+    A p_i \\le h\\,(i \\text{ free}),\\; \\|p_i - o_i\\| \\le \\rho_i,\\; N_{ij} p_i \\le n_{ij},
+    \\; \\textstyle\\sum_i Q_i p_i = s,\\; \\sum_i M_i p_i \\le q.
+
+The last two are the paper's general linear equalities (10) and inequalities (9) on the nodes
+(:class:`~catenary_pin.nodes.constraints.NodeConstraint`); ``Q_i`` and ``M_i`` are Parameters too.
 
 The common field, the node-specific fields, the auxiliary forces of Proposition 4 and the pair of
 Remark 2 all add up to the one Parameter ``C`` (the stacked :math:`c_i`): each field object in
@@ -30,7 +34,7 @@ import cvxpy as cp
 import numpy as np
 
 from catenary_pin.errors import InvalidArgumentError, UnknownBackendError
-from catenary_pin.nodes.constraints import INACTIVE_RADIUS, slot_violation
+from catenary_pin.nodes.constraints import INACTIVE_RADIUS, node_slot_violation, slot_violation
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 # The conic solvers cvxpy drives, with the options we pass; each falls back on the other.
@@ -110,6 +114,16 @@ class NodeProblem:
             for i in free:
                 cons.append(cp.norm(P[i] - self.ball_center[i]) <= self.ball_radius[i])
                 cons.append(self.plane_normal[i] @ P[i] <= self.plane_offset[i])
+        # (10) and (9): rows sum_i G_i p_i (== or <=) g over all nodes (held ones included).
+        self.node_G, self.node_g = {}, {}
+        for kind, k in (("eq", shape.n_node_eq), ("in", shape.n_node_ineq)):
+            if not k:
+                continue
+            G = [cp.Parameter((k, d), name=f"node_{kind}_{i}") for i in range(m)]
+            g = cp.Parameter(k, name=f"node_{kind}_offsets")
+            lhs = sum(G[i] @ P[i] for i in range(m))
+            cons.append(lhs == g if kind == "eq" else lhs <= g)
+            self.node_G[kind], self.node_g[kind] = G, g
         self.problem = cp.Problem(cp.Minimize(cost), cons)
         assert self.problem.is_dcp(dpp=True), "node problem must be DPP"
         self.reset_constraints()
@@ -129,6 +143,43 @@ class NodeProblem:
             for par in self.plane_normal:
                 par.value = np.zeros((sh.planes_per_node, d))
             self.plane_offset.value = np.ones((m, sh.planes_per_node))
+        for kind, G in self.node_G.items():  # inactive: 0 == 0, 0 <= 1
+            for par in G:
+                par.value = np.zeros(par.shape)
+            self.node_g[kind].value = np.zeros(G[0].shape[0]) if kind == "eq" else \
+                np.ones(G[0].shape[0])
+
+    def set_node_constraints(self, G_eq, g_eq, G_in, g_in) -> None:
+        """The rows of (10) and (9) (from
+        :func:`~catenary_pin.nodes.constraints.stack_node_constraints`); unused slots inactive."""
+        for kind, G, g in (("eq", G_eq, g_eq), ("in", G_in, g_in)):
+            G = np.asarray(G, dtype=float).reshape(-1, self.shape.n_nodes, self.shape.dim)
+            g = np.asarray(g, dtype=float).reshape(-1)
+            slots = self.node_G.get(kind)
+            n = 0 if slots is None else slots[0].shape[0]
+            if len(g) > n:
+                raise InvalidArgumentError("node_constraints", f"{len(g)} {kind} rows given, the "
+                                           f"problem has {n} slots")
+            if not n:
+                continue
+            for i, par in enumerate(slots):
+                v = np.zeros(par.shape)
+                v[: len(g)] = G[:, i]
+                par.value = v
+            off = np.zeros(n) if kind == "eq" else np.ones(n)
+            off[: len(g)] = g
+            self.node_g[kind].value = off
+
+    def node_rows(self):
+        """The node-constraint rows in use, as ``(G_eq, g_eq, G_in, g_in)``."""
+        out = []
+        for kind in ("eq", "in"):
+            if kind in self.node_G:
+                out += [np.stack([p.value for p in self.node_G[kind]], axis=1),
+                        self.node_g[kind].value]
+            else:
+                out += [np.zeros((0, self.shape.n_nodes, self.shape.dim)), np.zeros(0)]
+        return out
 
     def set_halfspaces(self, normals: np.ndarray, offsets: np.ndarray) -> None:
         """Half-spaces ``normal . p <= offset`` on every free node (unused slots inactive)."""
@@ -155,7 +206,7 @@ class NodeProblem:
 
     def violation(self, nodes: np.ndarray) -> float:
         """Largest violation of the half-spaces and local constraints by ``nodes`` at the free
-        nodes (where they apply); at most 0 when all hold."""
+        nodes (where they apply) and of the node constraints; at most 0 when all hold."""
         sh, free = self.shape, self.free
         P = np.asarray(nodes, dtype=float)[free]
         hs = (self.A.value, self.h.value) if sh.n_halfspaces else None
@@ -164,7 +215,8 @@ class NodeProblem:
             normals = np.stack([self.plane_normal[i].value for i in free])
             local = (self.ball_center.value[free], self.ball_radius.value[free], normals,
                      self.plane_offset.value[free])
-        return slot_violation(P, hs, local)
+        return max(slot_violation(P, hs, local),
+                   node_slot_violation(np.asarray(nodes, dtype=float), *self.node_rows()))
 
     # --- solve ---------------------------------------------------------------------------------
     def solve(

@@ -18,9 +18,14 @@ def elbow_closed_form(S, W, lengths, field, prev_elbow=None) -> NodeSolution:
     :math:`c_\\perp` the part of :math:`c` orthogonal to :math:`z` (the point the convex problem
     reaches once the auxiliary force has made it admissible). A field parallel to :math:`z` leaves
     the elbow undetermined: it keeps the previous elbow's direction.
+
+    A node-specific field (Remark 1, one row per node S, E, W, ...) acts here through the elbow's
+    row only: S and W are held, so the cost is :math:`c_E^\top E` exactly.
     """
     r1, r2 = float(lengths[0]), float(lengths[1])
     c = np.asarray(field, dtype=float)
+    if c.ndim == 2:
+        c = c[1]
     d = float(np.linalg.norm(W - S))
     if d < 1e-12 and abs(r1 - r2) <= 1e-12 * max(r1, 1.0):
         # Wrist on the shoulder with equal links: the arm folds; the field picks the elbow.

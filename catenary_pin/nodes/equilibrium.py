@@ -29,9 +29,9 @@ from __future__ import annotations
 import math
 import time
 
-import numba as nb
 import numpy as np
 
+from catenary_pin._numba_cache import jit as _cached_jit
 from catenary_pin.nodes.shape import NodeSolution
 
 TAUT = 0  # every link stretched: the optimum, admissible
@@ -39,7 +39,7 @@ SLACK = 1  # the optimum has link ``index`` slack by ``slack``
 UNCERTIFIED = 2  # not settled here: the convex solver decides
 
 BACKEND = "equilibrium"
-_jit = nb.njit(cache=True, nogil=True)
+_jit = _cached_jit(nogil=True)  # numba, cached on disk (catenary_pin._numba_cache)
 
 
 @_jit
@@ -318,3 +318,31 @@ def slack_and_objective(field, nodes, lengths, slack):
         for a in range(d):
             v += field[k, a] * nodes[k, a]
     return v
+
+
+def solve_held_chain(field, held: dict, lengths) -> NodeSolution | None:
+    """The node problem with several nodes held (the base, the target and intermediate nodes,
+    ``held``: index -> point) by :func:`equilibrium` on each stretch between consecutive held
+    nodes: with no constraint, the stretches are independent free chains. None when one of them
+    is not certified."""
+    t0 = time.perf_counter()
+    field = np.ascontiguousarray(field, dtype=float)
+    lengths = np.ascontiguousarray(lengths, dtype=float)
+    keys = sorted(held)
+    nodes = np.empty((len(lengths) + 1, field.shape[1]))
+    for k in keys:
+        nodes[k] = held[k]
+    for a, b in zip(keys[:-1], keys[1:], strict=True):
+        if b - a < 2:
+            continue
+        seg = np.empty((b - a + 1, field.shape[1]))
+        code, _, _, _ = equilibrium(np.ascontiguousarray(field[a:b + 1]),
+                                    np.ascontiguousarray(nodes[a]), np.ascontiguousarray(nodes[b]),
+                                    np.ascontiguousarray(lengths[a:b]), seg)
+        if code == UNCERTIFIED:
+            return None
+        nodes[a + 1:b] = seg[1:-1]
+    slack = np.empty(len(lengths))
+    objective = slack_and_objective(field, nodes, lengths, slack)
+    return NodeSolution("optimal", nodes, slack, 0.0, objective, time.perf_counter() - t0,
+                        BACKEND)

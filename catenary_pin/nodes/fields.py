@@ -8,12 +8,44 @@ from __future__ import annotations
 
 import numpy as np
 
+from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.geometry import perpendicular, sphere_circle, unit
+from catenary_pin.validate import as_field, real_array
 
 
 def common_field(m: int, vector: np.ndarray) -> np.ndarray:
-    """The same field on every node ((1) and (5) with :math:`c_i = c`)."""
-    return np.tile(np.asarray(vector, dtype=float), (m, 1))
+    """The same field on every node ((1) and (5) with :math:`c_i = c`); a per-node field
+    ``(M, d)`` (Remark 1) gives its first ``m`` rows."""
+    v = np.asarray(vector, dtype=float)
+    if v.ndim == 2:
+        return v[:m].copy()
+    return np.tile(v, (m, 1))
+
+
+def as_node_field(value, name: str, dim: int, n_nodes: int, free) -> np.ndarray:
+    """A field as given to a solve: one vector (the common field), or (Remark 1) an array with
+    one row per node of ``robot.nodes(q)``, each the field on that node.
+
+    Rows of nodes that a solve holds are ignored there. When the rows of the nodes ``free``
+    (those no solve of this robot holds) are all equal, the common field of that row is returned,
+    so that equal rows give exactly the single-field answer (closed forms included); otherwise the
+    ``(n_nodes, dim)`` array. A field that is zero on every free node is refused."""
+    arr = real_array(value, name, "field")
+    if arr.ndim < 2:
+        return as_field(value, name, dim)
+    if arr.shape != (n_nodes, dim):
+        raise InvalidArgumentError(name, f"expected a {dim}-vector or one row per node, shape "
+                                   f"({n_nodes}, {dim}), got {arr.shape}")
+    arr = np.array(arr, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise InvalidArgumentError(name, "contains NaN or infinite values")
+    rows = arr[list(free)]
+    if not np.any(rows):
+        raise InvalidArgumentError(name, "is zero on every free node: the node problem has no "
+                                   "unique optimum")
+    if np.all(rows == rows[0]):
+        return rows[0].copy()
+    return arr
 
 
 def auxiliary_forces(m: int, base: np.ndarray, target: np.ndarray, common: np.ndarray,
@@ -61,4 +93,43 @@ def remark2_forces(m: int, base: np.ndarray, target: np.ndarray) -> np.ndarray:
     p = unit(target - base) if np.linalg.norm(target - base) > 1e-12 else np.eye(d)[0]
     out[2] += p
     out[m - 3] -= p
+    return out
+
+
+def pull_direction(field: np.ndarray, free) -> np.ndarray:
+    """One vector that stands for a field in the auxiliary forces' construction: the common
+    field itself, or the first free node's row when the rows of the free nodes are all equal
+    (so that equal rows give exactly the common-field forces), else their mean."""
+    f = np.asarray(field, dtype=float)
+    if f.ndim == 1:
+        return f
+    rows = f[list(free)] if len(free) else f
+    if np.all(rows == rows[0]):
+        return rows[0].copy()
+    return rows.mean(axis=0)
+
+
+def segment_forces(m: int, held: dict[int, np.ndarray], common: np.ndarray,
+                   lengths: np.ndarray, remark2: bool = False) -> np.ndarray:
+    """Proposition 4's forces (and with ``remark2`` Remark 2's pair) on each stretch of free
+    nodes between two consecutive held nodes, as :func:`auxiliary_forces` puts them on the whole
+    chain between the base and the target.
+
+    ``held`` maps node indices to points (the base, the target and every held intermediate
+    node). A stretch of one free node gets the corner force, of two or more ``p`` / ``-p`` on its
+    first and last free node and ``h`` between; a single link between two held nodes gets
+    nothing (its length is the distance of its ends).
+    """
+    keys = sorted(held)
+    d = len(held[keys[0]])
+    out = np.zeros((m, d))
+    lengths = np.asarray(lengths, dtype=float)
+    for a, b in zip(keys[:-1], keys[1:], strict=True):
+        if b - a < 2:
+            continue
+        A, B = np.asarray(held[a], dtype=float), np.asarray(held[b], dtype=float)
+        n = b - a + 1
+        out[a:b + 1] += auxiliary_forces(n, A, B, common, lengths[a:b])
+        if remark2 and n >= 6:
+            out[a:b + 1] += remark2_forces(n, A, B)
     return out

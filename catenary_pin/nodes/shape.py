@@ -17,7 +17,10 @@ class ProblemShape:
     ``target``: ``"equal"`` (the last node is the target, Remark 5's exact mode), ``"soft"``
     (the distance to the target is a cost, (15)) or ``"free"`` (Lemma 1).
     ``base``: ``"fixed"`` or ``"track"`` (the first node slides on a line: the cart, (19)-(22)).
-    ``fixed``: indices of other nodes held at given points (the wrist for a full pose, Section 2.4).
+    ``fixed``: indices of other nodes held at given points (the wrist for a full pose, Section 2.4;
+    the held nodes of the admissibility fallback).
+    ``n_node_eq``, ``n_node_ineq``: rows of general linear equalities and inequalities on the
+    nodes (the paper's (10) and (9), :class:`~catenary_pin.nodes.constraints.NodeConstraint`).
     """
 
     dim: int
@@ -28,6 +31,8 @@ class ProblemShape:
     n_halfspaces: int = 0
     obstacle_slots: bool = False
     planes_per_node: int = 2
+    n_node_eq: int = 0
+    n_node_ineq: int = 0
 
     @property
     def n_nodes(self) -> int:
@@ -54,6 +59,11 @@ class NodeSolution:
     solve_time: float
     backend: str
     message: str = ""
+    #: Which step of the admissibility loop gave it: "common" (beta = 0), "proposition4",
+    #: "remark2" or "held_nodes" (:mod:`catenary_pin.nodes.split`); "" outside the loop.
+    stage: str = ""
+    #: The intermediate nodes the held-node fallback held, with their points.
+    held: dict | None = None
 
 
 
@@ -73,6 +83,9 @@ class NodeProblemBackend(Protocol):
     def set_halfspaces(self, normals: np.ndarray, offsets: np.ndarray) -> None: ...
 
     def set_local(self, ball_center, ball_radius, plane_normal, plane_offset) -> None: ...
+
+    def set_node_constraints(self, G_eq: np.ndarray, g_eq: np.ndarray, G_in: np.ndarray,
+                             g_in: np.ndarray) -> None: ...
 
     def violation(self, nodes: np.ndarray) -> float: ...
 

@@ -6,6 +6,14 @@
   witness points (:func:`link_distance`, :func:`min_distance`).
 * :mod:`~catenary_pin.obstacles.local`: the balls and separating planes of eqs. (33)-(48) that keep
   the next node problem convex and collision-free (:func:`local_constraints`).
+* :mod:`~catenary_pin.obstacles.repair`: the same from a configuration that may collide
+  (:func:`separating_constraints`), for single-query solves.
+* :mod:`~catenary_pin.obstacles.capsules`: a capsule chain against the obstacles with reused coal
+  objects (:class:`CapsuleChain`), the collision check of ``IKSolver(obstacles=...)``.
+* :mod:`~catenary_pin.obstacles.search`: the exact elbow-circle search (:func:`search_circle`).
+* :mod:`~catenary_pin.obstacles.certify`: the URDF's collision geometry as a second check
+  (:class:`UrdfCertifier`).
+* :mod:`~catenary_pin.obstacles.scene`: scenes as JSON files (:func:`load_scene`).
 
 Workspace half-spaces are node constraints, not obstacles: :class:`HalfSpace` lives in
 :mod:`catenary_pin.nodes.constraints` and is re-exported here for convenience.
@@ -19,8 +27,13 @@ from catenary_pin.nodes.constraints import (
     halfspace_from_dict,
     halfspace_violation,
 )
+from catenary_pin.obstacles.capsules import CapsuleChain, Clearance
+from catenary_pin.obstacles.certify import UrdfCertifier, UrdfClearance
 from catenary_pin.obstacles.distance import Witness, link_distance, min_distance
 from catenary_pin.obstacles.local import LocalConstraints, local_constraints
+from catenary_pin.obstacles.repair import separating_constraints
+from catenary_pin.obstacles.scene import Pose, Scene, load_path, load_scene, save_scene
+from catenary_pin.obstacles.search import CircleSearch, search_circle
 from catenary_pin.obstacles.shapes import (
     Box,
     Capsule,
@@ -36,18 +49,30 @@ __all__ = [
     "INACTIVE_RADIUS",
     "Box",
     "Capsule",
+    "CapsuleChain",
+    "CircleSearch",
+    "Clearance",
     "ConvexMesh",
     "HalfSpace",
     "LocalConstraints",
     "Obstacle",
+    "Pose",
+    "Scene",
     "Sphere",
+    "UrdfCertifier",
+    "UrdfClearance",
     "Witness",
     "box_2d",
     "halfplane",
     "halfspace_from_dict",
     "halfspace_violation",
     "link_distance",
+    "load_path",
+    "load_scene",
     "local_constraints",
     "min_distance",
     "obstacle_from_dict",
+    "save_scene",
+    "search_circle",
+    "separating_constraints",
 ]

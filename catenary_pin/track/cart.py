@@ -13,9 +13,14 @@ the soft solution is within ``soft_radius``; a soft solution that stays farther 
 (status ``partial``). The summary gives the node offsets from the vertical arm plane through
 the turn axis (FK, all steps) and two shape numbers of the final pose, which tell the
 horizontal modes apart: ``signed_area`` (area between the node polyline and the chord
-base-target in the arm plane, positive when the chain lies below the chord, i.e. sags) and
-``mean_offset`` (mean signed distance of the nodes from the chord, positive above), plus the
-final ``cart_position``.
+base-target in the arm plane, positive when the chain lies below the chord, i.e. sags),
+``mean_offset`` (mean signed distance of the nodes from the chord, positive above) and
+``lean_towards_target`` (where the arm's joints are, horizontally, between the cart (0) and the
+target (1): larger when the arm leans towards the target), plus the final ``cart_position``.
+
+The horizontal field (:mod:`catenary_pin.ik.cart`) points from the cart towards the target in the
+arm's plane: ``forward`` leans the arm towards the target and drags the cart towards it (at most
+half way to the target's foot on the track), ``backward`` leans it away and pushes the cart back.
 """
 
 from __future__ import annotations
@@ -67,7 +72,9 @@ def cart_shape(nodes, up, normal) -> dict:
     In plane coordinates (u: horizontal, from the first node towards the tip; v: ``up``):
     ``signed_area`` is the area of the polygon node 0, ..., tip closed by the chord tip-node 0,
     positive when the chain lies below the chord (it sags); ``mean_offset`` is the mean signed
-    distance of the nodes from the chord line, positive above it.
+    distance of the nodes from the chord line, positive above it; ``lean_towards_target`` is the
+    mean ``u`` of the joints between the first node and the tip over the tip's ``u``: 0 above
+    the cart, 1 above the target (nan when the tip is above the first node).
     """
     nodes = np.asarray(nodes, dtype=float)
     up = np.asarray(up, dtype=float) / np.linalg.norm(up)
@@ -87,7 +94,8 @@ def cart_shape(nodes, up, normal) -> dict:
     else:
         nrm = np.array([-chord[1], chord[0]]) / length
         mean = float(np.mean(np.stack([x, y], axis=1) @ nrm))
-    return {"signed_area": area, "mean_offset": mean}
+    lean = float(np.mean(x[1:-1]) / x[-1]) if abs(x[-1]) > 1e-12 and len(x) > 2 else math.nan
+    return {"signed_area": area, "mean_offset": mean, "lean_towards_target": lean}
 
 
 def run_cart(robot="cart9", horizontal: str = "none", concavity: str = "down", mode: str = "step",
@@ -108,9 +116,10 @@ def run_cart(robot="cart9", horizontal: str = "none", concavity: str = "down", m
         soft_radius: distance under which targets are exact (default 0.1 * reach).
         start, target: end-effector start point and target.
         floor: keep every node above the track's plane, the paper's (18) ``z_i >= 0`` (a
-            half-space on the free nodes; on by default). With the concavity up and no
-            horizontal field the chain then lies on the floor, slack, for part of the path,
-            which is reported as inadmissible; ``floor=False`` lets it sag through.
+            half-space on the free nodes; on by default). With the concavity up the chain then
+            rests on the floor for part of the path, where Proposition 4's forces alone leave a
+            link slack; the held-node fallback of the admissibility loop
+            (:mod:`catenary_pin.nodes.split`) stretches it. ``floor=False`` lets it sag through.
     """
     horizontal = as_choice("horizontal", horizontal, ("forward", "none", "backward"))
     concavity = as_choice("concavity", concavity, ("up", "down"))
@@ -211,6 +220,7 @@ def run_cart(robot="cart9", horizontal: str = "none", concavity: str = "down", m
         max_plane_offset_relative=max_off / r.reach,
         signed_area=shape["signed_area"],
         mean_offset=shape["mean_offset"],
+        lean_towards_target=shape["lean_towards_target"],
         cart_position=float(final["q"][r.model.joints[track].idx_q]),
         **({"max_path_deviation": max(interp)} if interp else {}),
     )

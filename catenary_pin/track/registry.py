@@ -9,12 +9,12 @@ from __future__ import annotations
 import inspect
 
 from catenary_pin.errors import InvalidArgumentError
-from catenary_pin.track import cart, delta, ellipse, planar
+from catenary_pin.track import cart, delta, ellipse, planar, scene, shelf
 from catenary_pin.track.result import TrackResult
 from catenary_pin.track.scenario import Scenario
 
 SCENARIOS: dict[str, Scenario] = {
-    m.SCENARIO.name: m.SCENARIO for m in (ellipse, cart, delta, planar)}
+    m.SCENARIO.name: m.SCENARIO for m in (ellipse, cart, delta, planar, shelf, scene)}
 
 
 def register(scenario: Scenario) -> Scenario:

@@ -20,7 +20,7 @@ from catenary_pin.ik.options import IKOptions
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.solver import IKSolver, solve_ik
 from catenary_pin.nodes.backends import available_backends
-from catenary_pin.nodes.constraints import HalfSpace
+from catenary_pin.nodes.constraints import HalfSpace, NodeConstraint
 from catenary_pin.obstacles.shapes import Box, Capsule, ConvexMesh, Sphere
 from catenary_pin.robots.model import BUNDLED, Robot, load_robot
 
@@ -37,6 +37,7 @@ __all__ = [
     "IKResult",
     "IKSolver",
     "InvalidArgumentError",
+    "NodeConstraint",
     "Robot",
     "RobotNotFoundError",
     "SolverError",

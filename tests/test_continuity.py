@@ -93,7 +93,7 @@ def test_near_srs_boundaries_are_solved(name, family):
             got = robot.chain_angles(res.q)
             assert np.all(got >= lo - 1e-9) and np.all(got <= hi + 1e-9)
             assert res.position_error <= solver.pos_tol
-    # 99.5 % was measured on 200 targets per family (scripts/continuity.py's README figures);
+    # 99-100 % was measured on 200 targets per family (scripts/near_srs.py, in the README);
     # 60 here keep the test short, so one miss is allowed.
     assert ok >= n - 1, statuses
 

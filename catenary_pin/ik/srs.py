@@ -247,20 +247,11 @@ class SRSStrategy(SRSSearch):
         # the field's choice first), each with the full elbow-circle search: a joint at its limit
         # (the shoulder's elevation, say) can leave only a small patch of wrist places.
         lattice = _fibonacci_sphere(256 if self.kernel is not None else 64)
-        for dvec in lattice[np.argsort(-(lattice @ unit(W0 - position)))]:
-            W = position + r3 * dvec
-            sol3 = elbow_closed_form(S, W, ctx.lengths[:2], common)
-            if sol3.status != "optimal":
-                continue
-            out = self.decode(sol3.nodes[1], W, position, position, None, prev, sol3, 0.0,
-                              solves, True, hs, report=False)
-            if out is not None and out.success:
-                out.extras["wrist_fixed"] = True
-                return out
+        wrists = [position + r3 * d for d in lattice[np.argsort(-(lattice @ unit(W0 - position)))]]
         # Last, the wrist at an extreme shoulder-wrist distance (joint 4 at a limit, the inner or
-        # outer edge of the workspace) with the full elbow-circle and boundary search.
-        for dist in self.sw_extremes:
-            W = self._wrist_in_elbow_range(position, W0, (dist, dist))
+        # outer edge of the workspace).
+        wrists += [self._wrist_in_elbow_range(position, W0, (d, d)) for d in self.sw_extremes]
+        for W in wrists:
             if W is None:
                 continue
             sol3 = elbow_closed_form(S, W, ctx.lengths[:2], common)

@@ -24,8 +24,9 @@
 #
 # `run_scenario('cart', ...)` moves the end effector from $(30, 0, 10)$ to $(20, 20, 30)$ in 50
 # steps, one convex solve per step. By default the nodes stay above the track plane (the paper's
-# (18), $z_i \ge 0$); a sagging chain would then lie on that floor, slack, so the `up` runs here
-# are made with `floor=False` to show the shape the field gives.
+# (18), $z_i \ge 0$). A sagging chain then presses on that floor: the solver completes such runs
+# by holding a node where the chain meets the floor (every mode passes with the floor on), but the
+# `up` runs here are made with `floor=False` to show the shape the field alone gives.
 #
 # The claims made below are checked by `tests/test_notebook_claims.py`.
 

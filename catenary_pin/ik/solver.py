@@ -112,7 +112,8 @@ class IKSolver:
             position: target point, world frame (planar chains also accept 2 plane coordinates).
             rotation: target attitude (S-R-S arms), or None for a position-only target.
             q_prev: previous configuration when tracking: branches and singular angles follow it.
-            field: common field for this solve (overrides the option).
+            field: field for this solve (overrides the option): one vector, or one row per node
+                of ``robot.nodes(q)`` (Remark 1).
             local: local obstacle constraints (:class:`catenary_pin.obstacles.LocalConstraints`).
             halfspaces: workspace half-spaces for this solve (override the option).
 

@@ -294,3 +294,13 @@ def test_timing_report():
         ta, tb, tc = (_median_time(p, instances) for p in (a, b, c))
         print(f"{name}: NodeProblem {ta * 1e3:.3f} ms, DirectNodeProblem {tb * 1e3:.3f} ms "
               f"(in-place update; rebuild per solve {tc * 1e3:.3f} ms), x{ta / tb:.1f}")
+
+
+@pytest.mark.parametrize("make", ["direct", "cvxpy"])
+def test_violation_with_every_node_held(make):
+    """A one-link stretch between two held nodes has no free node: its constraints hold
+    vacuously (the held-node stage builds such problems; this once raised a numpy ValueError)."""
+    shape = ProblemShape(dim=3, lengths=(1.0,), n_halfspaces=4, obstacle_slots=True)
+    prob = DirectNodeProblem(shape) if make == "direct" else NodeProblem(shape)
+    prob.set_halfspaces(np.array([[0.0, 0.0, 1.0]]), np.array([0.5]))
+    assert prob.violation(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]])) == -np.inf

@@ -160,6 +160,8 @@ def slot_violation(P: np.ndarray, hs=None, local=None) -> float:
     """Largest violation by the free nodes ``P`` of the stacked half-spaces ``hs = (A, h)`` and of
     the local slots ``local = (centres, radii, normals, offsets)``; at most 0 when all hold."""
     worst = -np.inf
+    if len(P) == 0:  # every node held (a one-link stretch between two held nodes)
+        return worst
     if hs is not None and len(hs[1]):
         worst = max(worst, float(np.max(P @ hs[0].T - hs[1])))
     if local is not None:

@@ -211,7 +211,7 @@ class NodeProblem:
         P = np.asarray(nodes, dtype=float)[free]
         hs = (self.A.value, self.h.value) if sh.n_halfspaces else None
         local = None
-        if sh.obstacle_slots:
+        if sh.obstacle_slots and free:
             normals = np.stack([self.plane_normal[i].value for i in free])
             local = (self.ball_center.value[free], self.ball_radius.value[free], normals,
                      self.plane_offset.value[free])

@@ -226,3 +226,18 @@ def test_shared_solver_never_returns_a_wrong_answer():
         assert res.status == reference[i].status, i
         np.testing.assert_allclose(res.q, reference[i].q, atol=1e-9)
     assert refused, "four threads on one solver never overlapped: the guard was not exercised"
+
+
+def test_position_polish_never_leaves_the_workspace():
+    """A position target whose answers lie on a limit is polished from clipped candidates; with
+    workspace half-spaces that polish is not used (the box-constrained polish knows the limits,
+    not the half-spaces), so no success puts a node outside (found by the fuzz suite: a node
+    0.0041 outside)."""
+    r = cp.load_robot("pa10")
+    h = cp.HalfSpace([0.41679866436599106, -0.5544868861825448, 0.7202938056337229],
+                     0.22689254877462278)
+    p = [0.15777443103044123, -0.2531737047663118, 0.02402938134591598]
+    res = cp.IKSolver(r).solve(p, halfspaces=[h])
+    if res.success:
+        worst = float(np.max(h.values(r.nodes(res.q))))
+        assert worst <= 1e-6 * max(1.0, r.reach), worst

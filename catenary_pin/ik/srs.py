@@ -306,8 +306,8 @@ class SRSStrategy(SRSSearch):
         if best is not None:
             out = ctx.finish(best, prev, None, position, rotation, sol, beta, solves)
             out.elbow_rotation = psi
-            if not out.success and ctx.options.refine and (ctx.robot.approximate
-                                                           or rotation is None):
+            if (not out.success and ctx.options.refine and may_turn and not hs
+                    and (ctx.robot.approximate or rotation is None)):
                 out = self._polish_everywhere(E, W, tip, position, rotation, prev, sol, beta,
                                               solves, ref) or out
             return self._keep_continuity(out, E, W, tip, position, rotation, prev, sol, beta,
@@ -321,7 +321,8 @@ class SRSStrategy(SRSSearch):
         angles = min(cands, key=lambda a: np.abs(a - ref).sum())
         # The polish may bring the nearest branch inside the limits: then it is a success.
         out = ctx.finish(angles, prev, nodes, position, rotation, sol, beta, solves)
-        if not out.success and ctx.options.refine and (ctx.robot.approximate or rotation is None):
+        if (not out.success and ctx.options.refine and may_turn and not hs
+                and (ctx.robot.approximate or rotation is None)):
             out = self._polish_everywhere(E, W, tip, position, rotation, prev, sol, beta,
                                           solves, ref) or out
         if not out.success:

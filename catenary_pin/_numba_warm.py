@@ -39,6 +39,8 @@ def warm() -> float:
             solver.solve(M.translation, M.rotation, q_prev=prev)
             solver.solve(M.translation, None, q_prev=prev)
         solver.solve(poses[0].translation, poses[0].rotation, field=(0.0, 0.3, -1.0))
+        # Pinocchio's rotations are column-major; numpy's row-major: the kernels take both.
+        solver.solve(poses[0].translation.copy(), np.ascontiguousarray(poses[0].rotation))
         solver.solve(poses[0].translation, None, field=(0.0, 0.3, -1.0))
         P = np.array([M.translation for M in poses])
         R = np.array([M.rotation for M in poses])

@@ -47,6 +47,41 @@ def test_kernel_equals_general_path(name):
     assert turned > 0
 
 
+@pytest.mark.parametrize("name", ["pa10", "iiwa14_drake.urdf"])
+def test_fast_path_takes_every_layout_and_owns_its_result(name):
+    """The single-target path reads float64 arrays in place (row- or column-major rotations)
+    and converts anything else; its slacks, node points and configuration belong to the result,
+    not to the kernel's buffers, which the next solve overwrites."""
+    r = robot(name)
+    fast, general = _pair(r)
+    poses = _poses(r, 40, 5)
+    first = None
+    for M in poses:
+        p, R = M.translation, M.rotation  # Pinocchio: R column-major
+        ref = general.solve(p, R)
+        variants = [(p, R), (p.copy(), np.ascontiguousarray(R)), (list(p), R.tolist()),
+                    (np.repeat(p, 2)[::2], np.asfortranarray(R))]
+        for pp, RR in variants:
+            a = fast.solve(pp, RR)
+            assert a.success and a.status == "success"
+            np.testing.assert_allclose(a.q, ref.q, atol=1e-9)
+            np.testing.assert_allclose(a.link_slack, ref.link_slack, atol=1e-9)
+            nodes = a.extras["node_solution"]
+            np.testing.assert_allclose(nodes[:3], ref.extras["node_solution"][:3], atol=1e-9)
+            np.testing.assert_array_equal(nodes[3], np.asarray(pp, dtype=float))
+            if first is None:
+                first = (a, a.q.copy(), a.link_slack.copy(), nodes.copy(), a.nodes.copy())
+        a = fast.solve(p.astype(np.float32), R)  # converted: the target as float32 gives it
+        assert a.success
+        np.testing.assert_array_equal(a.extras["node_solution"][3], p.astype(np.float32))
+    a, q, slack, nodes, fk_nodes = first
+    np.testing.assert_array_equal(a.q, q)
+    np.testing.assert_array_equal(a.link_slack, slack)
+    np.testing.assert_array_equal(a.extras["node_solution"], nodes)
+    a.q[:] = 0.0  # the user's copy: the nodes were taken from the solver's own
+    np.testing.assert_array_equal(a.nodes, fk_nodes)
+
+
 def test_kernel_follows_q_prev_and_field():
     r = robot("iiwa14")
     fast, general = _pair(r)

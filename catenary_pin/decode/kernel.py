@@ -416,6 +416,37 @@ def solve_pose(p, R, G, L, out):
 
 
 @_jit
+def solve_pose_q(p, R, G, L, idx, two, out, q):
+    """:func:`solve_pose`, then (when a branch is found) the link slacks
+    :math:`r_1 - |E - S|`, :math:`r_2 - |W - E|` into ``out[13:15]`` and the Pinocchio
+    configuration into ``q``: chain joint ``i`` at ``q[idx[i]]``, or ``(cos, sin)`` at
+    ``q[idx[i]:idx[i] + 2]`` for a continuous joint (``two[i]``); the other entries of ``q`` are
+    left as they are; the node points S, E, W and the tip into ``out[15:27]``. One call does
+    what the scalar path's Python would in several."""
+    code, psi = solve_pose(p, R, G, L, out)
+    if code == FOUND:
+        S, E, W = _v(G[0]), (out[7], out[8], out[9]), (out[10], out[11], out[12])
+        out[13] = _norm(_v(G[1])) - _norm(_sub(E, S))
+        out[14] = _norm(_v(G[2])) - _norm(_sub(W, E))
+        for i in range(3):  # the node points S, E, W, tip
+            out[15 + i], out[18 + i], out[21 + i], out[24 + i] = S[i], E[i], W[i], p[i]
+        for i in range(7):
+            if two[i]:
+                q[idx[i]], q[idx[i] + 1] = math.cos(out[i]), math.sin(out[i])
+            else:
+                q[idx[i]] = out[i]
+    return code, psi
+
+
+@_jit
+def frame_error(F, p, R):
+    """Position and orientation error of the placement ``F`` (12: Pinocchio's storage, the
+    rotation column by column, then the translation) against the target ``p``, ``R``."""
+    Rf = (F[0], F[3], F[6], F[1], F[4], F[7], F[2], F[5], F[8])
+    return _pose_error((F[9], F[10], F[11]), Rf, _v(p), _m(R))
+
+
+@_jit
 def _decode(E, W, Rt, tip, full, d, z, G, L, n_steps, out):
     """Branches at elbow ``E``; when none is in the limits, the elbow turned about the unit S-W
     axis ``z``, nearest turns first: 5 degree steps, then (``n_steps`` 2) 1 degree steps."""
@@ -558,7 +589,22 @@ class PoseKernel:
         self.L = np.ascontiguousarray(np.vstack([lo, hi, ref]), dtype=float)
         self.robot = robot
         self.model, self.data, self.fid = robot.model, robot.data, robot.ee_frame_id
-        self.out = np.empty(13)
+        self.out = np.empty(27)
+        # The single-target path (:meth:`solve_q`, :meth:`fk_check`): the configuration buffer
+        # (the neutral configuration outside the chain), and a Pinocchio Data of its own whose
+        # end-effector frame is read in place after each FK call.
+        idx, two, q0 = robot._chain_slots()
+        self.idx, self.two = idx.astype(np.int64), two.astype(np.bool_)
+        self.q = q0.astype(float, copy=True)
+        self.fk_data = self.model.createData()
+        self.frame = None
+        view = _frame_memory(self.fk_data, self.fid)
+        if view is not None:
+            F = np.frombuffer(view, dtype=np.float64)
+            pin.framesForwardKinematics(self.model, self.fk_data, self.q)
+            M = self.fk_data.oMf[self.fid]
+            if np.array_equal(F, np.concatenate([M.rotation.ravel(order="F"), M.translation])):
+                self.frame = F
 
     def with_reference(self, ref) -> np.ndarray:
         L = self.L.copy()
@@ -581,6 +627,20 @@ class PoseKernel:
     def solve(self, p, R, G=None, L=None) -> tuple[int, float]:
         """Kernel solve of one target; the angles, elbow and wrist are in :attr:`out`."""
         return solve_pose(p, R, self.G if G is None else G, self.L if L is None else L, self.out)
+
+    def solve_q(self, p, R, G=None, L=None) -> tuple[int, float]:
+        """:func:`solve_pose_q`: the angles, elbow, wrist and slacks in :attr:`out`, the
+        configuration in :attr:`q` (valid when the code is ``FOUND``)."""
+        return solve_pose_q(p, R, self.G if G is None else G, self.L if L is None else L,
+                            self.idx, self.two, self.out, self.q)
+
+    def fk_check(self, q, p, R) -> tuple[float, float]:
+        """:meth:`fk_error` through the kernel's own Data: one ``framesForwardKinematics`` call
+        and the frame read where Pinocchio wrote it."""
+        if self.frame is None:
+            return self.fk_error(q, p, R)
+        pin.framesForwardKinematics(self.model, self.fk_data, q)
+        return frame_error(self.frame, p, R)
 
     def fk_error(self, q, p, R) -> tuple[float, float]:
         """Position and orientation error of ``q``'s end effector, by Pinocchio FK."""

@@ -59,6 +59,10 @@ class IKSolver:
         self.ctx = SolveContext(robot, self.options)
         self.strategy = STRATEGIES[self.kind](self.ctx)
         self._busy = threading.Lock()
+        # Whether the compiled full-pose path may answer before the obstacle layer and the
+        # option half-spaces (neither of which it knows).
+        self._pose_kernel = (self.kind == "srs" and not self.options.obstacles
+                             and not self.options.certify and not self.options.halfspaces)
         # Obstacles: a layer that checks the free answer and searches when it collides.
         self.collision = None
         if self.options.obstacles or self.options.certify:
@@ -124,22 +128,35 @@ class IKSolver:
             raise ConcurrentUseError(
                 "this IKSolver is already solving in another thread; use one solver per thread")
         try:
+            # The regular full pose of an S-R-S arm: the compiled path, straight from here.
+            if (rotation is not None and local is None and halfspaces is None
+                    and self._pose_kernel and self.strategy.kernel is not None):
+                t0 = time.perf_counter()
+                res = self.strategy.solve_pose_compiled(position, rotation, q_prev, field)
+                if res is not None:
+                    res.solve_time = time.perf_counter() - t0
+                    return res
+                return self._solve(position, rotation, q_prev, field, local, halfspaces, True)
             return self._solve(position, rotation, q_prev, field, local, halfspaces)
         finally:
             self._busy.release()
 
-    def _solve(self, position, rotation, q_prev, field, local, halfspaces) -> IKResult:
+    def _solve(self, position, rotation, q_prev, field, local, halfspaces,
+               tried=False) -> IKResult:
         if self.collision is None:
-            return self._solve_free(position, rotation, q_prev, field, local, halfspaces)
+            return self._solve_free(position, rotation, q_prev, field, local, halfspaces, tried)
         t0 = time.perf_counter()
         res = self.collision.solve(position, rotation, q_prev, field, local, halfspaces)
         res.solve_time = time.perf_counter() - t0
         return res
 
-    def _solve_free(self, position, rotation, q_prev, field, local, halfspaces) -> IKResult:
+    def _solve_free(self, position, rotation, q_prev, field, local, halfspaces,
+                    tried=False) -> IKResult:
+        """The solve without the obstacle layer; ``tried``: the compiled full-pose path has
+        already declined this target."""
         t0 = time.perf_counter()
         strategy, ctx = self.strategy, self.ctx
-        if (rotation is not None and getattr(strategy, "kernel", None) is not None
+        if (not tried and rotation is not None and getattr(strategy, "kernel", None) is not None
                 and local is None and halfspaces is None and not self.options.halfspaces):
             res = strategy.solve_pose_compiled(position, rotation, q_prev, field)
             if res is not None:

@@ -15,6 +15,7 @@ from functools import partial
 
 import numpy as np
 
+from catenary_pin.decode.kernel import FOUND, LIMITS
 from catenary_pin.decode.srs import SRSDecoder
 from catenary_pin.geometry import perpendicular, point_on_circle, rot, sphere_circle, unit
 from catenary_pin.ik import result as st
@@ -30,6 +31,8 @@ from catenary_pin.nodes.fields import auxiliary_forces
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 _EYE3 = np.eye(3)
+_F64 = np.dtype(np.float64)
+
 class SRSStrategy(SRSSearch):
     field_dim = 3
 
@@ -51,6 +54,8 @@ class SRSStrategy(SRSSearch):
         self.sw_extremes = tuple(float(np.linalg.norm(self.dec.a + rot(self.dec.w[3], g)
                                                       @ self.dec.b))
                                  for g in (max(ctx.lo[3], -np.pi), min(ctx.hi[3], np.pi)))
+        self.error_bound = len(robot.structure.link_lengths) * ctx.eps
+        self.rot_tol = o.orientation_tolerance
         self.kernel = None
         # The compiled path: exact link lengths only (an approximate structure's widened balls
         # need the general path's polish); it always applies the joint limits.
@@ -73,21 +78,32 @@ class SRSStrategy(SRSSearch):
     def solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
         """The regular full-pose case in compiled code. None when the general path must decide:
         input to validate, singular geometry, no branch inside the limits, or an FK error above
-        tolerance (the general path polishes)."""
-        from catenary_pin.decode.kernel import FOUND
+        tolerance (the general path polishes).
 
+        One kernel call solves, decodes, measures the slacks and writes the configuration; one
+        Pinocchio FK call on the kernel's own Data confirms it. Float64 C-contiguous arrays go
+        straight in; anything else is converted first (the kernel itself refuses non-finite
+        values and matrices that are not rotations to 1e-12, handing them to the general path,
+        which names the bad argument). A column-major rotation (Pinocchio's ``SE3.rotation``)
+        goes in as it is: the kernels are compiled for both layouts."""
         k, ctx = self.kernel, self.ctx
-        try:
-            p, R = np.asarray(position), np.asarray(rotation)
-        except (TypeError, ValueError, OverflowError):
-            return None  # the general path names the bad argument
-        # Real numbers only (complex, strings and bools go to the general path, which refuses
-        # them), in the shapes the kernel reads.
-        if (p.shape != (3,) or R.shape != (3, 3) or p.dtype.kind not in "fiu"
-                or R.dtype.kind not in "fiu" or isinstance(position, (list, tuple))
-                and any(isinstance(x, bool) for x in position)):
-            return None
-        p, R = p.astype(float, copy=False), R.astype(float, copy=False)
+        if not (type(position) is np.ndarray and type(rotation) is np.ndarray
+                and position.dtype == _F64 and rotation.dtype == _F64
+                and position.shape == (3,) and rotation.shape == (3, 3)
+                and position.flags.c_contiguous
+                and (rotation.flags.c_contiguous or rotation.flags.f_contiguous)):
+            try:
+                p, R = np.asarray(position), np.asarray(rotation)
+            except (TypeError, ValueError, OverflowError):
+                return None  # the general path names the bad argument
+            # Real numbers only (complex, strings and bools go to the general path, which
+            # refuses them), in the shapes the kernel reads.
+            if (p.shape != (3,) or R.shape != (3, 3) or p.dtype.kind not in "fiu"
+                    or R.dtype.kind not in "fiu" or isinstance(position, (list, tuple))
+                    and any(isinstance(x, bool) for x in position)):
+                return None
+            position = np.ascontiguousarray(p, dtype=float)
+            rotation = np.ascontiguousarray(R, dtype=float)
         G = L = prev = None
         if field is not None:
             f = ctx.check_field(field, 3)
@@ -95,23 +111,26 @@ class SRSStrategy(SRSSearch):
         if q_prev is not None:
             prev = ctx.robot.chain_angles(ctx.robot.check_q(q_prev, "q_prev"))
             L = k.with_reference(prev)
-        code, psi = k.solve(p, R, G, L)
+        code, psi = k.solve_q(position, rotation, G, L)
         if code != FOUND or (prev is not None and _jump(k.out[:7], prev) > JUMP):
             return None  # the general path decides (a jump: it looks for a continuous answer)
-        out = k.out
-        nodes = np.array([self.dec.S, out[7:10], out[10:13], p])
-        r1, r2 = ctx.lengths[0], ctx.lengths[1]
-        slack = np.array([r1 - math.dist(nodes[0], nodes[1]), r2 - math.dist(nodes[1], nodes[2])])
-        sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, "closed_form")
-        return self._finish_compiled(p, R, sol, 0.0, 0, psi)
+        q = k.q.copy()
+        pos_err, rot_err = k.fk_check(q, position, rotation)
+        if pos_err > ctx.pos_tol or rot_err > self.rot_tol:
+            return None
+        out = k.out.copy()  # this result's own slacks and node points
+        res = IKResult(
+            q=q, nodes=partial(ctx.robot.nodes, q.copy()), success=True, status=st.SUCCESS,
+            position_error=pos_err, orientation_error=rot_err, link_slack=out[13:15],
+            error_bound=self.error_bound, backend="closed_form", elbow_rotation=psi)
+        res.extras["node_solution"] = out[15:27].reshape(4, 3)
+        return res
 
     def _solve_position_compiled(self, position, prev, common) -> IKResult | None:
         """A position target without the convex solver: the chain's equilibrium through the
         admissibility loop (Proposition 4's forces), the compiled twin of
         :meth:`catenary_pin.ik.context.SolveContext.admissible`, then the compiled decoding with
         a coarse elbow-circle scan. None when the general path must decide."""
-        from catenary_pin.decode.kernel import FOUND
-
         k, ctx = self.kernel, self.ctx
         o, S = ctx.options, self.dec.S
         z = position - S
@@ -282,8 +301,6 @@ class SRSStrategy(SRSSearch):
         """Decode, turning the elbow into the limits if ``may_turn``; a turned elbow must stay in
         the half-spaces ``hs``. Without ``report``, a failure returns None instead of a result
         that says why."""
-        from catenary_pin.decode.kernel import FOUND, LIMITS
-
         ctx = self.ctx
         nodes = np.array([self.dec.S, E, W, tip])
         ref = prev if prev is not None else np.clip(ctx.zero.q0, ctx.lo, ctx.hi)

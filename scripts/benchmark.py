@@ -156,14 +156,10 @@ class Target:
     def __init__(self, pose: pin.SE3, full: bool):
         self.pose = pose
         self.full = full
-
-    @property
-    def position(self) -> np.ndarray:
-        return self.pose.translation
-
-    @property
-    def rotation(self) -> np.ndarray | None:
-        return self.pose.rotation if self.full else None
+        # numpy copies made once: Pinocchio's SE3 accessors cost a microsecond a call, which
+        # would land inside every peer's timing window (and outside the FK floor's).
+        self.position = np.array(pose.translation)
+        self.rotation = np.array(pose.rotation) if full else None
 
 
 def make_targets(robot, n: int, seed: int) -> list[pin.SE3]:

@@ -416,13 +416,13 @@ def solve_pose(p, R, G, L, out):
 
 
 @_jit
-def solve_pose_q(p, R, G, L, idx, two, out, q):
+def solve_pose_q(p, R, G, L, slots, out):
     """:func:`solve_pose`, then (when a branch is found) the link slacks
-    :math:`r_1 - |E - S|`, :math:`r_2 - |W - E|` into ``out[13:15]`` and the Pinocchio
-    configuration into ``q``: chain joint ``i`` at ``q[idx[i]]``, or ``(cos, sin)`` at
-    ``q[idx[i]:idx[i] + 2]`` for a continuous joint (``two[i]``); the other entries of ``q`` are
-    left as they are; the node points S, E, W and the tip into ``out[15:27]``. One call does
-    what the scalar path's Python would in several."""
+    :math:`r_1 - |E - S|`, :math:`r_2 - |W - E|` into ``out[13:15]``, the node points S, E, W
+    and the tip into ``out[15:27]`` and the Pinocchio configuration into ``out[27:]``: chain
+    joint ``i`` at ``slots[i]``, or ``(cos, sin)`` from there for a continuous joint
+    (``slots[7 + i]`` is 1); the other entries are left as they are. One call does what the
+    scalar path's Python would in several."""
     code, psi = solve_pose(p, R, G, L, out)
     if code == FOUND:
         S, E, W = _v(G[0]), (out[7], out[8], out[9]), (out[10], out[11], out[12])
@@ -431,10 +431,11 @@ def solve_pose_q(p, R, G, L, idx, two, out, q):
         for i in range(3):  # the node points S, E, W, tip
             out[15 + i], out[18 + i], out[21 + i], out[24 + i] = S[i], E[i], W[i], p[i]
         for i in range(7):
-            if two[i]:
-                q[idx[i]], q[idx[i] + 1] = math.cos(out[i]), math.sin(out[i])
+            j = 27 + slots[i]
+            if slots[7 + i]:
+                out[j], out[j + 1] = math.cos(out[i]), math.sin(out[i])
             else:
-                q[idx[i]] = out[i]
+                out[j] = out[i]
     return code, psi
 
 
@@ -460,16 +461,106 @@ def _decode(E, W, Rt, tip, full, d, z, G, L, n_steps, out):
         return FOUND, 0.0
     S = _v(G[0])
     Ez = _sub(E, S)
+    fa = _turn_filter(E, W, Rt, tip, full, z, j4a, G, L)
+    fb = _turn_filter(E, W, Rt, tip, full, z, j4b, G, L)
     for m in range(n_steps):
         step = math.radians(5.0 if m == 0 else 1.0)
         k = int(round(math.pi / step))
         for i in range(1, k + 1):
             for sgn in (1.0, -1.0):
                 psi = sgn * i * step
+                c, sn = math.cos(psi), math.sin(psi)
+                if not (_turn_may_fit(fa, c, sn) or _turn_may_fit(fb, c, sn)):
+                    continue
                 Er = _add(S, _mv(_rodrigues(z, psi), Ez))
                 if _best_branch(Er, W, Rt, tip, full, j4a, j4b, G, L, False, out) < math.inf:
                     return FOUND, psi
     return LIMITS, 0.0
+
+
+@_jit
+def _image(A, B, lo, hi):
+    r"""``[min, max]`` of :math:`A \cos b + B \sin b` over ``b`` in ``[lo, hi]`` (the whole
+    circle when the range spans it)."""
+    rho = math.sqrt(A * A + B * B)
+    two_pi = 2.0 * math.pi
+    if not (hi - lo < two_pi - 1e-9):  # a full turn, or an infinite limit
+        return -rho, rho
+    phi = math.atan2(B, A)
+    ga, gb = rho * math.cos(lo - phi), rho * math.cos(hi - phi)
+    top = phi + two_pi * math.ceil((lo - phi) / two_pi)  # the maximum's first angle from lo
+    bottom = phi + math.pi + two_pi * math.ceil((lo - phi - math.pi) / two_pi)
+    return (-rho if bottom <= hi else min(ga, gb)), (rho if top <= hi else max(ga, gb))
+
+
+@_jit
+def _sinusoid_about(z, u, v):
+    r""":math:`u \cdot \mathrm{rot}(z, \psi)\, v = k_0 + k_1 \cos\psi + k_2 \sin\psi` as
+    ``(k0, k1, k2)`` (``z`` a unit axis)."""
+    k0 = _dot(u, z) * _dot(z, v)
+    return k0, _dot(u, v) - k0, _dot(u, _cross(z, v))
+
+
+@_jit
+def _turn_filter(E, W, Rt, tip, full, z, j4, G, L):
+    r"""A necessary condition, in closed form, for a turn ``psi`` of the elbow about S-W to give
+    a branch inside the limits with joint 4 at ``j4``: the middle joints 2 (and 6, a full pose)
+    must reach their values (joint 6: the attitude's, or pointing the last link at ``tip``
+    with joint 7 at its reference, as :func:`_wrist_for_tip` does). Turning the elbow turns
+    the shoulder rotation,
+    :math:`R_{123}(\psi) = \mathrm{rot}(z, \psi) R_{123}(0)` (S-W is the axis), so the value
+    that :func:`_middle` solves for, :math:`w_1 \cdot R_{123} w_3`, is a sinusoid in ``psi``; it
+    must lie in the image of joint 2's limits (:func:`_image`). Likewise joint 6 with
+    :math:`R_{567}(\psi) = R_4^\top R_{123}(0)^\top \mathrm{rot}(z, -\psi)\, R_t R_{ee0}^\top`.
+    Returns ``(state, joint-2 terms, joint-6 terms)``: state 0 rejects every turn (joint 4 out
+    of its limits, no arm frame), 1 tests the terms, 2 accepts every turn (a degenerate case:
+    :func:`_best_branch` decides)."""
+    none = (0.0, 0.0, 0.0, 0.0, 0.0)
+    x4, inside, R4, ok, F0t = j4
+    if not (inside and ok):
+        return 0, none, none
+    S = _v(G[0])
+    okf, F1 = _frame(_sub(E, S), _sub(W, S))
+    if not okf:
+        return 2, none, none
+    w1, w2, w3 = _v(G[3]), _v(G[4]), _v(G[5])
+    R123 = _mm(F1, F0t)
+    p = _dot(w3, w2)
+    A, B = _dot(w1, _sub(w3, _scale(p, w2))), _dot(w1, _cross(w2, w3))
+    if A * A + B * B < 1e-20:
+        return 2, none, none
+    lo, hi = _image(A, B, L[0, 1], L[1, 1])
+    k0, k1, k2 = _sinusoid_about(z, w1, _mv(R123, w3))
+    m = 1e-6 * (abs(lo) + abs(hi) + abs(k0) + abs(k1) + abs(k2)) + 1e-12
+    t2 = (k0 - p * _dot(w1, w2), k1, k2, lo - m, hi + m)
+    w5, w6, w7 = _v(G[7]), _v(G[8]), _v(G[9])
+    if full:  # _middle(R567, w5, w6, w7): w5 . R567 w7 with R567 = R14^T Rt Ree0^T
+        Ree0 = (G[12, 0], G[12, 1], G[12, 2], G[13, 0], G[13, 1], G[13, 2],
+                G[14, 0], G[14, 1], G[14, 2])
+        t0, v = w7, _mv(_mm(Rt, _t(Ree0)), w7)
+    else:  # _wrist_for_tip: w5 . R14^T (tip - W), joint 7 at its reference
+        t0, v = _mv(_rodrigues(w7, L[2, 6]), _v(G[17])), _sub(tip, W)
+    p6 = _dot(t0, w6)
+    A6, B6 = _dot(w5, _sub(t0, _scale(p6, w6))), _dot(w5, _cross(w6, t0))
+    if A6 * A6 + B6 * B6 < 1e-20:
+        return 2, none, none
+    lo6, hi6 = _image(A6, B6, L[0, 5], L[1, 5])
+    # w5 . R4^T R123^T rot(z, -psi) v  =  u . rot(z, -psi) v with u = R123 R4 w5
+    u = _mv(R123, _mv(R4, w5))
+    j0, j1, j2 = _sinusoid_about(z, u, v)
+    m6 = 1e-6 * (abs(lo6) + abs(hi6) + abs(j0) + abs(j1) + abs(j2)) + 1e-12
+    return 1, t2, (j0 - p6 * _dot(w5, w6), j1, -j2, lo6 - m6, hi6 + m6)
+
+
+@_jit
+def _turn_may_fit(f, c, s):
+    """Whether the turn with cosine ``c`` and sine ``s`` passes :func:`_turn_filter`'s test."""
+    state, t2, t6 = f
+    if state != 1:
+        return state == 2
+    v2 = t2[0] + t2[1] * c + t2[2] * s
+    v6 = t6[0] + t6[1] * c + t6[2] * s
+    return t2[3] <= v2 <= t2[4] and t6[3] <= v6 <= t6[4]
 
 
 @_jit
@@ -496,6 +587,44 @@ def decode_nodes(E, W, tip, R, full, G, L, n_steps, out):
         if nr >= 1e-12:
             Ev = _add(_add(S, _scale(h, z)), _scale(rho / nr, radial))
     return _decode(Ev, Wv, _m(R), _v(tip), full, d, z, G, L, n_steps, out)
+
+
+@_jit
+def first_wrist(Ws, tip, G, L, n_steps, out):
+    """A position target's wrist candidates ``Ws`` (K, 3), in order: each with the field's elbow
+    (``G[15]``) in closed form, as :func:`solve_pose` places it, decoded towards ``tip`` with
+    ``n_steps`` of elbow-circle scan (:func:`decode_nodes`). Returns ``(i, code, psi)`` for the
+    first candidate whose code is not ``LIMITS`` (a branch found, its angles in ``out[:7]`` and
+    the field's elbow and the wrist in ``out[7:13]``; or a singular case for the caller's rules),
+    or ``(-1, LIMITS, 0)``. A candidate off the elbow's reach is skipped, as the closed form
+    reports it infeasible."""
+    S, a0, b0, c = _v(G[0]), _v(G[1]), _v(G[2]), _v(G[15])
+    r1, r2 = _norm(a0), _norm(b0)
+    slack = 1e-12 * (r1 + r2)
+    T = _v(tip)
+    eye = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    for i in range(Ws.shape[0]):
+        W = _v(Ws[i])
+        z = _sub(W, S)
+        d = _norm(z)
+        if not (d >= 1e-12 and math.isfinite(d)):
+            return i, SINGULAR, 0.0
+        if d > r1 + r2 + slack or d < abs(r1 - r2) - slack:
+            continue
+        z = _scale(1.0 / d, z)
+        h = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
+        rho = math.sqrt(max(r1 * r1 - h * h, 0.0))
+        cp = _sub(c, _scale(_dot(c, z), z))
+        ncp = _norm(cp)
+        if ncp <= 1e-9:
+            return i, SINGULAR, 0.0
+        E = _sub(_add(S, _scale(h, z)), _scale(rho / ncp, cp))
+        code, psi = _decode(E, W, eye, T, False, d, z, G, L, n_steps, out)
+        if code != LIMITS:
+            out[7], out[8], out[9] = E[0], E[1], E[2]
+            out[10], out[11], out[12] = W[0], W[1], W[2]
+            return i, code, psi
+    return -1, LIMITS, 0.0
 
 
 @_jit
@@ -589,19 +718,19 @@ class PoseKernel:
         self.L = np.ascontiguousarray(np.vstack([lo, hi, ref]), dtype=float)
         self.robot = robot
         self.model, self.data, self.fid = robot.model, robot.data, robot.ee_frame_id
-        self.out = np.empty(27)
-        # The single-target path (:meth:`solve_q`, :meth:`fk_check`): the configuration buffer
-        # (the neutral configuration outside the chain), and a Pinocchio Data of its own whose
-        # end-effector frame is read in place after each FK call.
+        # The single-target path (:meth:`solve_q`, :meth:`fk_check`): the configuration after
+        # the 27 values of solve_pose_q (the neutral configuration outside the chain), and a
+        # Pinocchio Data of its own whose end-effector frame is read in place after each FK call.
         idx, two, q0 = robot._chain_slots()
-        self.idx, self.two = idx.astype(np.int64), two.astype(np.bool_)
-        self.q = q0.astype(float, copy=True)
+        self.slots = np.concatenate([idx, two]).astype(np.int64)
+        self.out = np.concatenate([np.zeros(27), q0]).astype(float)
+        self.q = self.out[27:]  # a view: solve_q writes it
         self.fk_data = self.model.createData()
         self.frame = None
         view = _frame_memory(self.fk_data, self.fid)
         if view is not None:
             F = np.frombuffer(view, dtype=np.float64)
-            pin.framesForwardKinematics(self.model, self.fk_data, self.q)
+            pin.framesForwardKinematics(self.model, self.fk_data, q0)
             M = self.fk_data.oMf[self.fid]
             if np.array_equal(F, np.concatenate([M.rotation.ravel(order="F"), M.translation])):
                 self.frame = F
@@ -624,15 +753,21 @@ class PoseKernel:
                             np.asarray(tip, dtype=float), R if full else _EYE, full, self.G,
                             self.L if L is None else L, n_steps, self.out)
 
+    def first_wrist(self, Ws, tip, G=None, L=None, n_steps=1) -> tuple[int, int, float]:
+        """:func:`first_wrist` over the wrist candidates ``Ws`` (K, 3)."""
+        return first_wrist(np.ascontiguousarray(Ws, dtype=float), np.asarray(tip, dtype=float),
+                           self.G if G is None else G, self.L if L is None else L, n_steps,
+                           self.out)
+
     def solve(self, p, R, G=None, L=None) -> tuple[int, float]:
         """Kernel solve of one target; the angles, elbow and wrist are in :attr:`out`."""
         return solve_pose(p, R, self.G if G is None else G, self.L if L is None else L, self.out)
 
     def solve_q(self, p, R, G=None, L=None) -> tuple[int, float]:
-        """:func:`solve_pose_q`: the angles, elbow, wrist and slacks in :attr:`out`, the
-        configuration in :attr:`q` (valid when the code is ``FOUND``)."""
+        """:func:`solve_pose_q`: the angles, elbow, wrist, slacks and node points in :attr:`out`,
+        the configuration in :attr:`q` (a view of its end; valid when the code is ``FOUND``)."""
         return solve_pose_q(p, R, self.G if G is None else G, self.L if L is None else L,
-                            self.idx, self.two, self.out, self.q)
+                            self.slots, self.out)
 
     def fk_check(self, q, p, R) -> tuple[float, float]:
         """:meth:`fk_error` through the kernel's own Data: one ``framesForwardKinematics`` call

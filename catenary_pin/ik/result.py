@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
@@ -68,3 +68,21 @@ def _set_nodes(self, value):
 
 # ``nodes`` stays a dataclass field (constructor, repr, replace) and may be given as a callable.
 IKResult.nodes = property(_get_nodes, _set_nodes, doc="Node points of ``q`` (n_nodes, 3), or None.")
+
+
+_DEFAULTS = {f.name: f.default for f in fields(IKResult) if f.default is not MISSING}
+
+
+def compiled_success(**values) -> IKResult:
+    """An :class:`IKResult` of a success without the dataclass constructor (the compiled
+    full-pose path, where the constructor is a sixth of a solve): the defaults, then
+    ``values`` (``nodes`` may be a callable, as for the constructor), then ``success`` and
+    ``status``."""
+    res = object.__new__(IKResult)
+    d = res.__dict__
+    d.update(_DEFAULTS)
+    d["_nodes"] = values.pop("nodes")
+    d.update(values)
+    d["success"], d["status"] = True, SUCCESS
+    d.setdefault("extras", {})
+    return res

@@ -17,7 +17,7 @@ import numpy as np
 
 from catenary_pin.decode.kernel import FOUND, LIMITS
 from catenary_pin.decode.srs import SRSDecoder
-from catenary_pin.geometry import perpendicular, point_on_circle, rot, sphere_circle, unit
+from catenary_pin.geometry import cross, perpendicular, point_on_circle, rot, sphere_circle, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
@@ -25,13 +25,18 @@ from catenary_pin.ik.srs_search import JUMP, SRSSearch, _fibonacci_sphere, _jump
 from catenary_pin.nodes.constraints import halfspace_violation
 from catenary_pin.nodes.elbow import elbow_closed_form
 from catenary_pin.nodes.equilibrium import BACKEND as CHAIN_BACKEND
-from catenary_pin.nodes.equilibrium import TAUT
+from catenary_pin.nodes.equilibrium import SLACK, TAUT
 from catenary_pin.nodes.equilibrium import admissible as chain_admissible
 from catenary_pin.nodes.fields import auxiliary_forces
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 _EYE3 = np.eye(3)
 _F64 = np.dtype(np.float64)
+_EZ = np.array((0.0, 0.0, 1.0))
+_NO_FORCES = np.zeros((4, 3))  # the auxiliary forces of a common-field-only solve
+# The turns of _fixed_wrist's wrist directions: +-30, ..., +-150 degrees (cosines, sines).
+_TURN_ANGLES = np.deg2rad(np.repeat([30.0, 60.0, 90.0, 120.0, 150.0], 2) * np.tile([1.0, -1.0], 5))
+_TURNS = (np.cos(_TURN_ANGLES)[:, None], np.sin(_TURN_ANGLES)[:, None])
 
 class SRSStrategy(SRSSearch):
     field_dim = 3
@@ -118,19 +123,21 @@ class SRSStrategy(SRSSearch):
         pos_err, rot_err = k.fk_check(q, position, rotation)
         if pos_err > ctx.pos_tol or rot_err > self.rot_tol:
             return None
-        out = k.out.copy()  # this result's own slacks and node points
-        res = IKResult(
-            q=q, nodes=partial(ctx.robot.nodes, q.copy()), success=True, status=st.SUCCESS,
-            position_error=pos_err, orientation_error=rot_err, link_slack=out[13:15],
-            error_bound=self.error_bound, backend="closed_form", elbow_rotation=psi)
-        res.extras["node_solution"] = out[15:27].reshape(4, 3)
-        return res
+        out = k.out[:27].copy()  # this result's own slacks and node points
+        return st.compiled_success(
+            q=q, nodes=partial(ctx.robot.nodes, q.copy()), position_error=pos_err,
+            orientation_error=rot_err, link_slack=out[13:15], error_bound=self.error_bound,
+            backend="closed_form", elbow_rotation=psi,
+            extras={"node_solution": out[15:27].reshape(4, 3)})
 
-    def _solve_position_compiled(self, position, prev, common) -> IKResult | None:
+    def _solve_position_compiled(self, position, prev, common):
         """A position target without the convex solver: the chain's equilibrium through the
         admissibility loop (Proposition 4's forces), the compiled twin of
         :meth:`catenary_pin.ik.context.SolveContext.admissible`, then the compiled decoding with
-        a coarse elbow-circle scan. None when the general path must decide."""
+        a coarse elbow-circle scan. Returns the result; or, when the nodes are admissible but
+        do not decode here, ``(solution, beta, solves, limits)`` for the general path (no second
+        node solve; ``limits``: no branch in the limits on the coarse scan, so no second
+        decoding either); None when the general path must decide from the start."""
         k, ctx = self.kernel, self.ctx
         o, S = ctx.options, self.dec.S
         z = position - S
@@ -138,19 +145,30 @@ class SRSStrategy(SRSSearch):
         reach, inner = self.reach
         if not (1e-12 < dist <= reach * (1 + 1e-12)) or dist < inner - ctx.eps:
             return None  # the general path reports it
-        aux = auxiliary_forces(4, S, position, common, ctx.lengths)
         nodes, slack = np.empty((4, 3)), np.empty(3)
-        code, beta, solves = chain_admissible(common, aux, S, position, ctx.lengths,
-                                              float(o.alpha), float(o.beta_step),
-                                              float(o.beta_max), ctx.eps, nodes, slack)
+        c = np.asarray(common, dtype=float)
+        # The common field alone first (beta_max 0 stops the loop there): Proposition 4's forces,
+        # costly to build here, only when a link is slack; the loop then starts again at beta 0.
+        code, beta, solves = chain_admissible(c, _NO_FORCES, S, position, ctx.lengths,
+                                              float(o.alpha), float(o.beta_step), 0.0, ctx.eps,
+                                              nodes, slack)
+        if code == SLACK:
+            aux = auxiliary_forces(4, S, position, common, ctx.lengths)
+            code, beta, solves = chain_admissible(c, aux, S, position, ctx.lengths,
+                                                  float(o.alpha), float(o.beta_step),
+                                                  float(o.beta_max), ctx.eps, nodes, slack)
         if code != TAUT:
             return None
+        sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, CHAIN_BACKEND)
+        sol.stage = "common" if beta == 0.0 else "proposition4"
         code, psi = k.decode(nodes[1], nodes[2], position, None,
                              k.L if prev is None else k.with_reference(prev), n_steps=1)
         if code != FOUND or (prev is not None and _jump(k.out[:7], prev) > JUMP):
-            return None
-        sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, CHAIN_BACKEND)
-        return self._finish_compiled(position, None, sol, beta, solves, psi)
+            # The admissible nodes for the general path; whether they have no branch in the
+            # limits on the coarse scan (its own decoding would find the same).
+            return sol, beta, solves, code == LIMITS
+        out = self._finish_compiled(position, None, sol, beta, solves, psi)
+        return out if out is not None else (sol, beta, solves, False)
 
     def _finish_compiled(self, position, rotation, sol, beta, solves, psi) -> IKResult | None:
         """The result of the kernel's angles (inside the limits) once Pinocchio FK confirms them;
@@ -179,12 +197,16 @@ class SRSStrategy(SRSSearch):
         S = dec.S
         common = field if field is not None else self.default_field
         free = not hs and local is None and not ctx.node_constraints
+        settled, limits = None, False  # admissible chain nodes from the compiled path
         if (rotation is None and self.kernel is not None and free and o.target_mode == "equal"
                 and np.ndim(common) == 1):
             res = self._solve_position_compiled(position, prev, common)
-            if res is not None:
+            if isinstance(res, IKResult):
                 return res
-        if rotation is not None and ctx.backend.closed_forms and free:
+            settled = res
+        if settled is not None:
+            sol, beta, solves, limits = settled
+        elif rotation is not None and ctx.backend.closed_forms and free:
             W = dec.wrist_point(position, rotation)
             prev_elbow = ctx.robot.nodes(ctx.robot.configuration(prev))[1] if prev is not None \
                 else None
@@ -215,7 +237,7 @@ class SRSStrategy(SRSSearch):
                     if local is None and not ctx.node_constraints else False)
             decode_args = (E, W, tip, position, rotation, prev, sol, beta, solves, turn, hs)
             # The failure report, costly to build, only when nothing else is to be tried.
-            res = self.decode(*decode_args, report=final)
+            res = None if limits and not final else self.decode(*decode_args, report=final)
         if final or (res is not None and res.success):
             return res
         out = self._fixed_wrist(position, prev, sol, common, solves, hs)
@@ -228,24 +250,58 @@ class SRSStrategy(SRSSearch):
         field's choice is slack or out of limits, hold the wrist on a few directions and solve
         the one-free-node (elbow circle) problem, as for a full pose."""
         ctx, S = self.ctx, self.dec.S
-        prob3 = ctx.problem(ProblemShape(3, tuple(ctx.lengths[:2]), n_halfspaces=slots(len(hs))))
-        ctx.set_constraints(prob3, None, hs)
+        prob3 = None
+        if hs or ctx.node_constraints:
+            prob3 = ctx.problem(ProblemShape(3, tuple(ctx.lengths[:2]),
+                                             n_halfspaces=slots(len(hs))))
+            ctx.set_constraints(prob3, None, hs)
         r3 = ctx.lengths[2]
-        dirs = [unit(S - position), unit(position - S)]
+        # The field's wrist, then the wrist towards the shoulder and away from it, then the
+        # first of these turned by +-30 ... 150 degrees about an axis across it (Rodrigues).
+        u = unit(S - position)
+        dirs = [u, -u]
         if sol.nodes is not None:
             dirs.insert(0, unit(sol.nodes[2] - position))
-        ref_axis = perpendicular(dirs[-1], np.cross(dirs[-1], [0.0, 0.0, 1.0]))
-        for ang in np.deg2rad([30, 60, 90, 120, 150]):
-            for sgn in (1, -1):
-                dirs.append(rot(unit(ref_axis), sgn * ang) @ dirs[-2 if len(dirs) < 3 else 1])
+        ax = perpendicular(-u, cross(-u, _EZ))
+        c, sn = _TURNS
+        dirs.extend(u * c + cross(ax, u) * sn + ax * (ax @ u) * (1.0 - c))
         # First, the wrist nearest the field's choice whose distance to the shoulder gives an
         # elbow angle inside joint 4's limits (|W - S| depends on joint 4 only).
         W0 = sol.nodes[2] if sol.nodes is not None else position + r3 * dirs[0]
         W1 = self._wrist_in_elbow_range(position, W0)
         if W1 is not None:
             dirs.insert(0, W1 - position)
-        for dvec in dirs:
-            W = position + r3 * unit(dvec)
+        D = np.array(dirs, dtype=float)
+        n = np.linalg.norm(D, axis=1)
+        D, n = D[n > 0], n[n > 0]  # a zero direction (a wrist on the tip) is no candidate
+        wrists = position + r3 * D / n[:, None]
+        # The compiled search skips, in one call, the wrists whose elbow circle has no branch
+        # inside the limits (what the loop below would find one decode at a time).
+        k = self.kernel if not hs and not ctx.node_constraints else None
+        if k is not None:
+            G = k.with_field(common if np.ndim(common) == 1 else common[1])
+            L = k.L if prev is None else k.with_reference(prev)
+        i = 0
+        while i < len(wrists):
+            if k is not None:
+                j, code, psi = k.first_wrist(wrists[i:], position, G, L, n_steps=1)
+                if j < 0:
+                    break
+                i += j
+                if code == FOUND:  # what the loop's closed form and decoding would give
+                    E, W = k.out[7:10].copy(), k.out[10:13].copy()
+                    r1, r2 = ctx.lengths[0], ctx.lengths[1]
+                    sol3 = NodeSolution("optimal", np.array([S, E, W]),
+                                        np.array([r1 - math.dist(S, E), r2 - math.dist(E, W)]),
+                                        0.0, float(G[15] @ E), 0.0, "closed_form")
+                    out = self._finish_compiled(position, None, sol3, 0.0, solves, psi)
+                    if out is not None:
+                        out = self._keep_continuity(out, E, W, position, position, None, prev,
+                                                    sol3, 0.0, solves, "coarse", hs)
+                        out.extras["wrist_fixed"] = True
+                        return out
+            W = wrists[i]
+            i += 1
             if hs and halfspace_violation(W[None], hs) > ctx.pos_tol:
                 continue  # a held wrist outside the workspace
             if hs or ctx.node_constraints:

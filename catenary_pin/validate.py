@@ -57,8 +57,23 @@ def _has_bool(value) -> bool:
                for x in value)
 
 
+_F64 = np.dtype(np.float64)
+
+
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of the float array ``a`` is finite (a finite sum says so at once; a
+    sum that overflows or is NaN is checked entry by entry)."""
+    return math.isfinite(float(np.sum(a))) or bool(np.all(np.isfinite(a)))
+
+
 def as_vector(value, name: str, *dims: int) -> np.ndarray:
     """A finite float vector whose length is one of ``dims``."""
+    if (type(value) is np.ndarray and value.dtype == _F64 and value.ndim == 1
+            and value.shape[0] in dims):
+        # A float64 vector already: a finite sum means finite values (the common case, cheaply;
+        # a sum that overflows goes the long way).
+        if math.isfinite(float(value.sum())):
+            return value
     v = real_array(value, name)
     if v.ndim != 1 or v.shape[0] not in dims:
         want = " or ".join(str(d) for d in dims)

@@ -98,6 +98,57 @@ def test_near_srs_boundaries_are_solved(name, family):
     assert ok >= n - 1, statuses
 
 
+# Joint 4 at its +2.0942 limit, joint 3 near 0, joint 6 near its limit: the two targets of
+# ``scripts/near_srs.py`` (seed 0, family q4_at_limit, targets 9 and 125) that every polish from
+# the elbow circle left 3e-4-7e-4 m off (issue 13, item 4). Their solutions lie half a turn from
+# the field's elbow, and the ProxSuite polish stalls in the nearly singular elbow-turn direction;
+# the exact-step fallback (SRSSearch._polish_exactly) reaches them.
+ROSI_AT_LIMIT = [
+    [-0.35377811477842425, 1.9040068237742838, -0.00061819990297751204, 2.0942,
+     0.71329853887844585, 2.0736622025276317, 2.7422377552548580],
+    [-2.8896176692627806, 1.3728022134207691, -0.02229069375905279, 2.0942,
+     0.6040091247004473, 1.4660581307012248, -1.275021240627675],
+]
+
+
+@pytest.mark.skipif(not REAL.is_dir(), reason=f"third-party URDFs not found at {REAL}")
+@pytest.mark.parametrize("a", ROSI_AT_LIMIT, ids=["target9", "target125"])
+def test_near_srs_joint4_at_limit_is_reached(a):
+    robot = cp.load_robot(REAL / "lbr_iiwa_14_r820_rosi.urdf", tolerance=5e-3)
+    solver = cp.IKSolver(robot)
+    lo, hi = robot.chain_limits()
+    M = robot.ee_pose(robot.configuration(np.array(a)))
+    res = solver.solve(M.translation, M.rotation)
+    assert res.success, (res.status, res.message, res.position_error)
+    got = robot.chain_angles(res.q)
+    assert np.all(got >= lo - 1e-9) and np.all(got <= hi + 1e-9)
+    from catenary_pin.geometry import pose_error
+
+    err = pose_error(robot.ee_pose(res.q), M.translation, M.rotation)
+    assert err[0] <= solver.pos_tol and err[1] <= solver.options.orientation_tolerance
+
+
+def test_exact_box_least_squares_matches_bvls():
+    """The fallback polish's step (refine.box_lstsq) is the exact box-constrained optimum, also
+    with a nearly singular matrix and a variable at its bound."""
+    from scipy.optimize import lsq_linear
+
+    from catenary_pin.ik.refine import box_lstsq
+
+    rng = np.random.default_rng(3)
+    for k in range(200):
+        A, b = rng.normal(size=(13, 7)), rng.normal(size=13)
+        if k % 3 == 0:
+            A[:, 3] = A[:, 2] * (1 + 1e-7)
+        lo, hi = -rng.uniform(0, 0.5, 7), rng.uniform(0, 0.5, 7)
+        lo[k % 7] = 0.0
+        x = box_lstsq(A, b, lo, hi)
+        y = lsq_linear(A, b, bounds=(lo, hi), method="bvls", tol=1e-14).x
+        assert np.all(x >= lo) and np.all(x <= hi)
+        fx, fy = np.sum((A @ x - b) ** 2), np.sum((A @ y - b) ** 2)
+        assert fx <= fy + 1e-12 * (1 + fy)
+
+
 def test_two_link_elbow_does_not_flip():
     """asr_twodof once flipped its elbow (q2 +1.497 -> -1.499) between two samples."""
     robot = cp.load_robot("asr_twodof")

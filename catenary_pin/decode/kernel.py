@@ -590,6 +590,87 @@ def decode_nodes(E, W, tip, R, full, G, L, n_steps, out):
 
 
 @_jit
+def _perpendicular(v, hint, use_hint):
+    """:func:`catenary_pin.geometry.perpendicular` of a non-zero 3-vector ``v`` (along
+    ``hint``'s part orthogonal to it when ``use_hint`` and that part is not negligible)."""
+    if use_hint:
+        u = _scale(1.0 / _norm(v), v)
+        h = _sub(hint, _scale(_dot(hint, u), u))
+        nh = _norm(h)
+        if nh > 1e-9:
+            return _scale(1.0 / nh, h)
+    x = _cross(v, (1.0, 0.0, 0.0))
+    if _norm(x) < 0.5 * _norm(v):
+        x = _cross(v, (0.0, 1.0, 0.0))
+    n = _norm(x)
+    return _scale(1.0 / n, x) if n > 0.0 else (1.0, 0.0, 0.0)
+
+
+@_jit
+def wrist_candidates(tip, W0, field_wrist, S, r3, dmin, dmax, turns):
+    """The held wrists that a position target tries when the field's wrist ``W0`` has no branch
+    inside the limits, in order (rows of a (K, 3) array, each ``r3`` from ``tip``):
+
+    1. the wrist nearest ``W0`` whose distance to the shoulder ``S`` lies in ``[dmin, dmax]``
+       (the elbow angles joint 4 allows), when the spheres meet;
+    2. ``W0`` itself (when ``field_wrist``: the field's choice);
+    3. towards the shoulder, and away from it;
+    4. the first of these turned by the angles ``turns`` (cosine, sine rows) about an axis
+       across it (horizontal where it can be).
+    """
+    T = _v(tip)
+    out = np.empty((4 + turns.shape[0], 3))
+    k = 0
+    if not (math.isfinite(T[0] + T[1] + T[2]) and math.isfinite(W0[0] + W0[1] + W0[2])
+            and math.isfinite(_norm(_sub(T, _v(S))))):
+        return out[:0]  # nothing to hold a wrist at
+    # 1. |W - S| = clip(|W0 - S|, dmin, dmax) and |W - tip| = r3: a circle; W0's point on it.
+    dist = min(max(_norm(_sub(_v(W0), _v(S))), dmin), dmax)
+    z = _sub(T, _v(S))
+    d = _norm(z)
+    if not (d < 1e-12 or d > dist + r3 or d < abs(dist - r3)):
+        z = _scale(1.0 / d, z)
+        h = (dist * dist - r3 * r3 + d * d) / (2.0 * d)
+        rho = math.sqrt(max(dist * dist - h * h, 0.0))
+        centre = _add(_v(S), _scale(h, z))
+        t = _sub(_v(W0), _v(S))
+        radial = _sub(t, _scale(_dot(t, z), z))
+        nr = _norm(radial)
+        e = _scale(1.0 / nr, radial) if nr >= 1e-12 else _perpendicular(z, z, False)
+        W1 = _add(centre, _scale(rho, e))
+        out[k, 0], out[k, 1], out[k, 2] = W1[0], W1[1], W1[2]
+        k += 1
+    dirs = np.empty((3 + turns.shape[0], 3))
+    m = 0
+    if field_wrist:
+        f = _sub(_v(W0), T)
+        dirs[m, 0], dirs[m, 1], dirs[m, 2] = f[0], f[1], f[2]
+        m += 1
+    u = _sub(_v(S), T)
+    nu = _norm(u)
+    if nu > 0.0:
+        u = _scale(1.0 / nu, u)
+        dirs[m, 0], dirs[m, 1], dirs[m, 2] = u[0], u[1], u[2]
+        dirs[m + 1, 0], dirs[m + 1, 1], dirs[m + 1, 2] = -u[0], -u[1], -u[2]
+        m += 2
+        mu = _scale(-1.0, u)
+        ax = _perpendicular(mu, _cross(mu, (0.0, 0.0, 1.0)), True)
+        axu, au = _cross(ax, u), _dot(ax, u)
+        for i in range(turns.shape[0]):
+            c, sn = turns[i, 0], turns[i, 1]
+            for a in range(3):
+                dirs[m, a] = u[a] * c + axu[a] * sn + ax[a] * au * (1.0 - c)
+            m += 1
+    for i in range(m):
+        n = math.sqrt(dirs[i, 0] ** 2 + dirs[i, 1] ** 2 + dirs[i, 2] ** 2)
+        if n > 0.0:  # a zero direction (a wrist on the tip) is no candidate
+            for a in range(3):
+                out[k, a] = T[a] + r3 * dirs[i, a] / n
+            k += 1
+    return out[:k]
+
+
+@_jit
 def first_wrist(Ws, tip, G, L, n_steps, out):
     """A position target's wrist candidates ``Ws`` (K, 3), in order: each with the field's elbow
     (``G[15]``) in closed form, as :func:`solve_pose` places it, decoded towards ``tip`` with

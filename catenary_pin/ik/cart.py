@@ -30,11 +30,14 @@ from catenary_pin.decode.planar import planar_angles
 from catenary_pin.geometry import cross, rot, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
-from catenary_pin.ik.planar import plane_reference
+from catenary_pin.ik.planar import fast_admissible, fast_finish, plane_reference
 from catenary_pin.ik.result import IKResult
-from catenary_pin.nodes.shape import ProblemShape
+from catenary_pin.nodes.equilibrium import planar_arm_angles, track_equilibrium, warm_kernels
+from catenary_pin.nodes.fields import common_field
+from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 from catenary_pin.robots.structure import Plane
 
+UNCERTIFIED_CODE = 2  # catenary_pin.nodes.equilibrium.UNCERTIFIED
 SIGNS = {"forward": -1.0, "none": 0.0, "backward": 1.0}  # nodes are pulled along minus the field
 #: How far the forward field may drag the cart from its natural position towards the target's
 #: foot on the track (a fraction of that distance; see the module docstring).
@@ -52,6 +55,116 @@ class CartStrategy:
         plane = ctx.robot.structure.plane
         self.phi0, self.signs = plane_reference(ctx, ctx.zero.axes[2:],
                                                 plane.to_plane(ctx.zero.nodes))
+        v = np.asarray(ctx.zero.axes[0], dtype=float)
+        q, _ = np.linalg.qr(np.column_stack([v, np.eye(3)]))
+        self._across = np.ascontiguousarray(q[:, 1:3])  # an orthonormal basis across the track
+        self._track_dir = np.ascontiguousarray(v)
+        self._shapes: set = set()  # shapes whose convex problem is built
+        self._cache: dict = {}  # what the compiled paths keep between solves
+        self._shape_of: dict = {}
+        self._base2 = np.zeros(2)
+        self.phi0 = np.ascontiguousarray(self.phi0, dtype=float)
+        self.signs = np.ascontiguousarray(self.signs, dtype=float)
+        if self._fast_ok(None):
+            warm_kernels(track=True)
+
+    def _fast_ok(self, local) -> bool:
+        """Whether the compiled paths may answer (closed forms allowed, exact target, no node
+        constraints, an exact structure)."""
+        ctx = self.ctx
+        return (ctx.backend.closed_forms and ctx.options.target_mode == "equal"
+                and not ctx.node_constraints and not ctx.robot.approximate)
+
+    def _track_fast(self, common, base0, position, bounds, hs, shape, hint):
+        """Stage 1's loop without the convex solver when the track's closed form
+        (:func:`~catenary_pin.nodes.equilibrium.track_equilibrium`) has every link taut and
+        every free node inside the half-spaces: the optimum of the track problem, which the
+        admissibility loop returns as is; with a slack link, the loop's next step (the cart held
+        there, :meth:`SolveContext._hold_cart`). Returns ``(solution, beta, solves)`` or None
+        (then the convex problem decides)."""
+        ctx, o = self.ctx, self.ctx.options
+        m = len(ctx.lengths) + 1
+        cf = np.ascontiguousarray(o.alpha * common_field(m, common))
+        nodes = np.empty((m, 3))
+        lo = min(max(float(bounds[0]), -1e6), 1e6)
+        hi = min(max(float(bounds[1]), -1e6), 1e6)
+        code, s = track_equilibrium(cf, base0, self._track_dir, self._across, position,
+                                    ctx.lengths, float(o.centring), lo, hi, nodes)
+        if code == UNCERTIFIED_CODE:
+            return None
+        if hs:  # free nodes: the cart's and the arm's, not the target
+            hs_n, hs_o = self._halfspaces(hs)
+            if float(np.max(nodes[:-1] @ hs_n.T - hs_o)) > 0.0:
+                return None
+        slack = ctx.lengths - np.linalg.norm(np.diff(nodes, axis=0), axis=1)
+        objective = float(np.sum(cf * nodes)) + float(o.centring) * abs(s)
+        sol = NodeSolution("optimal", nodes, slack, float(s), objective, 0.0, "equilibrium",
+                           stage="common")
+        if slack.max() <= ctx.eps:
+            return sol, 0.0, 1
+        # A slack link: as SolveContext.admissible does for a track base, the cart is held
+        # where the relaxed optimum put it and the fixed-base loop stretches the chain.
+        p1 = ctx.problem(shape)
+        ctx.set_constraints(p1, None, hs)
+        out = ctx._hold_cart(p1, common, sol, position, hint, {"soft_weight": o.soft_weight})
+        if out is None:
+            return None
+        return out[0], out[1], out[2] + 1
+
+    def _halfspaces(self, hs):
+        """World normals (3-D) and offsets of ``hs``, kept while the same objects come back."""
+        key = self._cache.get("track_hs_key")
+        if key is None or len(key) != len(hs) or any(a is not b for a, b in zip(key, hs,
+                                                                                 strict=True)):
+            n = np.zeros((len(hs), 3))
+            for i, h in enumerate(hs):
+                n[i, : len(h.normal)] = h.normal
+            self._cache["track_hs"] = (n, np.array([h.offset for h in hs], dtype=float))
+            self._cache["track_hs_key"] = key = tuple(hs)
+        return self._cache["track_hs"]
+
+    def _shape(self, stage: int, n_hs: int, local: bool) -> ProblemShape:
+        """The node problem's shape of a stage (kept: built once per key)."""
+        key = (stage, n_hs, local)
+        shape = self._shape_of.get(key)
+        if shape is None:
+            o, lengths = self.ctx.options, tuple(self.ctx.lengths)
+            shape = (ProblemShape(3, lengths, target=o.target_mode, base="track",
+                                  n_halfspaces=slots(n_hs)) if stage == 1 else
+                     ProblemShape(2, lengths, target=o.target_mode, n_halfspaces=slots(n_hs),
+                                  obstacle_slots=local))
+            self._shape_of[key] = shape
+        return shape
+
+    def _stage1_fast(self, position, base0, v, w, field, hs, shape, hint):
+        """:meth:`_stage1` through :meth:`_track_fast`; None when one of its solves is not
+        settled there (then :meth:`_stage1` runs)."""
+        ctx, o = self.ctx, self.ctx.options
+        bounds = (ctx.lo[0], ctx.hi[0])
+        if field is not None:
+            out = self._track_fast(field, base0, position, bounds, hs, shape, hint)
+            return None if out is None else (*out, field)
+        vertical = o.vertical * w
+        out = self._track_fast(vertical, base0, position, bounds, hs, shape, hint)
+        if out is None:
+            return None
+        sol = out[0]
+        if o.horizontal == "none":
+            return (*out, vertical)
+        h = position - sol.nodes[0]
+        h = h - (h @ w) * w
+        if np.linalg.norm(h) < 1e-9 * max(1.0, ctx.robot.reach):
+            return (*out, vertical)
+        common = self.cart_field(unit(h))
+        if o.horizontal == "forward":
+            s0 = float((sol.nodes[0] - base0) @ v)
+            foot = float(np.clip((position - base0) @ v, ctx.lo[0], ctx.hi[0]))
+            stop = s0 + FORWARD_TRAVEL * (foot - s0)
+            bounds = (min(s0, stop), max(s0, stop))
+        out2 = self._track_fast(common, base0, position, bounds, hs, shape, hint)
+        if out2 is None:
+            return None
+        return out2[0], out2[1], out[2] + out2[2], common
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         return {"target": position}
@@ -116,20 +229,29 @@ class CartStrategy:
         far = self._beyond_reach(position, base0, v)
         if far:
             return ctx.fail(st.INFEASIBLE, far, prev)
-        lengths = tuple(ctx.lengths)
         prev_nodes = (partial(ctx.robot.nodes, ctx.robot.configuration(prev)) if prev is not None
                       else None)  # held-node candidates when tracking, computed if needed
         # Stage 1: the 3-D relaxation with the cart free on its track chooses the cart position.
-        p1 = ctx.problem(ProblemShape(3, lengths, target=o.target_mode, base="track",
-                                      n_halfspaces=slots(len(hs))))
-        ctx.set_constraints(p1, None, hs)
-        kw1 = dict(soft_weight=o.soft_weight, track_direction=v, centring=o.centring,
-                   track_bounds=(ctx.lo[0], ctx.hi[0]))
-        sol1, beta1, solves1, common = self._stage1(p1, position, base0, v, w, field, prev_nodes,
-                                                    kw1)
-        res = ctx.from_solution(sol1, beta1, solves1, prev)
-        if res is not None:
-            return res
+        fast_ok = self._fast_ok(local)
+        shape1 = self._shape(1, len(hs), False)
+        first = None
+        if fast_ok:
+            if shape1 not in self._shapes:  # built once, for the solves handed over
+                ctx.problem(shape1)
+                self._shapes.add(shape1)
+            first = self._stage1_fast(position, base0, v, w, field, hs, shape1, prev_nodes)
+        if first is not None:
+            sol1, beta1, solves1, common = first
+        else:
+            p1 = ctx.problem(shape1)
+            ctx.set_constraints(p1, None, hs)
+            kw1 = dict(soft_weight=o.soft_weight, track_direction=v, centring=o.centring,
+                       track_bounds=(ctx.lo[0], ctx.hi[0]))
+            sol1, beta1, solves1, common = self._stage1(p1, position, base0, v, w, field,
+                                                        prev_nodes, kw1)
+            res = ctx.from_solution(sol1, beta1, solves1, prev)
+            if res is not None:
+                return res
         node0 = sol1.nodes[0]
         goal = sol1.nodes[-1] if o.target_mode == "soft" else position
         # Stage 2: the vertical plane through the turn axis and the goal; exactly planar.
@@ -143,24 +265,39 @@ class CartStrategy:
         if field is None:  # the horizontal part along the plane's own axis: towards the target
             common = self.cart_field(u)
         c2 = common @ np.stack([u, w], axis=1)  # one vector, or one row per node (Remark 1)
-        p2 = ctx.problem(ProblemShape(2, lengths, target=o.target_mode,
-                                      n_halfspaces=slots(len(hs)),
-                                      obstacle_slots=local is not None))
-        ctx.set_constraints(p2, local, hs, plane=plane)
-        sol, beta, solves = ctx.admissible(p2, c2, np.zeros(2), plane.to_plane(goal),
-                                           None if prev_nodes is None else
-                                           (lambda: plane.to_plane(prev_nodes())),
-                                           soft_weight=o.soft_weight)
-        res = ctx.from_solution(sol, beta, solves + solves1, prev)
-        if res is not None:
-            return res
+        shape2 = self._shape(2, len(hs), local is not None)
+        second = None
+        if fast_ok:
+            if shape2 not in self._shapes:
+                ctx.problem(shape2)
+                self._shapes.add(shape2)
+            frame = (np.ascontiguousarray(np.stack([u, w], axis=1)),
+                     np.ascontiguousarray(node0, dtype=float))
+            second = fast_admissible(ctx, ctx.lengths, c2, self._base2, plane.to_plane(goal),
+                                     {}, frame, hs, local, self._cache)
+        if second is not None:
+            sol, beta, solves = second
+        else:
+            p2 = ctx.problem(shape2)
+            ctx.set_constraints(p2, local, hs, plane=plane)
+            sol, beta, solves = ctx.admissible(p2, c2, np.zeros(2), plane.to_plane(goal),
+                                               None if prev_nodes is None else
+                                               (lambda: plane.to_plane(prev_nodes())),
+                                               soft_weight=o.soft_weight)
+            res = ctx.from_solution(sol, beta, solves + solves1, prev)
+            if res is not None:
+                return res
         track = (node0 - base0) @ v
         turn = z.q0[1] + math.atan2(cross(s.plane.ex, u) @ w, s.plane.ex @ u)
-        arm = planar_angles(sol.nodes, self.phi0, self.signs)
+        arm = (planar_arm_angles(sol.nodes, self.phi0, self.signs) if fast_ok
+               else planar_angles(sol.nodes, self.phi0, self.signs))
         angles = np.concatenate([[z.q0[0] + track, turn], arm])
         nodes_w = plane.to_world(sol.nodes)
         goal_w = plane.to_world(sol.nodes[-1]) if o.target_mode == "soft" else position
-        out = ctx.finish(angles, prev, nodes_w, goal_w, None, sol, beta, solves + solves1)
+        if fast_ok:
+            out = fast_finish(ctx, angles, prev, nodes_w, goal_w, sol, beta, solves + solves1)
+        else:
+            out = ctx.finish(angles, prev, nodes_w, goal_w, None, sol, beta, solves + solves1)
         out.extras["plane_offset"] = float(np.max(np.abs((nodes_w - node0) @ plane.normal)))
         out.extras["cart_stage"] = {"stage": sol1.stage, "held": dict(sol1.held or {}),
                                     "track": float(track)}

@@ -2,14 +2,194 @@
 
 from __future__ import annotations
 
-import numpy as np
+import math
+import time
+from functools import partial
 
+import numpy as np
+import pinocchio as pin
+
+from catenary_pin.decode.angles import within
 from catenary_pin.decode.planar import planar_angles
 from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
-from catenary_pin.nodes.shape import ProblemShape
+from catenary_pin.nodes.equilibrium import (
+    IPM_BACKEND,
+    TAUT,
+    constrained_stage,
+    nearest_angles,
+    planar_arm_angles,
+    warm_kernels,
+)
+from catenary_pin.nodes.fields import (
+    auxiliary_forces,
+    common_field,
+    pull_direction,
+    remark2_forces,
+)
+from catenary_pin.nodes.shape import NodeSolution, ProblemShape
+
+_NO_LOCAL = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2, 2)), np.zeros((0, 2)))
+
+
+def stage_arrays(hs, local):
+    """The half-spaces (stacked world normals, padded to 3-D, and offsets) and the local
+    constraints' arrays, as :func:`~catenary_pin.nodes.equilibrium.constrained_stage` takes
+    them."""
+    hs_n = np.zeros((len(hs), 3))
+    hs_o = np.empty(len(hs))
+    for i, h in enumerate(hs):
+        n = h.normal
+        hs_n[i, : len(n)] = n
+        hs_o[i] = h.offset
+    if local is None:
+        loc = _NO_LOCAL
+    else:
+        loc = (np.ascontiguousarray(local.ball_center, dtype=float),
+               np.ascontiguousarray(local.ball_radius, dtype=float),
+               np.ascontiguousarray(local.plane_normal, dtype=float),
+               np.ascontiguousarray(local.plane_offset, dtype=float))
+    return hs_n, hs_o, loc
+
+
+class _Consts:
+    """What :func:`fast_admissible` reads of a context and a field that does not change from
+    solve to solve (the lengths' sums, the field's node rows)."""
+
+    def __init__(self, ctx: SolveContext, lengths, common, fixed):
+        o = ctx.options
+        self.lengths = np.ascontiguousarray(lengths, dtype=float)
+        m = len(self.lengths) + 1
+        self.total = float(self.lengths.sum())
+        self.inner = max(0.0, 2 * float(self.lengths.max()) - self.total)
+        self.common = np.array(common, dtype=float)
+        self.cf = np.ascontiguousarray(o.alpha * common_field(m, common))
+        self.held = np.zeros(m, dtype=np.bool_)
+        self.held[0] = self.held[m - 1] = True
+        for k in fixed:
+            self.held[k] = True
+        self.free = [i for i in range(m) if not self.held[i]]
+        self.ok = bool(np.any(self.cf[self.free] if np.ndim(common) == 2 else common))
+        self.fixed = tuple(sorted(fixed))
+
+    def fits(self, common, fixed) -> bool:
+        c = self.common
+        return (self.fixed == tuple(sorted(fixed)) and np.shape(common) == c.shape
+                and bool(np.all(common == c)))
+
+
+def _consts(cache: dict, ctx, lengths, common, fixed) -> _Consts:
+    c = cache.get("consts")
+    if c is None or not c.fits(common, fixed):
+        c = cache["consts"] = _Consts(ctx, lengths, common, fixed)
+    return c
+
+
+def _stage_arrays(cache: dict, hs, local):
+    """:func:`stage_arrays`, the half-spaces' part kept while the same objects come back."""
+    key = cache.get("hs_key")
+    if key is not None and len(key) == len(hs) and all(a is b for a, b in zip(key, hs,
+                                                                                  strict=True)):
+        hs_n, hs_o = cache["hs"]
+        if local is None:
+            return hs_n, hs_o, _NO_LOCAL
+        return hs_n, hs_o, stage_arrays((), local)[2]
+    out = stage_arrays(hs, local)
+    cache["hs_key"] = tuple(hs)
+    cache["hs"] = out[:2]
+    return out
+
+
+def fast_admissible(ctx: SolveContext, lengths, common, base, target, fixed, frame, hs, local,
+                    cache=None):
+    """The admissibility loop of :meth:`SolveContext.admissible` for a fixed base and an exact
+    target without the convex solver: each solve is the chain's dual when its optimum meets the
+    constraints (no held intermediate node), else the structured interior-point solve, both in
+    one compiled call (:func:`~catenary_pin.nodes.equilibrium.constrained_stage`). ``frame``:
+    ``(T, origin)``, world -> problem coordinates; ``cache``: a dict the caller keeps (what
+    does not change between its solves). Returns ``(solution, beta, solves)`` when it settles
+    the loop with an admissible solution; None for everything else (an uncertified solve, a link
+    still slack after Remark 2, a geometric early exit): then the caller runs the full loop,
+    whose convex solver and held-node search decide."""
+    t0 = time.perf_counter()
+    o = ctx.options
+    cache = {} if cache is None else cache
+    c = _consts(cache, ctx, lengths, common, fixed)
+    lengths = c.lengths
+    m = len(lengths) + 1
+    d = len(base)
+    dist = math.dist(target, base)
+    if dist < c.inner - ctx.eps or (not fixed and not dist <= c.total * (1 + 1e-12)):
+        return None
+    if not c.ok:
+        return None  # the full loop raises the error
+    P = np.zeros((m, d))
+    P[0], P[m - 1] = base, target
+    for k, p in fixed.items():
+        P[k] = p
+    hs_n, hs_o, loc = _stage_arrays(cache, hs, local)
+    T, origin = frame
+    nodes = np.empty((m, d))
+    slack = np.empty(m - 1)
+    aux = r2 = None
+    solves = 0
+    for k, name in enumerate(("proposition4", "remark2")):
+        if k == 1:
+            r2 = remark2_forces(m, base, target) if m >= 6 else None
+            if r2 is None or not np.any(r2):
+                break
+        beta = 0.0 if k == 0 else o.beta_step
+        while beta <= o.beta_max + 1e-12:
+            if beta == 0.0:
+                field = c.cf
+            else:
+                if aux is None:
+                    aux = auxiliary_forces(m, base, target, pull_direction(common, c.free),
+                                           lengths)
+                field = c.cf + beta * o.alpha * (aux if r2 is None else aux + r2)
+            code = constrained_stage(field, c.held, P, lengths, hs_n, hs_o, T, origin, *loc,
+                                     not fixed, nodes, slack)
+            if code != TAUT:
+                return None
+            solves += 1
+            if slack.max() <= ctx.eps:
+                objective = float(np.sum(field[1:-1] * nodes[1:-1]))
+                sol = NodeSolution("optimal", nodes, slack, 0.0, objective,
+                                   time.perf_counter() - t0, IPM_BACKEND,
+                                   stage="common" if beta == 0.0 else name)
+                return sol, beta, solves
+            beta = o.beta_step if beta == 0.0 else 2 * beta
+    return None
+
+
+def fast_finish(ctx: SolveContext, angles, prev, nodes, position, sol, beta, solves):
+    """:meth:`SolveContext.finish` for a position target, when its answer is a success
+    confirmed by Pinocchio FK without a polish; anything else is :meth:`SolveContext.finish`
+    itself (same checks, same messages)."""
+    r, o = ctx.robot, ctx.options
+    if not o.joint_limits or r.approximate or ctx.node_constraints:
+        return ctx.finish(angles, prev, nodes, position, None, sol, beta, solves)
+    ref = prev if prev is not None else ctx.zero.q0
+    a = nearest_angles(angles, np.asarray(ref, dtype=float), ctx.lo, ctx.hi, ctx.revolute,
+                       1e-7 * max(1.0, r.structure.reach))
+    q = r.configuration(a)
+    pin.framesForwardKinematics(r.model, r.data, q)
+    t = r.data.oMf[r.ee_frame_id].translation
+    pos_err = math.dist(t, position)
+    if not (pos_err <= ctx.pos_tol and within(r.chain_angles(q), ctx.lo, ctx.hi)):
+        return ctx.finish(angles, prev, nodes, position, None, sol, beta, solves)
+    res = IKResult(
+        q=q, nodes=partial(r.nodes, q.copy()), success=True, status=st.SUCCESS,
+        position_error=pos_err, orientation_error=0.0, link_slack=sol.link_slack,
+        error_bound=len(r.structure.link_lengths) * ctx.eps, beta=beta, solves=solves,
+        backend=sol.backend, refined=False,
+    )
+    res.extras["node_solution"] = nodes if nodes is not None else sol.nodes
+    if sol.stage:
+        res.extras["admissibility"] = {"stage": sol.stage, "held": dict(sol.held or {})}
+    return res
 
 
 def plane_reference(ctx: SolveContext, arm_axes: np.ndarray, uv0: np.ndarray):
@@ -29,6 +209,15 @@ class PlanarStrategy:
         self.ctx = ctx
         plane = ctx.robot.structure.plane
         self.phi0, self.signs = plane_reference(ctx, ctx.zero.axes, plane.to_plane(ctx.zero.nodes))
+        self._shapes: set = set()  # shapes whose convex problem is built
+        self._cache: dict = {}  # what the compiled path keeps between solves
+        self._base = np.zeros(2)
+        self.phi0 = np.ascontiguousarray(self.phi0, dtype=float)
+        self.signs = np.ascontiguousarray(self.signs, dtype=float)
+        warm_kernels()
+        # world -> plane coordinates, for the compiled constrained solve
+        self.frame = (np.ascontiguousarray(np.stack([plane.ex, plane.ey], axis=1)),
+                      np.ascontiguousarray(plane.origin, dtype=float))
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         p = position if len(position) == 3 else self.ctx.robot.structure.plane.to_world(position)
@@ -84,17 +273,41 @@ class PlanarStrategy:
                 return ctx.fail(st.INFEASIBLE, "attitude is not a rotation about the motion "
                                 "plane's normal: no planar configuration has it", prev)
             fixed = {m - 2: last}
-        shape = ProblemShape(2, tuple(ctx.lengths), target=o.target_mode, fixed=tuple(fixed),
-                             n_halfspaces=slots(len(hs)), obstacle_slots=local is not None)
-        prob = ctx.problem(shape)
-        ctx.set_constraints(prob, local, hs, plane=plane)
-        hint = None if prev is None else (  # held-node candidates when tracking
-            lambda: plane.to_plane(ctx.robot.nodes(ctx.robot.configuration(prev))))
-        sol, beta, solves = ctx.admissible(prob, self.field(field), np.zeros(2), target, hint,
-                                           soft_weight=o.soft_weight, fixed=fixed)
-        res = ctx.from_solution(sol, beta, solves, prev)
-        if res is not None:
-            return res
+        fast = None
+        if (ctx.backend.closed_forms and o.target_mode == "equal" and m > 3
+                and not ctx.node_constraints and not ctx.robot.approximate):
+            key = (tuple(fixed), slots(len(hs)), local is not None)
+            if key not in self._shapes:
+                # the convex problem of the shape stays built (once), for the solves the
+                # compiled path hands over
+                ctx.problem(ProblemShape(2, tuple(ctx.lengths), target=o.target_mode,
+                                         fixed=key[0], n_halfspaces=key[1],
+                                         obstacle_slots=key[2]))
+                self._shapes.add(key)
+            fast = fast_admissible(ctx, ctx.lengths, self.field(field), self._base, target,
+                                   fixed, self.frame, hs, local, self._cache)
+        if fast is not None:
+            sol, beta, solves = fast
+            goal = plane.to_world(target)
+            sol.nodes[-1] = target
+            nodes_w = plane.to_world(sol.nodes)
+            angles = planar_arm_angles(sol.nodes, self.phi0, self.signs)
+            if rotation is None:
+                return fast_finish(ctx, angles, prev, nodes_w, goal, sol, beta, solves)
+            return ctx.finish(angles, prev, nodes_w, goal, rotation, sol, beta, solves)
+        else:
+            shape = ProblemShape(2, tuple(ctx.lengths), target=o.target_mode,
+                                 fixed=tuple(fixed), n_halfspaces=slots(len(hs)),
+                                 obstacle_slots=local is not None)
+            prob = ctx.problem(shape)
+            ctx.set_constraints(prob, local, hs, plane=plane)
+            hint = None if prev is None else (  # held-node candidates when tracking
+                lambda: plane.to_plane(ctx.robot.nodes(ctx.robot.configuration(prev))))
+            sol, beta, solves = ctx.admissible(prob, self.field(field), np.zeros(2), target,
+                                               hint, soft_weight=o.soft_weight, fixed=fixed)
+            res = ctx.from_solution(sol, beta, solves, prev)
+            if res is not None:
+                return res
         if o.target_mode == "equal":
             sol.nodes[-1] = target
         angles = planar_angles(sol.nodes, self.phi0, self.signs)

@@ -63,3 +63,105 @@ def refine(robot: Robot, q: np.ndarray, position, rotation=None,
         dv[vidx] = np.clip(qp.results.x, box_lo, box_hi)
         q = pin.integrate(model, q, dv)
     return q
+
+
+def box_lstsq(A: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+              max_iter: int = 60) -> np.ndarray:
+    """:math:`\\min_x \\|Ax - b\\|` s.t. ``lo <= x <= hi`` (with ``lo <= 0 <= hi``), exactly.
+
+    A primal active-set method from ``x = 0``: each free subproblem is an ordinary least-squares
+    solve on the free columns of ``A`` (SVD, not the normal equations), so a nearly singular
+    direction is solved to rounding error instead of the tolerance of an iterative QP; a bound
+    is released when its multiplier has the wrong sign. For the few variables of an arm this
+    terminates in a handful of solves."""
+    n = A.shape[1]
+    x = np.zeros(n)
+    at = np.zeros(n, dtype=np.int8)  # -1 at the lower bound, +1 at the upper, 0 free
+    scale = 1.0 + float(np.max(np.abs(A.T @ b), initial=0.0))
+    optimal = False  # x is the optimum of the current free subproblem
+    for _ in range(max_iter):
+        if optimal or not np.any(at == 0):
+            if not np.any(at):
+                break  # no bound active: the unconstrained optimum
+            grad = A.T @ (A @ x - b)
+            wrong = np.where(at < 0, -grad, np.where(at > 0, grad, 0.0))
+            i = int(np.argmax(wrong))
+            if wrong[i] <= 1e-13 * scale:
+                break
+            at[i] = 0  # its multiplier says the optimum lies inside: release it
+        free = at == 0
+        z = x.copy()
+        r = b - A[:, ~free] @ x[~free]
+        z[free] = np.linalg.lstsq(A[:, free], r, rcond=None)[0]
+        p = z - x
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(p < 0, (lo - x) / p, np.where(p > 0, (hi - x) / p, np.inf))
+        room = np.where(free, np.maximum(room, 0.0), np.inf)
+        i = int(np.argmin(room))
+        if room[i] >= 1.0:
+            x, optimal = z, True
+            continue
+        x = x + room[i] * p
+        x[i] = lo[i] if p[i] < 0 else hi[i]
+        at[i] = -1 if p[i] < 0 else 1
+        optimal = False
+    return np.clip(x, lo, hi)
+
+
+def refine_bounded(robot: Robot, q: np.ndarray, position, rotation=None,
+                   iterations: int = 40) -> tuple[np.ndarray, float]:
+    """Gauss-Newton steps inside the joint limits with each box-constrained step solved exactly
+    (:func:`box_lstsq`); returns the best iterate and its error norm.
+
+    The fallback polish of a near-S-R-S arm with joint 4 at its limit: the other six joints then
+    have finitely many solutions, and the arm's (nearly) free elbow turn leaves the Jacobian
+    with one singular value of 1e-5 or less. The iterative QP of :func:`refine` stops on its
+    residual before it solves that direction, and the polish stalls 1e-7-1e-4 from the target;
+    the exact step (damped by ``min(1e-3, |e|^2)`` only, so that it converges quadratically)
+    goes on to it. The error may rise on the way (the valley is curved): the best iterate is
+    kept, and the caller confirms it by FK."""
+    model, data = robot.model, robot.data
+    fid = robot.ee_frame_id
+    q = q.copy()
+    if len(position) == 2:
+        position = robot.structure.plane.to_world(position)
+    target = pin.SE3(rotation if rotation is not None else np.eye(3), np.asarray(position))
+    vidx = np.array([model.joints[j].idx_v for j in robot.structure.joints])
+    lo, hi = robot.chain_limits()
+    lo = np.where(np.isfinite(lo), lo, -1e20)
+    hi = np.where(np.isfinite(hi), hi, 1e20)
+    n = len(vidx)
+    best_q, best = q, np.inf
+    dv = np.zeros(model.nv)
+    for _ in range(iterations):
+        pin.framesForwardKinematics(model, data, q)
+        pin.computeJointJacobians(model, data, q)
+        M = data.oMf[fid]
+        if rotation is not None:
+            err = pin.log6(M.actInv(target)).vector
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:, vidx]
+        else:
+            err = target.translation - M.translation
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, vidx]
+        e2 = float(err @ err)
+        if e2 < best:
+            best_q, best = q, e2
+        if e2 < 1e-30:
+            break
+        a = robot.chain_angles(q)
+        box_lo, box_hi = np.minimum(lo - a, 0.0), np.maximum(hi - a, 0.0)
+        damping = np.sqrt(min(1e-3, e2) + 1e-18)
+        step = box_lstsq(np.vstack([J, damping * np.eye(n)]),
+                         np.concatenate([err, np.zeros(n)]), box_lo, box_hi)
+        if np.max(np.abs(step)) < 1e-16:
+            break
+        dv[vidx] = step
+        q = pin.integrate(model, q, dv)
+    if best > 1e-30:  # the last step's result is measured too
+        pin.framesForwardKinematics(model, data, q)
+        M = data.oMf[fid]
+        err = (pin.log6(M.actInv(target)).vector if rotation is not None
+               else target.translation - M.translation)
+        if float(err @ err) < best:
+            best_q, best = q, float(err @ err)
+    return best_q, float(np.sqrt(best))

@@ -36,7 +36,7 @@ from catenary_pin.ik.srs import SRSStrategy
 from catenary_pin.nodes.constraints import as_halfspaces
 from catenary_pin.nodes.shape import NodeProblemBackend, ProblemShape
 from catenary_pin.robots.model import Robot
-from catenary_pin.validate import as_position, as_rotation
+from catenary_pin.validate import all_finite, as_position, as_rotation, embed3
 
 STRATEGIES = {"srs": SRSStrategy, "planar": PlanarStrategy, "cart": CartStrategy}
 
@@ -204,7 +204,7 @@ class IKSolver:
                 "local", f"constraints for {centre.shape} nodes; this robot has {m} nodes of "
                 f"dimension {' or '.join(map(str, dims))}")
         for n in names:
-            if not np.all(np.isfinite(np.asarray(getattr(local, n), dtype=float))):
+            if not all_finite(np.asarray(getattr(local, n), dtype=float)):
                 raise InvalidArgumentError("local", f"{n} contains NaN or infinite values")
 
     def _outside_workspace(self, position, rotation, hs) -> str:
@@ -212,8 +212,9 @@ class IKSolver:
         if not hs:
             return ""
         for what, x in self.strategy.held_points(position, rotation).items():
+            x3 = embed3(x)  # validated already: 2-D points sit at z = 0, as HalfSpace.values has
             for k, h in enumerate(hs):
-                v = float(h.values(x))
+                v = float(x3[: h.dim] @ h.normal) - h.offset
                 if v > self.ctx.pos_tol:
                     return (f"{what} outside the admissible workspace: half-space {k} violated "
                             f"by {v:.4g}; no configuration reaches it")

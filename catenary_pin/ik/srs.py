@@ -15,9 +15,9 @@ from functools import partial
 
 import numpy as np
 
-from catenary_pin.decode.kernel import FOUND, LIMITS
+from catenary_pin.decode.kernel import FOUND, LIMITS, wrist_candidates
 from catenary_pin.decode.srs import SRSDecoder
-from catenary_pin.geometry import cross, perpendicular, point_on_circle, rot, sphere_circle, unit
+from catenary_pin.geometry import perpendicular, point_on_circle, rot, sphere_circle, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
@@ -32,11 +32,10 @@ from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 _EYE3 = np.eye(3)
 _F64 = np.dtype(np.float64)
-_EZ = np.array((0.0, 0.0, 1.0))
 _NO_FORCES = np.zeros((4, 3))  # the auxiliary forces of a common-field-only solve
 # The turns of _fixed_wrist's wrist directions: +-30, ..., +-150 degrees (cosines, sines).
 _TURN_ANGLES = np.deg2rad(np.repeat([30.0, 60.0, 90.0, 120.0, 150.0], 2) * np.tile([1.0, -1.0], 5))
-_TURNS = (np.cos(_TURN_ANGLES)[:, None], np.sin(_TURN_ANGLES)[:, None])
+_TURNS = np.column_stack([np.cos(_TURN_ANGLES), np.sin(_TURN_ANGLES)])
 
 class SRSStrategy(SRSSearch):
     field_dim = 3
@@ -161,12 +160,20 @@ class SRSStrategy(SRSSearch):
             return None
         sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, CHAIN_BACKEND)
         sol.stage = "common" if beta == 0.0 else "proposition4"
-        code, psi = k.decode(nodes[1], nodes[2], position, None,
-                             k.L if prev is None else k.with_reference(prev), n_steps=1)
+        L = k.L if prev is None else k.with_reference(prev)
+        code, psi = k.decode(nodes[1], nodes[2], position, None, L, n_steps=1)
+        if code == LIMITS:
+            # No branch in the limits on the coarse scan: the held-wrist search of _fixed_wrist,
+            # compiled (its first candidate that decodes), as the general path would run it.
+            wrists = self._wrist_candidates(position, nodes[2], True)
+            G = k.with_field(common)
+            j, code, psi = k.first_wrist(wrists, position, G, L, n_steps=1)
+            out = self._wrist_found(position, prev, G, solves, psi) if code == FOUND else None
+            # Else the general path, with the admissible nodes and knowing that they do not
+            # decode on the coarse scan (its own decoding would find the same).
+            return out if out is not None else (sol, beta, solves, True)
         if code != FOUND or (prev is not None and _jump(k.out[:7], prev) > JUMP):
-            # The admissible nodes for the general path; whether they have no branch in the
-            # limits on the coarse scan (its own decoding would find the same).
-            return sol, beta, solves, code == LIMITS
+            return sol, beta, solves, False
         out = self._finish_compiled(position, None, sol, beta, solves, psi)
         return out if out is not None else (sol, beta, solves, False)
 
@@ -175,18 +182,16 @@ class SRSStrategy(SRSSearch):
         None hands over to the general finish (polish, reports)."""
         k, ctx = self.kernel, self.ctx
         q = ctx.robot.configuration(k.out[:7])
-        pos_err, rot_err = k.fk_error(q, position, rotation if rotation is not None else _EYE3)
+        pos_err, rot_err = k.fk_check(q, position, rotation if rotation is not None else _EYE3)
         if rotation is None:
             rot_err = 0.0
-        if pos_err > ctx.pos_tol or rot_err > ctx.options.orientation_tolerance:
+        if pos_err > ctx.pos_tol or rot_err > self.rot_tol:
             return None
-        res = IKResult(
-            q=q, nodes=partial(ctx.robot.nodes, q.copy()), success=True, status=st.SUCCESS,
-            position_error=pos_err, orientation_error=rot_err, link_slack=sol.link_slack,
-            error_bound=len(ctx.robot.structure.link_lengths) * ctx.eps, beta=beta,
-            solves=solves, backend=sol.backend, elbow_rotation=psi)
-        res.extras["node_solution"] = sol.nodes
-        return res
+        return st.compiled_success(
+            q=q, nodes=partial(ctx.robot.nodes, q.copy()), position_error=pos_err,
+            orientation_error=rot_err, link_slack=sol.link_slack, error_bound=self.error_bound,
+            beta=beta, solves=solves, backend=sol.backend, elbow_rotation=psi,
+            extras={"node_solution": sol.nodes})
 
     # --- the general path ---------------------------------------------------------------------
     def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
@@ -238,8 +243,8 @@ class SRSStrategy(SRSSearch):
             decode_args = (E, W, tip, position, rotation, prev, sol, beta, solves, turn, hs)
             # The failure report, costly to build, only when nothing else is to be tried.
             res = None if limits and not final else self.decode(*decode_args, report=final)
-        if final or (res is not None and res.success):
-            return res
+        if final or (res is not None and (res.success or res.status == st.INFEASIBLE)):
+            return res  # a success, or the relaxation's certificate that nothing reaches it
         out = self._fixed_wrist(position, prev, sol, common, solves, hs)
         if out is not None:
             return out
@@ -256,25 +261,8 @@ class SRSStrategy(SRSSearch):
                                              n_halfspaces=slots(len(hs))))
             ctx.set_constraints(prob3, None, hs)
         r3 = ctx.lengths[2]
-        # The field's wrist, then the wrist towards the shoulder and away from it, then the
-        # first of these turned by +-30 ... 150 degrees about an axis across it (Rodrigues).
-        u = unit(S - position)
-        dirs = [u, -u]
-        if sol.nodes is not None:
-            dirs.insert(0, unit(sol.nodes[2] - position))
-        ax = perpendicular(-u, cross(-u, _EZ))
-        c, sn = _TURNS
-        dirs.extend(u * c + cross(ax, u) * sn + ax * (ax @ u) * (1.0 - c))
-        # First, the wrist nearest the field's choice whose distance to the shoulder gives an
-        # elbow angle inside joint 4's limits (|W - S| depends on joint 4 only).
-        W0 = sol.nodes[2] if sol.nodes is not None else position + r3 * dirs[0]
-        W1 = self._wrist_in_elbow_range(position, W0)
-        if W1 is not None:
-            dirs.insert(0, W1 - position)
-        D = np.array(dirs, dtype=float)
-        n = np.linalg.norm(D, axis=1)
-        D, n = D[n > 0], n[n > 0]  # a zero direction (a wrist on the tip) is no candidate
-        wrists = position + r3 * D / n[:, None]
+        W0 = sol.nodes[2] if sol.nodes is not None else position + r3 * unit(S - position)
+        wrists = self._wrist_candidates(position, W0, sol.nodes is not None)
         # The compiled search skips, in one call, the wrists whose elbow circle has no branch
         # inside the limits (what the loop below would find one decode at a time).
         k = self.kernel if not hs and not ctx.node_constraints else None
@@ -289,16 +277,8 @@ class SRSStrategy(SRSSearch):
                     break
                 i += j
                 if code == FOUND:  # what the loop's closed form and decoding would give
-                    E, W = k.out[7:10].copy(), k.out[10:13].copy()
-                    r1, r2 = ctx.lengths[0], ctx.lengths[1]
-                    sol3 = NodeSolution("optimal", np.array([S, E, W]),
-                                        np.array([r1 - math.dist(S, E), r2 - math.dist(E, W)]),
-                                        0.0, float(G[15] @ E), 0.0, "closed_form")
-                    out = self._finish_compiled(position, None, sol3, 0.0, solves, psi)
+                    out = self._wrist_found(position, prev, G, solves, psi)
                     if out is not None:
-                        out = self._keep_continuity(out, E, W, position, position, None, prev,
-                                                    sol3, 0.0, solves, "coarse", hs)
-                        out.extras["wrist_fixed"] = True
                         return out
             W = wrists[i]
             i += 1
@@ -338,6 +318,34 @@ class SRSStrategy(SRSSearch):
                 out.extras["wrist_fixed"] = True
                 return out
         return None
+
+    def _wrist_found(self, position, prev, G, solves, psi) -> IKResult | None:
+        """The result of the wrist that :meth:`PoseKernel.first_wrist` found (its angles, elbow
+        and wrist in the kernel's ``out``), once Pinocchio FK confirms it; None otherwise."""
+        k, ctx, S = self.kernel, self.ctx, self.dec.S
+        E, W = k.out[7:10].copy(), k.out[10:13].copy()
+        r1, r2 = ctx.lengths[0], ctx.lengths[1]
+        sol3 = NodeSolution("optimal", np.array([S, E, W]),
+                            np.array([r1 - math.dist(S, E), r2 - math.dist(E, W)]), 0.0,
+                            float(G[15] @ E), 0.0, "closed_form")
+        out = self._finish_compiled(position, None, sol3, 0.0, solves, psi)
+        if out is None:
+            return None
+        out = self._keep_continuity(out, E, W, position, position, None, prev, sol3, 0.0, solves,
+                                    "coarse", ())
+        out.extras["wrist_fixed"] = True
+        return out
+
+    def _wrist_candidates(self, tip, W0, field_wrist: bool) -> np.ndarray:
+        """The held wrists a position target tries, in order
+        (:func:`~catenary_pin.decode.kernel.wrist_candidates`): the wrist nearest the field's
+        ``W0`` with an elbow angle inside joint 4's limits (|W - S| depends on joint 4 only),
+        ``W0`` itself, towards and away from the shoulder, then that turned by +-30 ... 150
+        degrees."""
+        dmin, dmax = self.sw_range
+        return wrist_candidates(np.asarray(tip, dtype=float), np.asarray(W0, dtype=float),
+                                bool(field_wrist), self.dec.S, float(self.ctx.lengths[2]),
+                                float(dmin), float(dmax), _TURNS)
 
     def _wrist_in_elbow_range(self, tip, W0, sw_range=None):
         """The point W with |W - tip| = r3 and |W - S| inside the range joint 4's limits allow

@@ -12,6 +12,7 @@ import numpy as np
 
 from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.geometry import rot, unit
+from catenary_pin.ik.refine import refine_bounded
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.constraints import stack_halfspaces
 from catenary_pin.nodes.elbow import elbow_closed_form
@@ -173,7 +174,17 @@ class SRSSearch:
         elbow first), clipped into the limits, until one is FK-confirmed: for a near-S-R-S robot
         whose nearest branch polished into a local minimum (often at a joint limit), and for a
         position target whose answers all lie on a joint limit (the box-constrained polish of a
-        redundant arm slides along it to the target)."""
+        redundant arm slides along it to the target). A near-S-R-S full pose that none of these
+        polishes reaches goes on to :meth:`_polish_exactly`."""
+        out = self._polish_from_circle(E, W, tip, position, rotation, prev, sol, beta, solves,
+                                       ref, max_tries)
+        if out is None and rotation is not None and self.ctx.robot.approximate:
+            out = self._polish_exactly(E, W, tip, position, rotation, prev, sol, beta, solves,
+                                       ref)
+        return out
+
+    def _polish_from_circle(self, E, W, tip, position, rotation, prev, sol, beta, solves,
+                            ref, max_tries) -> IKResult | None:
         ctx, dec = self.ctx, self.dec
         E = dec.project_elbow(E, W)
         axis = unit(W - dec.S)
@@ -194,6 +205,70 @@ class SRSSearch:
                         return out
                     if tries >= max_tries:
                         return None
+        return None
+
+    def _polish_exactly(self, E, W, tip, position, rotation, prev, sol, beta, solves, ref,
+                        screen: int = 6, keep: int = 8, iterations: int = 40):
+        """The last resort of a near-S-R-S full pose: every branch on the elbow circle (10
+        degree steps), clipped into the limits, polished by :func:`refine_bounded` (exact
+        box-constrained Gauss-Newton steps): ``screen`` steps from each start, then the ``keep``
+        best distinct ones on to ``iterations``, each FK-confirmed by ``ctx.finish``.
+
+        Joint 4 at its limit is the case: the six other joints then have finitely many
+        solutions, found at a few elbow angles only (often half a turn from the field's elbow,
+        past :meth:`_polish_from_circle`'s budget), and the nearly free elbow turn leaves the
+        Jacobian nearly singular, where :func:`~catenary_pin.ik.refine.refine` stalls 1e-7-1e-4
+        from the target. Only reached when every other search failed."""
+        ctx, dec, robot = self.ctx, self.dec, self.ctx.robot
+        E = dec.project_elbow(E, W)
+        axis = unit(W - dec.S)
+        pos_tol, rot_tol = ctx.pos_tol, ctx.options.orientation_tolerance
+        starts = []
+        for psi in np.deg2rad(np.arange(-180.0, 180.0, 10.0)):
+            Ep = dec.S + rot(axis, psi) @ (E - dec.S)
+            cands = dec.candidates(Ep, W, tip=tip, rotation=rotation, prev=ref, roll=psi)
+            if cands:
+                a = np.clip(nearest_equivalent(np.array(cands), ref, ctx.lo, ctx.hi,
+                                               ctx.revolute), ctx.lo, ctx.hi)
+                starts += [(x, float(psi)) for x in a]
+        if not starts:
+            return None
+        # One start per distinct configuration (a straight arm decodes alike at every turn).
+        A = np.array([x for x, _ in starts])
+        _, first = np.unique(np.round(A, 9), axis=0, return_index=True)
+        starts = [starts[i] for i in np.sort(first)]
+
+        def confirm(q, psi, tries):
+            out = ctx.finish(robot.chain_angles(q), prev, None, position, rotation, sol, beta,
+                             solves)
+            if out.success:
+                out.elbow_rotation = psi
+                out.extras["polished_from"] = {"elbow_turn": psi, "tries": tries,
+                                               "exact_steps": True}
+            return out if out.success else None
+
+        screened = []
+        for a, psi in starts:
+            q, _ = refine_bounded(robot, robot.configuration(a), position, rotation, screen)
+            pe, oe = ctx.fk_errors(q, position, rotation)
+            if pe <= pos_tol and oe <= rot_tol:
+                out = confirm(q, psi, len(screened) + 1)
+                if out is not None:
+                    return out
+            screened.append((pe / pos_tol + oe / rot_tol, q, psi))
+        screened.sort(key=lambda s: s[0])
+        done = np.empty((0, len(ctx.lo)))
+        for _, q, psi in screened:
+            a = robot.chain_angles(q)
+            if len(done) and np.min(np.max(np.abs(done - a), axis=1)) < 1e-3:
+                continue  # the same basin as a start already polished
+            done = np.vstack([done, a])
+            q2, _ = refine_bounded(robot, q, position, rotation, iterations)
+            out = confirm(q2, psi, len(starts) + len(done))
+            if out is not None:
+                return out
+            if len(done) >= keep:
+                break
         return None
 
     def _best_at(self, psi, E, W, axis, tip, rotation, ref):

@@ -67,6 +67,9 @@ def auxiliary_forces(m: int, base: np.ndarray, target: np.ndarray, common: np.nd
     dist = float(np.linalg.norm(z))
     pull = -np.asarray(common, dtype=float)
     p = unit(z) if dist > 1e-12 else perpendicular(common if np.any(common) else np.eye(d)[0])
+    if m == 4:  # no node between the second and the last but one: no h
+        out[1], out[2] = p, -p
+        return out
     w = perpendicular(p, pull)
     if m == 3:
         # The admissible corner on the field's side of the circle |x - base| = r1, |x - t| = r2.

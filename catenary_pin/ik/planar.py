@@ -180,16 +180,13 @@ def fast_finish(ctx: SolveContext, angles, prev, nodes, position, sol, beta, sol
     pos_err = math.dist(t, position)
     if not (pos_err <= ctx.pos_tol and within(r.chain_angles(q), ctx.lo, ctx.hi)):
         return ctx.finish(angles, prev, nodes, position, None, sol, beta, solves)
-    res = IKResult(
-        q=q, nodes=partial(r.nodes, q.copy()), success=True, status=st.SUCCESS,
-        position_error=pos_err, orientation_error=0.0, link_slack=sol.link_slack,
-        error_bound=len(r.structure.link_lengths) * ctx.eps, beta=beta, solves=solves,
-        backend=sol.backend, refined=False,
-    )
-    res.extras["node_solution"] = nodes if nodes is not None else sol.nodes
+    extras = {"node_solution": nodes if nodes is not None else sol.nodes}
     if sol.stage:
-        res.extras["admissibility"] = {"stage": sol.stage, "held": dict(sol.held or {})}
-    return res
+        extras["admissibility"] = {"stage": sol.stage, "held": dict(sol.held or {})}
+    return st.compiled_success(
+        q=q, nodes=partial(r.nodes, q.copy()), position_error=pos_err, orientation_error=0.0,
+        link_slack=sol.link_slack, error_bound=len(r.structure.link_lengths) * ctx.eps,
+        beta=beta, solves=solves, backend=sol.backend, extras=extras)
 
 
 def plane_reference(ctx: SolveContext, arm_axes: np.ndarray, uv0: np.ndarray):

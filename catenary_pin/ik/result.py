@@ -74,8 +74,8 @@ _DEFAULTS = {f.name: f.default for f in fields(IKResult) if f.default is not MIS
 
 
 def compiled_success(**values) -> IKResult:
-    """An :class:`IKResult` of a success without the dataclass constructor (the compiled
-    full-pose path, where the constructor is a sixth of a solve): the defaults, then
+    """An :class:`IKResult` of a success without the dataclass constructor (the compiled paths,
+    where the constructor would be a sixth of a full-pose solve): the defaults, then
     ``values`` (``nodes`` may be a callable, as for the constructor), then ``success`` and
     ``status``."""
     res = object.__new__(IKResult)

@@ -22,6 +22,13 @@ then Newton's method with a backtracking line search minimises :math:`\\Phi`, fi
 (:math:`|x| \\to \\sqrt{|x|^2 + \\mu^2}`, :math:`\\mu \\to 0`: the kinks would otherwise trap
 the steps). Whatever this does not certify -- no convergence, an unbounded dual (an unreachable
 target), degenerate directions -- goes to the convex solver.
+
+The module holds the package's three compiled chain solvers, each with its own section: this
+dual, the structured interior-point method for a chain with workspace and obstacle constraints
+(:func:`constrained_stage`), and the dual of a base sliding on a track
+(:func:`track_equilibrium`). They stay in one file because the last two call the first from
+compiled code, and numba's on-disk cache is invalidated per source file: a callee in another
+file could change under a cached caller.
 """
 
 from __future__ import annotations

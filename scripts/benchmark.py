@@ -663,8 +663,9 @@ def _stats(times_ms):
 def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
     """Every peer on every target, interleaved by blocks of :data:`BLOCK` targets in a rotating
     peer order: a slow spell of a shared machine lands on all peers alike, and within a block
-    each peer runs warm, as it would in a user's loop (one solve after another peer's would pay
-    for cold caches, which weighs on a 20 us solve and not on a 2 ms one)."""
+    each peer runs warm, as it would in a user's loop: each block starts with one untimed solve
+    of a warm-up target (one solve after another peer's would pay for cold caches, which weighs
+    on a 10 us solve and not on a 2 ms one, and, one block in ten, would be the p95)."""
     full = mode == "pose"
     targets = [Target(M, full) for M in poses]
     q0 = initial_configuration(robot)
@@ -685,11 +686,24 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
             continue
         live.append(row)
         row["_times"], row["_errs"], row["failures"], row["n_success"] = [], [], {}, 0
+    warm = Target(make_targets(robot, 1, seed + 7919)[0], full)
     for b, start in enumerate(range(0, len(targets), BLOCK)):
         k = b % max(1, len(live))
         for row, i in ((row, i) for row in live[k:] + live[:k]
-                       for i in range(start, min(start + BLOCK, len(targets)))):
-            peer, t = row["peer"], targets[i]
+                       for i in range(start - 1, min(start + BLOCK, len(targets)))):
+            peer = row["peer"]
+            if i < start:  # one untimed solve first: the previous peer left the caches cold
+                if peer == FLOOR:
+                    fk_floor(robot, floor_q[start], warm.position)
+                    continue
+                try:
+                    solve(peer, robot, warm, q0)
+                except PeerUnavailable:
+                    raise
+                except Exception:  # a peer that raises is judged on the targets, not here
+                    pass
+                continue
+            t = targets[i]
             if peer == FLOOR:  # not a solver: its time only, judged by nothing
                 row["n_success"] += 1
                 row["_times"].append(1e3 * fk_floor(robot, floor_q[i], t.position))

@@ -256,3 +256,49 @@ def test_position_path_equals_general_path(name):
         assert (a.beta, a.solves) == (b.beta, b.solves)
         compiled += a.backend == "equilibrium" and not a.extras.get("wrist_fixed")
     assert compiled > 150  # most targets take the compiled path
+
+
+@pytest.mark.parametrize("name", ["iiwa14", "pa10", "iiwa14_drake.urdf"])
+def test_turn_filter_never_rejects_a_turn_that_decodes(name):
+    """The elbow-circle scan skips a turn when the closed-form test of joints 2 and 6
+    (kernel._turn_filter) says no branch can be inside the limits: it must be a necessary
+    condition. Every turn that _best_branch decodes inside the limits passes it, for full poses
+    and position targets (a wrist on the sphere around the tip), on a grid of turns."""
+    r = robot(name)
+    k = cp.IKSolver(r, backend="closed_form")._kernel
+    G, L = k.G, k.L
+    S, r1, r2 = G[0], np.linalg.norm(G[1]), np.linalg.norm(G[2])
+    rng = np.random.default_rng(5)
+    out = np.empty(27)
+    decoded = rejected = 0
+    for t, M in enumerate(_poses(r, 60, 9)):
+        p, R = M.translation.copy(), np.ascontiguousarray(M.rotation)
+        full = t % 2 == 0
+        if full:
+            W = p + R @ G[16]
+        else:
+            d = rng.normal(size=3)
+            W = p + np.linalg.norm(G[17]) * d / np.linalg.norm(d)
+        z = W - S
+        dd = np.linalg.norm(z)
+        z = z / dd
+        ok, j4a, j4b = sk._joint4(dd, G, L)
+        if not ok or not abs(r1 - r2) < dd < r1 + r2:
+            continue
+        h = (r1 * r1 - r2 * r2 + dd * dd) / (2 * dd)
+        e = np.cross(z, rng.normal(size=3))
+        E = S + h * z + np.sqrt(max(r1 * r1 - h * h, 0.0)) * e / np.linalg.norm(e)
+        args = (tuple(E), tuple(W), tuple(R.ravel()), tuple(p), full, tuple(z))
+        fa = sk._turn_filter(*args, j4a, G, L)
+        fb = sk._turn_filter(*args, j4b, G, L)
+        for psi in np.linspace(-np.pi, np.pi, 181):
+            Rz = np.array(sk._rodrigues(tuple(z), psi)).reshape(3, 3)
+            Er = tuple(S + Rz @ (E - S))
+            found = sk._best_branch(Er, tuple(W), tuple(R.ravel()), tuple(p), full, j4a, j4b,
+                                    G, L, False, out) < np.inf
+            passes = (sk._turn_may_fit(fa, np.cos(psi), np.sin(psi))
+                      or sk._turn_may_fit(fb, np.cos(psi), np.sin(psi)))
+            assert passes or not found, (t, psi)
+            decoded += found
+            rejected += not passes
+    assert decoded > 0 and rejected > 0  # both sides of the test are exercised

@@ -378,6 +378,31 @@ def _in_limits(angles, j0, L):
 
 
 @_jit
+def _field_elbow(W, G):
+    """The field's elbow (``G[15]``) on the circle where ``|E - S| = r1`` and ``|W - E| = r2``
+    meet (:func:`catenary_pin.nodes.elbow.elbow_closed_form`'s formula). Returns
+    ``(code, E, d, z)``: ``FOUND``, ``UNREACHABLE`` (no circle, W on S or not finite: a
+    distance a few ulps beyond a stretched or folded elbow still counts as on the circle) or
+    ``SINGULAR`` (the field along S-W), with ``d = |W - S|`` and the unit ``z`` along S-W."""
+    S, c = _v(G[0]), _v(G[15])
+    r1, r2 = _norm(_v(G[1])), _norm(_v(G[2]))
+    z = _sub(W, S)
+    d = _norm(z)
+    slack = 1e-12 * (r1 + r2)
+    none = (0.0, 0.0, 0.0)
+    if not (d >= 1e-12 and d <= r1 + r2 + slack and d >= abs(r1 - r2) - slack):
+        return UNREACHABLE, none, d, none
+    z = _scale(1.0 / d, z)
+    h = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
+    rho = math.sqrt(max(r1 * r1 - h * h, 0.0))
+    cp = _sub(c, _scale(_dot(c, z), z))
+    ncp = _norm(cp)
+    if ncp <= 1e-9:
+        return SINGULAR, none, d, z
+    return FOUND, _sub(_add(S, _scale(h, z)), _scale(rho / ncp, cp)), d, z
+
+
+@_jit
 def solve_pose(p, R, G, L, out):
     """One full-pose target. ``G`` holds the robot's constants (:class:`PoseKernel`), ``L`` the
     lower limits, upper limits and reference (3, 7). Writes the joint angles into ``out[:7]``,
@@ -394,22 +419,10 @@ def solve_pose(p, R, G, L, out):
     det = _dot((Rt[0], Rt[1], Rt[2]), _cross((Rt[3], Rt[4], Rt[5]), (Rt[6], Rt[7], Rt[8])))
     if not (dev <= 1e-12 and det > 0.0 and math.isfinite(p[0] + p[1] + p[2])):
         return UNCHECKED, 0.0
-    S, a0, b0, c, w_ee = _v(G[0]), _v(G[1]), _v(G[2]), _v(G[15]), _v(G[16])
-    W = _add(_v(p), _mv(Rt, w_ee))
-    r1, r2 = _norm(a0), _norm(b0)
-    z = _sub(W, S)
-    d = _norm(z)
-    slack = 1e-12 * (r1 + r2)  # a stretched or folded elbow lands a few ulps outside
-    if d < 1e-12 or d > r1 + r2 + slack or d < abs(r1 - r2) - slack:
-        return UNREACHABLE, 0.0
-    z = _scale(1.0 / d, z)
-    h = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
-    rho = math.sqrt(max(r1 * r1 - h * h, 0.0))
-    cp = _sub(c, _scale(_dot(c, z), z))
-    ncp = _norm(cp)
-    if ncp <= 1e-9:
-        return SINGULAR, 0.0
-    E = _sub(_add(S, _scale(h, z)), _scale(rho / ncp, cp))
+    W = _add(_v(p), _mv(Rt, _v(G[16])))
+    code, E, d, z = _field_elbow(W, G)
+    if code != FOUND:
+        return code, 0.0
     out[7], out[8], out[9] = E[0], E[1], E[2]
     out[10], out[11], out[12] = W[0], W[1], W[2]
     return _decode(E, W, Rt, W, True, d, z, G, L, 2, out)
@@ -679,27 +692,15 @@ def first_wrist(Ws, tip, G, L, n_steps, out):
     the field's elbow and the wrist in ``out[7:13]``; or a singular case for the caller's rules),
     or ``(-1, LIMITS, 0)``. A candidate off the elbow's reach is skipped, as the closed form
     reports it infeasible."""
-    S, a0, b0, c = _v(G[0]), _v(G[1]), _v(G[2]), _v(G[15])
-    r1, r2 = _norm(a0), _norm(b0)
-    slack = 1e-12 * (r1 + r2)
     T = _v(tip)
     eye = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     for i in range(Ws.shape[0]):
         W = _v(Ws[i])
-        z = _sub(W, S)
-        d = _norm(z)
-        if not (d >= 1e-12 and math.isfinite(d)):
-            return i, SINGULAR, 0.0
-        if d > r1 + r2 + slack or d < abs(r1 - r2) - slack:
-            continue
-        z = _scale(1.0 / d, z)
-        h = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
-        rho = math.sqrt(max(r1 * r1 - h * h, 0.0))
-        cp = _sub(c, _scale(_dot(c, z), z))
-        ncp = _norm(cp)
-        if ncp <= 1e-9:
-            return i, SINGULAR, 0.0
-        E = _sub(_add(S, _scale(h, z)), _scale(rho / ncp, cp))
+        code, E, d, z = _field_elbow(W, G)
+        if code == UNREACHABLE and d >= 1e-12 and math.isfinite(d):
+            continue  # off the elbow's reach: the closed form reports it infeasible
+        if code != FOUND:
+            return i, SINGULAR, 0.0  # W on S, or the field along S-W: the caller's rules
         code, psi = _decode(E, W, eye, T, False, d, z, G, L, n_steps, out)
         if code != LIMITS:
             out[7], out[8], out[9] = E[0], E[1], E[2]

@@ -8,6 +8,21 @@ import pinocchio as pin
 from catenary_pin.robots.model import Robot
 
 
+def _setup(robot: Robot, q, position, rotation):
+    """What both polishes read: the model, its data, the end-effector frame, a copy of ``q``, the
+    target placement (planar positions mapped to the world), the chain's velocity indices and
+    its limits (infinite ones as +-1e20, which the box solvers take)."""
+    model = robot.model
+    if len(position) == 2:
+        position = robot.structure.plane.to_world(position)
+    target = pin.SE3(rotation if rotation is not None else np.eye(3), np.asarray(position))
+    vidx = np.array([model.joints[j].idx_v for j in robot.structure.joints])
+    lo, hi = robot.chain_limits()
+    lo = np.where(np.isfinite(lo), lo, -1e20)
+    hi = np.where(np.isfinite(hi), hi, 1e20)
+    return model, robot.data, robot.ee_frame_id, q.copy(), target, vidx, lo, hi
+
+
 def refine(robot: Robot, q: np.ndarray, position, rotation=None,
            iterations: int = 30) -> np.ndarray:
     """Polish ``q`` towards the target with Gauss-Newton steps kept inside the joint limits.
@@ -21,16 +36,7 @@ def refine(robot: Robot, q: np.ndarray, position, rotation=None,
     """
     from proxsuite import proxqp
 
-    model, data = robot.model, robot.data
-    fid = robot.ee_frame_id
-    q = q.copy()
-    if len(position) == 2:
-        position = robot.structure.plane.to_world(position)
-    target = pin.SE3(rotation if rotation is not None else np.eye(3), np.asarray(position))
-    vidx = np.array([model.joints[j].idx_v for j in robot.structure.joints])
-    lo, hi = robot.chain_limits()
-    lo = np.where(np.isfinite(lo), lo, -1e20)
-    hi = np.where(np.isfinite(hi), hi, 1e20)
+    model, data, fid, q, target, vidx, lo, hi = _setup(robot, q, position, rotation)
     n = len(vidx)
     qp = proxqp.dense.QP(n, 0, 0, True)
     qp.settings.eps_abs = 1e-12
@@ -120,16 +126,7 @@ def refine_bounded(robot: Robot, q: np.ndarray, position, rotation=None,
     the exact step (damped by ``min(1e-3, |e|^2)`` only, so that it converges quadratically)
     goes on to it. The error may rise on the way (the valley is curved): the best iterate is
     kept, and the caller confirms it by FK."""
-    model, data = robot.model, robot.data
-    fid = robot.ee_frame_id
-    q = q.copy()
-    if len(position) == 2:
-        position = robot.structure.plane.to_world(position)
-    target = pin.SE3(rotation if rotation is not None else np.eye(3), np.asarray(position))
-    vidx = np.array([model.joints[j].idx_v for j in robot.structure.joints])
-    lo, hi = robot.chain_limits()
-    lo = np.where(np.isfinite(lo), lo, -1e20)
-    hi = np.where(np.isfinite(hi), hi, 1e20)
+    model, data, fid, q, target, vidx, lo, hi = _setup(robot, q, position, rotation)
     n = len(vidx)
     best_q, best = q, np.inf
     dv = np.zeros(model.nv)

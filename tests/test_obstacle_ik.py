@@ -9,7 +9,9 @@ scratch, by Pinocchio FK and within the limits.
 
 from __future__ import annotations
 
+import importlib.util
 import math
+from pathlib import Path
 
 import coal
 import numpy as np
@@ -23,21 +25,19 @@ from catenary_pin.obstacles.scene import rpy_matrix
 from catenary_pin.obstacles.search import search_circle
 
 RADIUS = 0.06
+BENCHMARK = Path(__file__).resolve().parent.parent / "scripts" / "benchmark_obstacles.py"
 BASE = np.zeros(3)  # the bundled iiwa14's base, under the shoulder
 
 
 def held_out_scenes() -> dict[str, list]:
-    return {
-        "beam": [cp.Box([0.45, 0.0, 0.75], [0.08, 0.5, 0.05]), cp.Sphere([0.2, 0.35, 0.75], 0.12),
-                 cp.Box([0.0, -0.4, 0.6], [0.3, 0.05, 0.3])],
-        "pillars": [cp.Capsule([0.35, 0.25, 0.6], 0.05, 0.6),
-                    cp.Capsule([0.35, -0.25, 0.6], 0.05, 0.6), cp.Sphere([0.1, 0.0, 1.05], 0.12),
-                    cp.ConvexMesh(np.array([[-0.35, 0.2, 0.35], [-0.2, 0.45, 0.35],
-                                            [-0.45, 0.45, 0.35], [-0.33, 0.37, 0.7]]))],
-        "canopy": [cp.Box([0.4, 0.0, 1.0], [0.3, 0.4, 0.02]),
-                   cp.Box([0.5, -0.45, 0.3], [0.15, 0.1, 0.3], rpy_matrix(0, 0, 0.5)),
-                   cp.Box([-0.3, 0.0, 0.45], [0.05, 0.5, 0.45]), cp.Sphere([0.3, 0.4, 0.5], 0.1)],
-    }
+    """The held-out scenes of ``scripts/benchmark_obstacles.py`` (one definition for the test and
+    the benchmark), without the shelf, which ``track shelf`` covers."""
+    spec = importlib.util.spec_from_file_location("benchmark_obstacles", BENCHMARK)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    scenes = module.scenes()
+    scenes.pop("shelf")
+    return scenes
 
 
 def independent_clearance(points, radii, obstacles) -> float:

@@ -23,6 +23,19 @@ def _setup(robot: Robot, q, position, rotation):
     return model, robot.data, robot.ee_frame_id, q.copy(), target, vidx, lo, hi
 
 
+def _error_and_jacobian(model, data, fid, q, target, full: bool, vidx):
+    """The end effector's error to ``target`` at ``q`` and its Jacobian on the chain joints:
+    ``log6`` in the local frame for a full pose (``full``), the world position error otherwise."""
+    pin.framesForwardKinematics(model, data, q)
+    pin.computeJointJacobians(model, data, q)
+    M = data.oMf[fid]
+    if full:
+        return (pin.log6(M.actInv(target)).vector,
+                pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:, vidx])
+    return (target.translation - M.translation,
+            pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, vidx])
+
+
 def refine(robot: Robot, q: np.ndarray, position, rotation=None,
            iterations: int = 30) -> np.ndarray:
     """Polish ``q`` towards the target with Gauss-Newton steps kept inside the joint limits.
@@ -43,15 +56,7 @@ def refine(robot: Robot, q: np.ndarray, position, rotation=None,
     qp.settings.verbose = False
     initialised = False
     for _ in range(iterations):
-        pin.framesForwardKinematics(model, data, q)
-        pin.computeJointJacobians(model, data, q)
-        M = data.oMf[fid]
-        if rotation is not None:
-            err = pin.log6(M.actInv(target)).vector
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:, vidx]
-        else:
-            err = target.translation - M.translation
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, vidx]
+        err, J = _error_and_jacobian(model, data, fid, q, target, rotation is not None, vidx)
         if np.linalg.norm(err) < 1e-14:
             break
         a = robot.chain_angles(q)
@@ -131,15 +136,7 @@ def refine_bounded(robot: Robot, q: np.ndarray, position, rotation=None,
     best_q, best = q, np.inf
     dv = np.zeros(model.nv)
     for _ in range(iterations):
-        pin.framesForwardKinematics(model, data, q)
-        pin.computeJointJacobians(model, data, q)
-        M = data.oMf[fid]
-        if rotation is not None:
-            err = pin.log6(M.actInv(target)).vector
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:, vidx]
-        else:
-            err = target.translation - M.translation
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3, vidx]
+        err, J = _error_and_jacobian(model, data, fid, q, target, rotation is not None, vidx)
         e2 = float(err @ err)
         if e2 < best:
             best_q, best = q, e2

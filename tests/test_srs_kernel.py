@@ -258,6 +258,42 @@ def test_position_path_equals_general_path(name):
     assert compiled > 150  # most targets take the compiled path
 
 
+def test_slack_chain_holds_the_wrist():
+    """Position targets whose chain Proposition 4's forces leave slack: the wrist is held on its
+    sphere about the tip (the held-node stage), every link stretched, confirmed by FK; the
+    general path (no kernel) holds the same wrist and gives the same configuration."""
+    from catenary_pin.nodes.equilibrium import SLACK
+    from catenary_pin.nodes.equilibrium import admissible as chain_admissible
+    from catenary_pin.nodes.fields import auxiliary_forces
+
+    r = robot("iiwa14")
+    fast, general = _pair(r)
+    ctx, o = fast.ctx, fast.options
+    S = fast.strategy.dec.S
+    c = np.asarray(fast.strategy.default_field, dtype=float)
+    held = 0
+    for M in _poses(r, 300, 23):
+        p = M.translation.copy()
+        a = fast.solve(p)
+        assert a.success
+        if a.extras.get("admissibility", {}).get("stage") != "held_nodes":
+            continue
+        held += 1
+        nodes, slack = np.empty((4, 3)), np.empty(3)
+        code, _, _ = chain_admissible(c, auxiliary_forces(4, S, p, c, ctx.lengths), S, p,
+                                      ctx.lengths, float(o.alpha), float(o.beta_step),
+                                      float(o.beta_max), ctx.eps, nodes, slack)
+        assert code == SLACK  # the forces alone do not stretch it: the hold is needed
+        W = a.extras["admissibility"]["held"][2]
+        np.testing.assert_allclose(np.linalg.norm(a.nodes - np.roll(a.nodes, -1, 0), axis=1)[:3],
+                                   ctx.lengths, atol=1e-6)  # every link stretched
+        np.testing.assert_allclose(np.linalg.norm(W - p), ctx.lengths[2], atol=1e-6)
+        b = general.solve(p)
+        assert b.extras["admissibility"]["stage"] == "held_nodes"
+        np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+    assert held >= 3  # about 4 % of random targets on this arm
+
+
 @pytest.mark.parametrize("name", ["iiwa14", "pa10", "iiwa14_drake.urdf"])
 def test_turn_filter_never_rejects_a_turn_that_decodes(name):
     """The elbow-circle scan skips a turn when the closed-form test of joints 2 and 6

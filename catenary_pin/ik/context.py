@@ -116,9 +116,10 @@ class SolveContext:
 
     # --- the admissibility loop --------------------------------------------------------------
     def admissible(self, prob: NodeProblemBackend, common: np.ndarray, base, target,
-                   hint=None, **kw):
+                   hint=None, hold: bool = True, **kw):
         """Solve with ``alpha * common``; add Proposition 4's, then Remark 2's forces if needed;
-        then hold intermediate nodes (:func:`hold_nodes`).
+        then hold intermediate nodes (:func:`hold_nodes`; not without ``hold``, where the slack
+        solution is returned for the caller's own choice of held node).
 
         ``common`` is one field vector or one row per node (Remark 1; the problem's nodes are the
         first rows of ``robot.nodes(q)``). ``hint``: node points of the previous configuration
@@ -167,7 +168,7 @@ class SolveContext:
                 return out[0], out[1], out[2] + 1
             stages = stages[:0] + [("common", lambda: np.zeros_like(cf))]
         sol, beta, solves = self._beta_loop(prob, cf, stages, base, target, chain, kw)
-        if sol.status == "optimal" and np.max(sol.link_slack) > self.eps and m >= 3:
+        if hold and sol.status == "optimal" and np.max(sol.link_slack) > self.eps and m >= 3:
             sol, beta, n = hold_nodes(self, prob, cf, pull, base, target, sol, beta, hint, kw)
             solves += n
         return sol, beta, solves

@@ -156,6 +156,12 @@ class SRSStrategy(SRSSearch):
             code, beta, solves = chain_admissible(c, aux, S, position, ctx.lengths,
                                                   float(o.alpha), float(o.beta_step),
                                                   float(o.beta_max), ctx.eps, nodes, slack)
+        if code == SLACK:
+            # Still slack at beta_max: hold a node, the wrist first (the held-node search of
+            # SolveContext.admissible holds an end of the slack link; holding the wrist on its
+            # sphere about the tip, inside joint 4's range, leaves a two-link stretch that the
+            # field's elbow stretches by construction), compiled; the general path otherwise.
+            return self._held_wrist_compiled(position, prev, common, nodes[2], solves)
         if code != TAUT:
             return None
         sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, CHAIN_BACKEND)
@@ -174,12 +180,31 @@ class SRSStrategy(SRSSearch):
             return out if out is not None else (sol, beta, solves, True)
         if code != FOUND or (prev is not None and _jump(k.out[:7], prev) > JUMP):
             return sol, beta, solves, False
-        out = self._finish_compiled(position, None, sol, beta, solves, psi)
+        out = self._finish_compiled(position, None, sol.link_slack, sol.nodes, sol.backend,
+                                   beta, solves, psi)
         return out if out is not None else (sol, beta, solves, False)
 
-    def _finish_compiled(self, position, rotation, sol, beta, solves, psi) -> IKResult | None:
-        """The result of the kernel's angles (inside the limits) once Pinocchio FK confirms them;
-        None hands over to the general finish (polish, reports)."""
+    def _held_wrist_compiled(self, position, prev, common, W0, solves) -> IKResult | None:
+        """A position target whose chain stays slack under every field of the admissibility
+        loop: the held wrists of :meth:`_wrist_candidates` about the slack optimum's wrist
+        ``W0``, in one compiled search (:meth:`PoseKernel.first_wrist`), each with the field's
+        elbow, so that every link is stretched. None (the general path, with its held-node
+        search over both ends of the slack link) when none decodes inside the limits."""
+        k = self.kernel
+        G = k.with_field(common)
+        L = k.L if prev is None else k.with_reference(prev)
+        j, code, psi = k.first_wrist(self._wrist_candidates(position, W0, True), position, G, L,
+                                     n_steps=1)
+        if code != FOUND:
+            return None
+        out = self._wrist_found(position, prev, G, solves, psi)
+        return _held_wrist_stage(out) if out is not None else None
+
+    def _finish_compiled(self, position, rotation, slack, nodes, backend, beta, solves,
+                         psi) -> IKResult | None:
+        """The result of the kernel's angles (inside the limits) once Pinocchio FK confirms them
+        (``slack``, ``nodes``, ``backend``: of the node solution decoded); None hands over to
+        the general finish (polish, reports)."""
         k, ctx = self.kernel, self.ctx
         q = ctx.robot.configuration(k.out[:7])
         pos_err, rot_err = k.fk_check(q, position, rotation if rotation is not None else _EYE3)
@@ -189,9 +214,9 @@ class SRSStrategy(SRSSearch):
             return None
         return st.compiled_success(
             q=q, nodes=partial(ctx.robot.nodes, q.copy()), position_error=pos_err,
-            orientation_error=rot_err, link_slack=sol.link_slack, error_bound=self.error_bound,
-            beta=beta, solves=solves, backend=sol.backend, elbow_rotation=psi,
-            extras={"node_solution": sol.nodes})
+            orientation_error=rot_err, link_slack=slack, error_bound=self.error_bound,
+            beta=beta, solves=solves, backend=backend, elbow_rotation=psi,
+            extras={"node_solution": nodes})
 
     # --- the general path ---------------------------------------------------------------------
     def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
@@ -227,8 +252,19 @@ class SRSStrategy(SRSSearch):
                                             n_halfspaces=slots(len(hs)),
                                             obstacle_slots=local is not None))
             ctx.set_constraints(prob, local, hs)
-            sol, beta, solves = ctx.admissible(prob, common, S, position,
+            # A free chain still slack after Proposition 4 holds the wrist first (what the
+            # compiled path does), then, when no held wrist decodes, the held-node search.
+            wrist_first = free and o.target_mode == "equal"
+            sol, beta, solves = ctx.admissible(prob, common, S, position, hold=not wrist_first,
                                                soft_weight=o.soft_weight)
+            if (wrist_first and sol.status == "optimal"
+                    and np.max(sol.link_slack) > ctx.eps):
+                out = self._fixed_wrist(position, prev, sol, common, solves, hs, lattice=False)
+                if out is not None:
+                    return _held_wrist_stage(out)
+                sol, beta, more = ctx.admissible(prob, common, S, position,
+                                                 soft_weight=o.soft_weight)
+                solves += more
         res = ctx.from_solution(sol, beta, solves, prev)
         final = rotation is not None or local is not None or o.target_mode != "equal"
         decode_args = None
@@ -250,10 +286,12 @@ class SRSStrategy(SRSSearch):
             return out
         return res if res is not None else self.decode(*decode_args)
 
-    def _fixed_wrist(self, position, prev, sol, common, solves, hs) -> IKResult | None:
+    def _fixed_wrist(self, position, prev, sol, common, solves, hs,
+                     lattice: bool = True) -> IKResult | None:
         """Position only: the wrist's place on its sphere around the tip is redundant. When the
         field's choice is slack or out of limits, hold the wrist on a few directions and solve
-        the one-free-node (elbow circle) problem, as for a full pose."""
+        the one-free-node (elbow circle) problem, as for a full pose; then, with ``lattice``,
+        on the whole sphere."""
         ctx, S = self.ctx, self.dec.S
         prob3 = None
         if hs or ctx.node_constraints:
@@ -296,7 +334,7 @@ class SRSStrategy(SRSSearch):
             if out is not None and out.success:
                 out.extras["wrist_fixed"] = True
                 return out
-        if hs:
+        if hs or not lattice:
             return None
         # Then the whole sphere of wrist places around the tip (a Fibonacci lattice, nearest to
         # the field's choice first), each with the full elbow-circle search: a joint at its limit
@@ -322,17 +360,19 @@ class SRSStrategy(SRSSearch):
     def _wrist_found(self, position, prev, G, solves, psi) -> IKResult | None:
         """The result of the wrist that :meth:`PoseKernel.first_wrist` found (its angles, elbow
         and wrist in the kernel's ``out``), once Pinocchio FK confirms it; None otherwise."""
-        k, ctx, S = self.kernel, self.ctx, self.dec.S
+        k = self.kernel
         E, W = k.out[7:10].copy(), k.out[10:13].copy()
-        r1, r2 = ctx.lengths[0], ctx.lengths[1]
-        sol3 = NodeSolution("optimal", np.array([S, E, W]),
-                            np.array([r1 - math.dist(S, E), r2 - math.dist(E, W)]), 0.0,
-                            float(G[15] @ E), 0.0, "closed_form")
-        out = self._finish_compiled(position, None, sol3, 0.0, solves, psi)
+        nodes3 = np.array([self.dec.S, E, W])
+        slack = self.ctx.lengths[:2] - np.sqrt(np.sum(np.diff(nodes3, axis=0) ** 2, axis=1))
+        out = self._finish_compiled(position, None, slack, nodes3, "closed_form", 0.0, solves,
+                                    psi)
         if out is None:
             return None
-        out = self._keep_continuity(out, E, W, position, position, None, prev, sol3, 0.0, solves,
-                                    "coarse", ())
+        if prev is not None:  # the solution the continuity rule would start from
+            sol3 = NodeSolution("optimal", nodes3, slack, 0.0, float(G[15] @ E), 0.0,
+                                "closed_form")
+            out = self._keep_continuity(out, E, W, position, position, None, prev, sol3, 0.0,
+                                        solves, "coarse", ())
         out.extras["wrist_fixed"] = True
         return out
 
@@ -375,7 +415,8 @@ class SRSStrategy(SRSSearch):
             code, psi = k.decode(E, W, tip, rotation,
                                  k.L if prev is None else k.with_reference(ref), steps)
             if code == FOUND:
-                out = self._finish_compiled(position, rotation, sol, beta, solves, psi)
+                out = self._finish_compiled(position, rotation, sol.link_slack, sol.nodes,
+                                            sol.backend, beta, solves, psi)
                 if out is not None:
                     return self._keep_continuity(out, E, W, tip, position, rotation, prev, sol,
                                                  beta, solves, may_turn, hs)
@@ -411,3 +452,10 @@ class SRSStrategy(SRSSearch):
             out.message = ("no configuration inside the joint limits on the elbow circle and "
                            "the 8 decoding branches")
         return out
+
+
+def _held_wrist_stage(out: IKResult) -> IKResult:
+    """Report a held wrist as the admissibility loop's held-node stage (node 2 of S, E, W, tip:
+    where Pinocchio FK puts it)."""
+    out.extras["admissibility"] = {"stage": "held_nodes", "held": {2: np.array(out.nodes[2])}}
+    return out

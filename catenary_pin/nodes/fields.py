@@ -6,6 +6,8 @@ along :math:`-c_i`, as the paper's :math:`(\\cos\\theta, \\sin\\theta)` pulls th
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from catenary_pin.errors import InvalidArgumentError
@@ -64,7 +66,11 @@ def auxiliary_forces(m: int, base: np.ndarray, target: np.ndarray, common: np.nd
     d = len(base)
     out = np.zeros((m, d))
     z = target - base
-    dist = float(np.linalg.norm(z))
+    dist = math.sqrt(float(z @ z))
+    if m == 4 and dist > 1e-12:  # the position S-R-S chain's case, on its compiled path
+        out[1] = z / dist
+        out[2] = -out[1]
+        return out
     pull = -np.asarray(common, dtype=float)
     p = unit(z) if dist > 1e-12 else perpendicular(common if np.any(common) else np.eye(d)[0])
     if m == 4:  # no node between the second and the last but one: no h

@@ -338,3 +338,36 @@ def test_turn_filter_never_rejects_a_turn_that_decodes(name):
             decoded += found
             rejected += not passes
     assert decoded > 0 and rejected > 0  # both sides of the test are exercised
+
+
+@pytest.mark.parametrize("name", ["pa10", "iiwa14", "iiwa14_drake.urdf"])
+def test_batch_fk_applies_the_frame_as_pinocchio_does(name):
+    """The batch confirms each pose by ``pin.forwardKinematics`` of the frame's parent joint and
+    the frame's fixed placement (confirm_joint_frames): the same errors as Pinocchio's own frame
+    placement (framesForwardKinematics), including a frame offset from its joint, and a row
+    whose code is not FOUND is left alone."""
+    r = robot(name)
+    k = cp.IKSolver(r, backend="closed_form")._kernel
+    rng = np.random.default_rng(3)
+    Q = np.array([r.random_configuration(rng) for _ in range(50)])
+    n = len(Q)
+    P, Rs = rng.normal(size=(n, 3)), np.array([pin.exp3(rng.normal(size=3)) for _ in range(n)])
+    J = k.fk_joint_frames(Q)
+    codes = np.full(n, sk.FOUND)
+    codes[7] = sk.LIMITS
+    pos, rot, ok = np.full(n, -1.0), np.full(n, -1.0), np.zeros(n, dtype=bool)
+    sk.confirm_joint_frames(J, k.frame_in_joint, 0, codes, P, Rs, 1e-6, 1e-6, pos, rot, ok)
+    d = r.model.createData()
+    for i, q in enumerate(Q):
+        if i == 7:
+            assert pos[i] == rot[i] == -1.0
+            continue
+        pin.framesForwardKinematics(r.model, d, q)
+        M = d.oMf[r.ee_frame_id]
+        assert abs(pos[i] - np.linalg.norm(M.translation - P[i])) < 1e-12
+        assert abs(rot[i] - np.linalg.norm(pin.log3(M.rotation.T @ Rs[i]))) < 1e-9
+    # The poses themselves, confirmed.
+    Ms = [r.ee_pose(q) for q in Q]
+    P2, R2 = np.array([M.translation for M in Ms]), np.array([M.rotation for M in Ms])
+    sk.confirm_joint_frames(J, k.frame_in_joint, 0, codes, P2, R2, 1e-9, 1e-9, pos, rot, ok)
+    assert ok.sum() == n - 1 and not ok[7]

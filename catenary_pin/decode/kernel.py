@@ -22,8 +22,9 @@ S-W) returns a code and the caller takes the general path, which has the previou
 A branch is tested on its middle joints (2 and 6) before its angles are split out: most branches
 that fail, and nearly every turn of the elbow-circle scan, fail there. The kernels are cached on
 disk by numba (:mod:`catenary_pin._numba_cache`); ``python -m catenary_pin._numba_warm`` fills
-that cache. The batch's FK check reads the end-effector frame straight from the Pinocchio Data
-that ``framesForwardKinematics`` wrote (:meth:`PoseKernel.fk_frames`).
+that cache. The batch's FK check reads the placement of the end effector's parent joint
+straight from the Pinocchio Data that ``forwardKinematics`` wrote
+(:meth:`PoseKernel.fk_joint_frames`).
 """
 
 from __future__ import annotations
@@ -710,11 +711,22 @@ def first_wrist(Ws, tip, G, L, n_steps, out):
 
 
 @_jit
-def solve_poses(P, Rs, G, L, out, codes):
-    """:func:`solve_pose` over ``N`` targets (``P`` (N, 3), ``Rs`` (N, 3, 3), ``out`` (N, 13))."""
+def solve_poses_q(P, Rs, G, L, slots, Q, codes):
+    """:func:`solve_pose` over ``N`` targets, each found branch written as its Pinocchio
+    configuration into the row of ``Q`` (N, nq), as :func:`solve_pose_q` places it (``Q``'s
+    other entries are left as they are: the neutral configuration, say)."""
+    out = np.empty(13)
     for n in range(P.shape[0]):
-        code, _ = solve_pose(P[n], Rs[n], G, L, out[n])
+        code, _ = solve_pose(P[n], Rs[n], G, L, out)
         codes[n] = code
+        if code == FOUND:
+            q = Q[n]
+            for i in range(7):
+                j = slots[i]
+                if slots[7 + i]:
+                    q[j], q[j + 1] = math.cos(out[i]), math.sin(out[i])
+                else:
+                    q[j] = out[i]
 
 
 @_jit
@@ -731,23 +743,26 @@ def pose_error(t, R, p, Rt):
 
 
 @_jit
-def pose_errors(H, P, Rs, out):
-    """:func:`pose_error` of ``N`` homogeneous placements ``H`` (N, 4, 4) into ``out`` (N, 2)."""
-    for n in range(H.shape[0]):
-        h = H[n]
-        e = _pose_error((h[0, 3], h[1, 3], h[2, 3]), _m(h), _v(P[n]), _m(Rs[n]))
-        out[n, 0], out[n, 1] = e[0], e[1]
-
-
-@_jit
-def confirm_frames(F, rows, P, Rs, pos_tol, rot_tol, pos_err, rot_err, success):
-    """Errors of the placements ``F`` (M, 12: Pinocchio's storage, the rotation column by column,
-    then the translation) against targets ``rows`` (M,) of ``P`` (N, 3) and ``Rs`` (N, 3, 3),
-    written at those rows of ``pos_err``, ``rot_err`` and ``success`` (both within tolerance)."""
-    for m in range(F.shape[0]):
-        f, n = F[m], rows[m]
-        R = (f[0], f[3], f[6], f[1], f[4], f[7], f[2], f[5], f[8])
-        e = _pose_error((f[9], f[10], f[11]), R, _v(P[n]), _m(Rs[n]))
+def confirm_joint_frames(J, M, start, codes, P, Rs, pos_tol, rot_tol, pos_err, rot_err,
+                         success):
+    """Position and orientation errors of the end effector at ``J[m] * M`` against the target
+    of row ``n = start + m`` of ``P`` (N, 3) and ``Rs`` (N, 3, 3), into ``pos_err[n]``,
+    ``rot_err[n]`` and ``success[n]`` (both within tolerance), for the rows whose code is
+    ``FOUND`` (the others are left as they are). ``J`` (K, 12): the placements of the frame's
+    parent joint that Pinocchio's ``forwardKinematics`` wrote; ``M`` (12): the frame's fixed
+    placement in that joint (``model.frames[id].placement``); both in Pinocchio's storage (the
+    rotation column by column, then the translation). ``J[m] * M`` is what Pinocchio's
+    ``updateFramePlacement`` computes."""
+    Rm = (M[0], M[3], M[6], M[1], M[4], M[7], M[2], M[5], M[8])
+    tm = (M[9], M[10], M[11])
+    for m in range(J.shape[0]):
+        n = start + m
+        if codes[n] != FOUND:
+            continue
+        f = J[m]
+        Rj = (f[0], f[3], f[6], f[1], f[4], f[7], f[2], f[5], f[8])
+        e = _pose_error(_add(_mv(Rj, tm), (f[9], f[10], f[11])), _mm(Rj, Rm), _v(P[n]),
+                        _m(Rs[n]))
         pos_err[n], rot_err[n] = e[0], e[1]
         success[n] = e[0] <= pos_tol and e[1] <= rot_tol
 
@@ -770,7 +785,13 @@ def _frame_memory(data, fid):
     """The 12 doubles of ``data.oMf[fid]`` (rotation column-major, then translation) as a byte
     view of Pinocchio's own storage, which ``framesForwardKinematics`` overwrites in place; None
     when the binding does not expose it that way (then FK is read through the SE3 objects)."""
-    M = data.oMf[fid]
+    return _placement_memory(data.oMf[fid])
+
+
+def _placement_memory(M):
+    """The 12 doubles of a placement that lives in a Pinocchio Data (``data.oMf[i]``,
+    ``data.oMi[j]``) as a byte view of that storage; None when the binding does not expose it
+    that way."""
     R, t = M.rotation, M.translation
     try:
         ra, ta = R.__array_interface__["data"][0], t.__array_interface__["data"][0]
@@ -808,6 +829,11 @@ class PoseKernel:
         self.out = np.concatenate([np.zeros(27), q0]).astype(float)
         self.q = self.out[27:]  # a view: solve_q writes it
         self.fk_data = self.model.createData()
+        # The batch's FK (fk_joint_frames): the frame's parent joint read in place, then the
+        # frame's fixed placement applied in the kernel.
+        self.jid = self.model.frames[self.fid].parentJoint
+        Mf = self.model.frames[self.fid].placement
+        self.frame_in_joint = np.concatenate([Mf.rotation.ravel(order="F"), Mf.translation])
         self.frame = None
         view = _frame_memory(self.fk_data, self.fid)
         if view is not None:
@@ -865,15 +891,17 @@ class PoseKernel:
         M = pin.updateFramePlacement(self.model, self.data, self.fid)
         return pose_error(M.translation, M.rotation, p, R)
 
-    def fk_frames(self, Q) -> np.ndarray:
-        """End-effector placements (N, 12) of configurations ``Q`` (N, nq) by Pinocchio FK, one
-        ``pin.framesForwardKinematics`` call per row, the frame read from the Data it wrote:
-        each row is Pinocchio's rotation (column-major) and translation."""
-        m, fid = self.model, self.fid
-        d = m.createData()  # kept alive while its storage is read
-        fk = pin.framesForwardKinematics
-        view = _frame_memory(d, fid)
+    def fk_joint_frames(self, Q) -> np.ndarray:
+        """Placements (K, 12) of the end-effector frame's parent joint at configurations ``Q``
+        (K, nq) by Pinocchio FK, one ``pin.forwardKinematics`` call per row (no frame update:
+        :func:`confirm_joint_frames` applies the frame's fixed placement), read from the Data
+        it wrote; rows of Pinocchio's storage (the rotation column by column, then the
+        translation)."""
+        m, jid = self.model, self.jid
+        d = m.createData()  # one per call (thread safety), kept alive while its storage is read
+        fk = pin.forwardKinematics
         n = len(Q)
+        view = _placement_memory(d.oMi[jid])
         if view is not None and n:
             buf = bytearray()
             put = buf.extend
@@ -881,26 +909,16 @@ class PoseKernel:
                 fk(m, d, q)
                 put(view)
             F = np.frombuffer(buf, dtype=np.float64).reshape(n, 12)
-            # The view must be the frame Pinocchio wrote: compare the last row with the SE3
+            # The view must be the placement Pinocchio wrote: the last row against the SE3
             # accessor (exactly: the same doubles).
-            M = d.oMf[fid]
-            last = np.concatenate([M.rotation.ravel(order="F"), M.translation])
-            if np.array_equal(F[-1], last):
+            M = d.oMi[jid]
+            if np.array_equal(F[-1], np.concatenate([M.rotation.ravel(order="F"),
+                                                      M.translation])):
                 return F
         F = np.empty((n, 12))
         for i, q in enumerate(Q):
             fk(m, d, q)
-            M = d.oMf[fid]
+            M = d.oMi[jid]
             F[i, :9] = M.rotation.ravel(order="F")
             F[i, 9:] = M.translation
         return F
-
-    def fk_placements(self, Q) -> np.ndarray:
-        """End-effector placements (N, 4, 4) of configurations ``Q`` (N, nq), by Pinocchio FK."""
-        m, d, fid = self.model, self.data, self.fid
-        fk, frame = pin.forwardKinematics, pin.updateFramePlacement
-        H = []
-        for q in Q:
-            fk(m, d, q)
-            H.append(frame(m, d, fid).homogeneous)
-        return np.array(H, dtype=float).reshape(len(Q), 4, 4)

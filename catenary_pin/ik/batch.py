@@ -6,11 +6,14 @@ the circle where :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet. Decoding 
 too, so a whole batch is the compiled kernel of :mod:`catenary_pin.decode.kernel` over the rows
 (on a thread pool: the kernel releases the GIL); no convex solver runs.
 
-Every configuration is then checked by Pinocchio FK, one ``pin.framesForwardKinematics`` call per
+Every configuration is then checked by Pinocchio FK, one ``pin.forwardKinematics`` call per
 target, on the calling thread while the pool solves the next chunks (Pinocchio's Python calls hold
-the GIL; the kernel does not). The end-effector placement is read straight from the Pinocchio
-Data that the call wrote (:meth:`~catenary_pin.decode.kernel.PoseKernel.fk_frames`), so that a
-target costs one FK call and a 96-byte copy on that thread. Targets the kernel does not settle
+the GIL; the kernel does not). The placement of the end effector's parent joint is read straight
+from the Pinocchio Data that the call wrote
+(:meth:`~catenary_pin.decode.kernel.PoseKernel.fk_joint_frames`) and the frame's fixed placement
+applied in the compiled check, as Pinocchio's ``updateFramePlacement`` does, so that a target
+costs one FK call and a 96-byte copy on that thread (the kernel writes the configurations
+straight into the result). Targets the kernel does not settle
 -- singular geometry (S, E, W aligned, a gimbal lock), no branch inside the limits on the elbow
 circle, or not confirmed by FK -- go through :class:`catenary_pin.IKSolver` one by one
 (previous-value rules, Gauss-Newton polish, failure reports), so the batch reports exactly what
@@ -27,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from catenary_pin.decode.kernel import FOUND, confirm_frames, rotation_defects, solve_poses
+from catenary_pin.decode.kernel import confirm_joint_frames, rotation_defects, solve_poses_q
 from catenary_pin.errors import InvalidArgumentError, UnsupportedStructureError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.solver import IKSolver
@@ -106,21 +109,21 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
     used = 1
     if kernel is not None and n:
         G = kernel.with_field(field)
-        out = np.empty((n, 13))
         codes = np.empty(n, dtype=np.int64)
         tol = (solver.pos_tol, solver.options.orientation_tolerance)
         used = _thread_count(n, None if threads is None else int(threads))
-        for a, b in _kernel_chunks(P, Rt, G, kernel.L, out, codes, used):
+        M = kernel.frame_in_joint
+        for a, b in _kernel_chunks(P, Rt, G, kernel.L, kernel.slots, q_out, codes, used):
             # Pinocchio FK of chunk [a, b) while the pool solves the next ones, in blocks: the
             # GIL is let go between them (sleep(0)), or a pool thread that needs it to start its
-            # next chunk would wait for the interpreter's switch interval (5 ms) each time.
+            # next chunk would wait for the interpreter's switch interval (5 ms) each time. Every
+            # row goes through FK (a row the kernel did not settle, rare, holds the neutral q and
+            # is not judged), so that the rows need no gathering.
             for c in range(a, b, FK_BLOCK):
                 e = min(c + FK_BLOCK, b)
-                found = c + np.flatnonzero(codes[c:e] == FOUND)
-                Q = robot.configurations(out[found, :7])
-                F = kernel.fk_frames(Q)  # Pinocchio FK, target by target
-                confirm_frames(F, found, P, Rt, tol[0], tol[1], pos_err, rot_err, success)
-                q_out[found] = Q
+                J = kernel.fk_joint_frames(q_out[c:e])  # Pinocchio FK, target by target
+                confirm_joint_frames(J, M, c, codes, P, Rt, tol[0], tol[1], pos_err, rot_err,
+                                     success)
                 if used > 1:
                     time.sleep(0)
     status = np.where(success, st.SUCCESS, st.SOLVER_ERROR).astype(object)
@@ -146,17 +149,18 @@ def _thread_count(n: int, threads: int | None) -> int:
     return min(threads or min(os.cpu_count() or 1, 8), max(1, n // 2000))
 
 
-def _kernel_chunks(P, Rt, G, L, out, codes, k):
-    """Solve row chunks with the kernel on ``k`` threads (it releases the GIL), yielding each
-    chunk's bounds once it is done, in order."""
+def _kernel_chunks(P, Rt, G, L, slots, Q, codes, k):
+    """Solve row chunks with the kernel on ``k`` threads (it releases the GIL), the
+    configurations into ``Q``, yielding each chunk's bounds once it is done, in order."""
     n = len(P)
     if k <= 1:
-        solve_poses(P, Rt, G, L, out, codes)
+        solve_poses_q(P, Rt, G, L, slots, Q, codes)
         yield 0, n
         return
     bounds = np.linspace(0, n, 16 * k + 1).astype(int)
     with ThreadPoolExecutor(k) as pool:
-        jobs = [(a, b, pool.submit(solve_poses, P[a:b], Rt[a:b], G, L, out[a:b], codes[a:b]))
+        jobs = [(a, b, pool.submit(solve_poses_q, P[a:b], Rt[a:b], G, L, slots, Q[a:b],
+                                   codes[a:b]))
                 for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
         for a, b, job in jobs:
             job.result()

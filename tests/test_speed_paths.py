@@ -322,3 +322,84 @@ def test_planar_attitude_targets_with_halfspaces_match_clarabel():
         _same(a, b, robot)
         n += a.success
     assert n >= 5
+
+
+def test_field_mutated_in_place_is_not_taken_from_the_cache():
+    """The compiled paths keep the field's node rows between solves; a caller's field array
+    changed in place between two solves must give the new field's answer (the cache may skip
+    the comparison only for the strategies' own read-only field vectors)."""
+    robot = cp.load_robot("planar7")
+    solver = cp.IKSolver(robot)
+    p = np.array([20.0, 30.0, 0.0])
+    f = np.array([0.0, 1.0])
+    solver.solve(p, field=f)
+    f[:] = (1.0, 0.0)
+    a = solver.solve(p, field=f)
+    b = cp.IKSolver(robot).solve(p, field=np.array([1.0, 0.0]))
+    assert a.success and b.success
+    assert np.allclose(robot.chain_angles(a.q), robot.chain_angles(b.q), atol=1e-9)
+
+    cart = cp.load_robot("cart9")
+    up = cart.structure.turn_axis
+    solver = cp.IKSolver(cart)
+    p = np.array([25.0, 10.0, 20.0])
+    g = -1.0 * up
+    solver.solve(p, field=g)
+    g[:] = 0.5 * up + np.array([0.3, 0.0, 0.0]) * (1.0 - abs(up[0]))
+    a = solver.solve(p, field=g)
+    b = cp.IKSolver(cart).solve(p, field=g.copy())
+    assert a.status == b.status
+    if a.success:
+        assert np.allclose(cart.chain_angles(a.q), cart.chain_angles(b.q), atol=1e-9)
+
+
+def test_strategy_field_vectors_are_read_only():
+    """The field vectors the cache recognises by identity cannot be changed in place."""
+    robot = cp.load_robot("planar7")
+    solver = cp.IKSolver(robot, theta=0.3)
+    f = solver.strategy.field(None)
+    assert f is solver.strategy.field(None)
+    assert np.allclose(f, [np.cos(0.3), np.sin(0.3)])
+    with pytest.raises(ValueError):
+        f[0] = 1.0
+    cart = cp.load_robot("cart9")
+    cs = cp.IKSolver(cart).strategy
+    w = cs.ctx.zero.axes[1]
+    v = cs._vertical(w)
+    assert v is cs._vertical(cs.ctx.zero.axes[1])
+    assert np.array_equal(v, cs.ctx.options.vertical * w)
+    with pytest.raises(ValueError):
+        v[0] = 1.0
+
+
+def test_local_and_q_checks_still_refuse_non_finite_values():
+    """The cheaper checks of the tracking path (one finite sum for the local constraints, one
+    reduction for q) refuse what the entry-by-entry checks refused, name the same array, and
+    accept huge finite values whose sum overflows."""
+    robot = cp.load_robot("planar7")
+    solver = cp.IKSolver(robot)
+    q = robot.configuration(np.full(7, 0.2))
+    nodes = robot.nodes(q)[:, :2]
+    box = col.box_2d(0.5 * (nodes[3] + nodes[4]) + [0.0, 2.5], [0.5, 0.5])
+    lc = col.local_constraints(nodes, np.full(7, 0.5), [box], 4.0, mode="planes",
+                               fixed=(0, 7))
+    assert np.any(lc.plane_normal)  # a plane binds
+    p = robot.nodes(q)[-1]
+    assert solver.solve(p, q_prev=q, local=lc).success
+    for name in ("ball_center", "ball_radius", "plane_normal", "plane_offset"):
+        for bad in (np.nan, np.inf):
+            arr = np.array(getattr(lc, name), dtype=float)
+            arr.reshape(-1)[1] = bad
+            broken = type(lc)(**{**lc.__dict__, name: arr})
+            with pytest.raises(cp.InvalidArgumentError, match=name):
+                solver.solve(p, q_prev=q, local=broken)
+    huge = np.array(lc.plane_offset, dtype=float)
+    huge[huge == huge.max()] = 1e308  # finite, inactive; the sum overflows
+    huge.reshape(-1)[0] = 1e308
+    with np.errstate(over="ignore"):
+        solver.solve(p, q_prev=q, local=type(lc)(**{**lc.__dict__, "plane_offset": huge}))
+    for bad, what in ((np.nan, "NaN"), (np.inf, "NaN"), (2e6, "beyond")):
+        qq = q.copy()
+        qq[2] = bad
+        with pytest.raises(cp.InvalidArgumentError, match=what):
+            solver.solve(p, q_prev=qq)

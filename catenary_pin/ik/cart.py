@@ -30,9 +30,14 @@ from catenary_pin.decode.planar import planar_angles
 from catenary_pin.geometry import cross, rot, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
-from catenary_pin.ik.planar import fast_admissible, fast_finish, plane_reference
+from catenary_pin.ik.planar import fast_admissible, fast_finish, frozen, plane_reference
 from catenary_pin.ik.result import IKResult
-from catenary_pin.nodes.equilibrium import planar_arm_angles, track_equilibrium, warm_kernels
+from catenary_pin.nodes.equilibrium import (
+    planar_arm_angles,
+    slack_and_objective,
+    track_equilibrium,
+    warm_kernels,
+)
 from catenary_pin.nodes.fields import common_field
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 from catenary_pin.robots.structure import Plane
@@ -42,6 +47,10 @@ SIGNS = {"forward": -1.0, "none": 0.0, "backward": 1.0}  # nodes are pulled alon
 #: How far the forward field may drag the cart from its natural position towards the target's
 #: foot on the track (a fraction of that distance; see the module docstring).
 FORWARD_TRAVEL = 0.5
+
+
+def _prev_nodes(robot, prev) -> np.ndarray:
+    return robot.nodes(robot.configuration(prev))
 
 
 class CartStrategy:
@@ -63,6 +72,7 @@ class CartStrategy:
         self._cache: dict = {}  # what the compiled paths keep between solves
         self._shape_of: dict = {}
         self._base2 = np.zeros(2)
+        self._reach = float(ctx.lengths.sum())
         self.phi0 = np.ascontiguousarray(self.phi0, dtype=float)
         self.signs = np.ascontiguousarray(self.signs, dtype=float)
         if self._fast_ok(None):
@@ -84,7 +94,7 @@ class CartStrategy:
         (then the convex problem decides)."""
         ctx, o = self.ctx, self.ctx.options
         m = len(ctx.lengths) + 1
-        cf = np.ascontiguousarray(o.alpha * common_field(m, common))
+        cf = self._track_field(m, common)
         nodes = np.empty((m, 3))
         lo = min(max(float(bounds[0]), -1e6), 1e6)
         hi = min(max(float(bounds[1]), -1e6), 1e6)
@@ -94,10 +104,11 @@ class CartStrategy:
             return None
         if hs:  # free nodes: the cart's and the arm's, not the target
             hs_n, hs_o = self._halfspaces(hs)
-            if float(np.max(nodes[:-1] @ hs_n.T - hs_o)) > 0.0:
+            if float((nodes[:-1] @ hs_n.T - hs_o).max()) > 0.0:
                 return None
-        slack = ctx.lengths - np.linalg.norm(np.diff(nodes, axis=0), axis=1)
-        objective = float(np.sum(cf * nodes)) + float(o.centring) * abs(s)
+        slack = np.empty(m - 1)
+        slack_and_objective(cf, nodes, ctx.lengths, slack)  # l_i - |p_i - p_{i-1}|
+        objective = float((cf * nodes).sum()) + float(o.centring) * abs(s)
         sol = NodeSolution("optimal", nodes, slack, float(s), objective, 0.0, "equilibrium",
                            stage="common")
         if slack.max() <= ctx.eps:
@@ -110,6 +121,18 @@ class CartStrategy:
         if out is None:
             return None
         return out[0], out[1], out[2] + 1
+
+    def _track_field(self, m: int, common) -> np.ndarray:
+        """``alpha`` times the common field on the ``m`` nodes, kept while the same field comes
+        back (the vertical field of every solve)."""
+        key = self._cache.get("track_field")
+        if key is not None and ((key[0] is common and frozen(common))
+                                or (np.shape(common) == key[1].shape
+                                    and bool(np.all(common == key[1])))):
+            return key[2]
+        cf = np.ascontiguousarray(self.ctx.options.alpha * common_field(m, common))
+        self._cache["track_field"] = (common, np.array(common, dtype=float), cf)
+        return cf
 
     def _halfspaces(self, hs):
         """World normals (3-D) and offsets of ``hs``, kept while the same objects come back."""
@@ -144,7 +167,7 @@ class CartStrategy:
         if field is not None:
             out = self._track_fast(field, base0, position, bounds, hs, shape, hint)
             return None if out is None else (*out, field)
-        vertical = o.vertical * w
+        vertical = self._vertical(w)
         out = self._track_fast(vertical, base0, position, bounds, hs, shape, hint)
         if out is None:
             return None
@@ -166,6 +189,14 @@ class CartStrategy:
             return None
         return out2[0], out2[1], out[2] + out2[2], common
 
+    def _vertical(self, w) -> np.ndarray:
+        """``vertical * w`` (the turn axis), computed once."""
+        v = self._cache.get("vertical")
+        if v is None or v[0] is not self.ctx.zero:  # w: the zero geometry's turn axis
+            v = self._cache["vertical"] = (self.ctx.zero, self.ctx.options.vertical * w)
+            v[1].flags.writeable = False
+        return v[1]
+
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         return {"target": position}
 
@@ -174,10 +205,13 @@ class CartStrategy:
         track than the arm's reach (``math.hypot`` keeps huge targets from overflowing)."""
         ctx = self.ctx
         d = position - base0
-        s = float(np.clip(d @ v, ctx.lo[0], ctx.hi[0])) if np.isfinite(d @ v) else ctx.hi[0]
-        gap = math.hypot(*(position - base0 - (s * v if np.isfinite(s) else 0.0)))
-        reach = float(ctx.lengths.sum())
-        if not np.isfinite(s) or gap > reach * (1 + 1e-9) + ctx.eps:
+        dv = float(d @ v)
+        # np.clip(dv, lo, hi), in scalars
+        s = min(max(dv, float(ctx.lo[0])), float(ctx.hi[0])) if math.isfinite(dv) else ctx.hi[0]
+        finite = math.isfinite(s)
+        gap = math.hypot(*(d - s * v if finite else d))
+        reach = self._reach
+        if not finite or gap > reach * (1 + 1e-9) + ctx.eps:
             return (f"target {gap:.6g} from the nearest cart position on the track, beyond the "
                     f"arm's reach {reach:.6g}: no configuration reaches it")
         return ""
@@ -229,7 +263,7 @@ class CartStrategy:
         far = self._beyond_reach(position, base0, v)
         if far:
             return ctx.fail(st.INFEASIBLE, far, prev)
-        prev_nodes = (partial(ctx.robot.nodes, ctx.robot.configuration(prev)) if prev is not None
+        prev_nodes = (partial(_prev_nodes, ctx.robot, prev) if prev is not None
                       else None)  # held-node candidates when tracking, computed if needed
         # Stage 1: the 3-D relaxation with the cart free on its track chooses the cart position.
         fast_ok = self._fast_ok(local)
@@ -261,26 +295,30 @@ class CartStrategy:
             turn = prev[1] if prev is not None else z.q0[1]
             u = rot(w, turn - z.q0[1]) @ s.plane.ex
         u = unit(u)
-        plane = Plane(node0, u, w, cross(u, w))
+        normal = cross(u, w)  # the plane (node0, u, w): world -> plane coordinates by T
+        T = np.empty((3, 2))
+        T[:, 0], T[:, 1] = u, w
         if field is None:  # the horizontal part along the plane's own axis: towards the target
             common = self.cart_field(u)
-        c2 = common @ np.stack([u, w], axis=1)  # one vector, or one row per node (Remark 1)
+        c2 = common @ T  # one vector, or one row per node (Remark 1)
+        dg = goal - node0
+        goal2 = np.array((dg @ u, dg @ w))  # Plane.to_plane(goal)
         shape2 = self._shape(2, len(hs), local is not None)
         second = None
         if fast_ok:
             if shape2 not in self._shapes:
                 ctx.problem(shape2)
                 self._shapes.add(shape2)
-            frame = (np.ascontiguousarray(np.stack([u, w], axis=1)),
-                     np.ascontiguousarray(node0, dtype=float))
-            second = fast_admissible(ctx, ctx.lengths, c2, self._base2, plane.to_plane(goal),
-                                     {}, frame, hs, local, self._cache)
+            frame = (T, np.ascontiguousarray(node0, dtype=float))
+            second = fast_admissible(ctx, ctx.lengths, c2, self._base2, goal2, {}, frame, hs,
+                                     local, self._cache)
         if second is not None:
             sol, beta, solves = second
         else:
+            plane = Plane(node0, u, w, normal)
             p2 = ctx.problem(shape2)
             ctx.set_constraints(p2, local, hs, plane=plane)
-            sol, beta, solves = ctx.admissible(p2, c2, np.zeros(2), plane.to_plane(goal),
+            sol, beta, solves = ctx.admissible(p2, c2, np.zeros(2), goal2,
                                                None if prev_nodes is None else
                                                (lambda: plane.to_plane(prev_nodes())),
                                                soft_weight=o.soft_weight)
@@ -291,14 +329,16 @@ class CartStrategy:
         turn = z.q0[1] + math.atan2(cross(s.plane.ex, u) @ w, s.plane.ex @ u)
         arm = (planar_arm_angles(sol.nodes, self.phi0, self.signs) if fast_ok
                else planar_angles(sol.nodes, self.phi0, self.signs))
-        angles = np.concatenate([[z.q0[0] + track, turn], arm])
-        nodes_w = plane.to_world(sol.nodes)
-        goal_w = plane.to_world(sol.nodes[-1]) if o.target_mode == "soft" else position
+        angles = np.empty(len(arm) + 2)
+        angles[0], angles[1], angles[2:] = z.q0[0] + track, turn, arm
+        nodes_w = node0 + sol.nodes[:, :1] * u + sol.nodes[:, 1:2] * w  # Plane.to_world
+        goal_w = (node0 + sol.nodes[-1, 0] * u + sol.nodes[-1, 1] * w
+                  if o.target_mode == "soft" else position)
         if fast_ok:
             out = fast_finish(ctx, angles, prev, nodes_w, goal_w, sol, beta, solves + solves1)
         else:
             out = ctx.finish(angles, prev, nodes_w, goal_w, None, sol, beta, solves + solves1)
-        out.extras["plane_offset"] = float(np.max(np.abs((nodes_w - node0) @ plane.normal)))
+        out.extras["plane_offset"] = float(np.abs((nodes_w - node0) @ normal).max())
         out.extras["cart_stage"] = {"stage": sol1.stage, "held": dict(sol1.held or {}),
                                     "track": float(track)}
         return out

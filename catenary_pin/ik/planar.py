@@ -9,7 +9,6 @@ from functools import partial
 import numpy as np
 import pinocchio as pin
 
-from catenary_pin.decode.angles import within
 from catenary_pin.decode.planar import planar_angles
 from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.ik import result as st
@@ -32,6 +31,7 @@ from catenary_pin.nodes.fields import (
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 _NO_LOCAL = (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2, 2)), np.zeros((0, 2)))
+_F64 = np.dtype(np.float64)
 
 
 def stage_arrays(hs, local):
@@ -56,35 +56,70 @@ def stage_arrays(hs, local):
 
 class _Consts:
     """What :func:`fast_admissible` reads of a context and a field that does not change from
-    solve to solve (the lengths' sums, the field's node rows)."""
+    solve to solve (the lengths' sums, the held nodes; the field's node rows while the same
+    field comes back)."""
 
     def __init__(self, ctx: SolveContext, lengths, common, fixed):
-        o = ctx.options
         self.lengths = np.ascontiguousarray(lengths, dtype=float)
         m = len(self.lengths) + 1
         self.total = float(self.lengths.sum())
         self.inner = max(0.0, 2 * float(self.lengths.max()) - self.total)
-        self.common = np.array(common, dtype=float)
-        self.cf = np.ascontiguousarray(o.alpha * common_field(m, common))
         self.held = np.zeros(m, dtype=np.bool_)
         self.held[0] = self.held[m - 1] = True
         for k in fixed:
             self.held[k] = True
         self.free = [i for i in range(m) if not self.held[i]]
-        self.ok = bool(np.any(self.cf[self.free] if np.ndim(common) == 2 else common))
         self.fixed = tuple(sorted(fixed))
+        self.fixed_keys = tuple(fixed)  # as given: the common case of the check below
+        self.alpha = ctx.options.alpha
+        self.set_field(common)
+
+    def set_field(self, common) -> None:
+        """The field's node rows (``alpha`` times the common field) and whether they pull."""
+        m = len(self.lengths) + 1
+        self.src = common  # the object given: the same object skips the comparison
+        self.common = np.array(common, dtype=float)
+        self.cf = np.ascontiguousarray(self.alpha * common_field(m, common))
+        self.ok = bool(np.any(self.cf[self.free] if np.ndim(common) == 2 else common))
+
+    def fits_fixed(self, fixed) -> bool:
+        keys = tuple(fixed)
+        return keys == self.fixed_keys or self.fixed == tuple(sorted(keys))
+
+    def fits_field(self, common) -> bool:
+        if common is self.src and frozen(common):
+            return True
+        c = self.common
+        return np.shape(common) == c.shape and bool(np.all(common == c))
 
     def fits(self, common, fixed) -> bool:
-        c = self.common
-        return (self.fixed == tuple(sorted(fixed)) and np.shape(common) == c.shape
-                and bool(np.all(common == c)))
+        return self.fits_fixed(fixed) and self.fits_field(common)
+
+
+def frozen(a) -> bool:
+    """Whether ``a`` is a read-only array that owns its data (the strategies' own field
+    vectors): the same object then has the same numbers."""
+    return type(a) is np.ndarray and not a.flags.writeable and a.base is None
 
 
 def _consts(cache: dict, ctx, lengths, common, fixed) -> _Consts:
     c = cache.get("consts")
-    if c is None or not c.fits(common, fixed):
+    if c is None or not c.fits_fixed(fixed):
         c = cache["consts"] = _Consts(ctx, lengths, common, fixed)
+    elif not c.fits_field(common):
+        c.set_field(common)
     return c
+
+
+def _local_arrays(local):
+    """The local constraints' arrays as :func:`~catenary_pin.nodes.equilibrium.constrained_stage`
+    takes them (float64, C-contiguous; no copy when they are already)."""
+    out = []
+    for a in (local.ball_center, local.ball_radius, local.plane_normal, local.plane_offset):
+        if not (type(a) is np.ndarray and a.dtype == _F64 and a.flags.c_contiguous):
+            a = np.ascontiguousarray(a, dtype=float)
+        out.append(a)
+    return tuple(out)
 
 
 def _stage_arrays(cache: dict, hs, local):
@@ -95,7 +130,7 @@ def _stage_arrays(cache: dict, hs, local):
         hs_n, hs_o = cache["hs"]
         if local is None:
             return hs_n, hs_o, _NO_LOCAL
-        return hs_n, hs_o, stage_arrays((), local)[2]
+        return hs_n, hs_o, _local_arrays(local)
     out = stage_arrays(hs, local)
     cache["hs_key"] = tuple(hs)
     cache["hs"] = out[:2]
@@ -155,13 +190,35 @@ def fast_admissible(ctx: SolveContext, lengths, common, base, target, fixed, fra
                 return None
             solves += 1
             if slack.max() <= ctx.eps:
-                objective = float(np.sum(field[1:-1] * nodes[1:-1]))
+                objective = float((field[1:-1] * nodes[1:-1]).sum())
                 sol = NodeSolution("optimal", nodes, slack, 0.0, objective,
                                    time.perf_counter() - t0, IPM_BACKEND,
                                    stage="common" if beta == 0.0 else name)
                 return sol, beta, solves
             beta = o.beta_step if beta == 0.0 else 2 * beta
     return None
+
+
+class _FinishConsts:
+    """What :func:`fast_finish` reads of a context, computed once: the limits with the
+    tolerance of :func:`~catenary_pin.decode.angles.within`, the prismatic snap and whether the
+    chain values of a configuration are the decoded values themselves (no continuous joint)."""
+
+    def __init__(self, ctx: SolveContext):
+        r = ctx.robot
+        self.lo_t = ctx.lo - 1e-9
+        self.hi_t = ctx.hi + 1e-9
+        self.slack = 1e-7 * max(1.0, r.structure.reach)
+        self.q0 = np.asarray(ctx.zero.q0, dtype=float)
+        self.direct = not bool(r._chain_slots()[1].any())
+        self.model, self.data, self.frame = r.model, r.data, r.ee_frame_id
+
+
+def _finish_consts(ctx: SolveContext) -> _FinishConsts:
+    fc = ctx.__dict__.get("_fast_finish")
+    if fc is None or fc.data is not ctx.robot.data:
+        fc = ctx.__dict__["_fast_finish"] = _FinishConsts(ctx)
+    return fc
 
 
 def fast_finish(ctx: SolveContext, angles, prev, nodes, position, sol, beta, solves):
@@ -171,14 +228,21 @@ def fast_finish(ctx: SolveContext, angles, prev, nodes, position, sol, beta, sol
     r, o = ctx.robot, ctx.options
     if not o.joint_limits or r.approximate or ctx.node_constraints:
         return ctx.finish(angles, prev, nodes, position, None, sol, beta, solves)
-    ref = prev if prev is not None else ctx.zero.q0
-    a = nearest_angles(angles, np.asarray(ref, dtype=float), ctx.lo, ctx.hi, ctx.revolute,
-                       1e-7 * max(1.0, r.structure.reach))
+    fc = _finish_consts(ctx)
+    if prev is None:
+        ref = fc.q0
+    elif type(prev) is np.ndarray and prev.dtype == _F64:
+        ref = prev
+    else:
+        ref = np.asarray(prev, dtype=float)
+    a = nearest_angles(angles, ref, ctx.lo, ctx.hi, ctx.revolute, fc.slack)
     q = r.configuration(a)
-    pin.framesForwardKinematics(r.model, r.data, q)
-    t = r.data.oMf[r.ee_frame_id].translation
-    pos_err = math.dist(t, position)
-    if not (pos_err <= ctx.pos_tol and within(r.chain_angles(q), ctx.lo, ctx.hi)):
+    pin.framesForwardKinematics(fc.model, fc.data, q)
+    pos_err = math.dist(fc.data.oMf[fc.frame].translation, position)
+    # the chain values of q: the decoded ones, unless a continuous joint stores (cos, sin)
+    chain = a if fc.direct else r.chain_angles(q)
+    if not (pos_err <= ctx.pos_tol and bool((chain >= fc.lo_t).all())
+            and bool((chain <= fc.hi_t).all())):
         return ctx.finish(angles, prev, nodes, position, None, sol, beta, solves)
     extras = {"node_solution": nodes if nodes is not None else sol.nodes}
     if sol.stage:
@@ -229,7 +293,11 @@ class PlanarStrategy:
         if self.ctx.option_field is not None:
             return self.ctx.option_field
         theta = np.pi / 2 if o.theta is None else o.theta
-        return np.array([np.cos(theta), np.sin(theta)])
+        f = self.__dict__.get("_theta_field")
+        if f is None or f[0] != theta:  # kept: the same object lets the compiled path skip work
+            f = self._theta_field = (theta, np.array([np.cos(theta), np.sin(theta)]))
+            f[1].flags.writeable = False
+        return f[1]
 
     def _last_node(self, target, rotation):
         """Remark 4: an attitude fixes the last link, hence the last-but-one node (plane coords).
@@ -252,11 +320,12 @@ class PlanarStrategy:
         plane = s.plane
         o = ctx.options
         if len(position) == 3:
-            off = float((position - plane.origin) @ plane.normal)
+            dp = position - plane.origin
+            off = float(dp @ plane.normal)
             if abs(off) > ctx.pos_tol:
                 return ctx.fail(st.INFEASIBLE, f"target is {off:.4g} off the motion plane: "
                                 "no configuration of a planar chain reaches it", prev)
-            target = plane.to_plane(position)
+            target = np.array((dp @ plane.ex, dp @ plane.ey))  # plane.to_plane(position)
         else:
             target = position
         m = s.n_nodes
@@ -285,9 +354,10 @@ class PlanarStrategy:
                                    fixed, self.frame, hs, local, self._cache)
         if fast is not None:
             sol, beta, solves = fast
-            goal = plane.to_world(target)
+            ex, ey = plane.ex, plane.ey
+            goal = plane.origin + target[0] * ex + target[1] * ey  # plane.to_world(target)
             sol.nodes[-1] = target
-            nodes_w = plane.to_world(sol.nodes)
+            nodes_w = plane.origin + sol.nodes[:, :1] * ex + sol.nodes[:, 1:2] * ey
             angles = planar_arm_angles(sol.nodes, self.phi0, self.signs)
             if rotation is None:
                 return fast_finish(ctx, angles, prev, nodes_w, goal, sol, beta, solves)

@@ -19,6 +19,7 @@ SolveContext` the shared parts):
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -203,8 +204,13 @@ class IKSolver:
             raise InvalidArgumentError(
                 "local", f"constraints for {centre.shape} nodes; this robot has {m} nodes of "
                 f"dimension {' or '.join(map(str, dims))}")
-        for n in names:
-            if not all_finite(np.asarray(getattr(local, n), dtype=float)):
+        arrays = [centre] + [np.asarray(getattr(local, n), dtype=float) for n in names[1:]]
+        # one finite sum says that every entry is (a NaN or an infinity makes its array's sum
+        # NaN or infinite); otherwise, or when a sum overflows, array by array
+        if math.isfinite(sum(float(a.sum()) for a in arrays)):
+            return
+        for n, a in zip(names, arrays, strict=True):
+            if not all_finite(a):
                 raise InvalidArgumentError("local", f"{n} contains NaN or infinite values")
 
     def _outside_workspace(self, position, rotation, hs) -> str:

@@ -15,14 +15,14 @@ from functools import partial
 
 import numpy as np
 
-from catenary_pin.decode.kernel import FOUND, LIMITS, wrist_candidates
+from catenary_pin.decode.kernel import FOUND, LIMITS
 from catenary_pin.decode.srs import SRSDecoder
-from catenary_pin.geometry import perpendicular, point_on_circle, rot, sphere_circle, unit
+from catenary_pin.geometry import rot
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
-from catenary_pin.ik.srs_search import JUMP, SRSSearch, _fibonacci_sphere, _jump
-from catenary_pin.nodes.constraints import halfspace_violation
+from catenary_pin.ik.srs_search import JUMP, _jump
+from catenary_pin.ik.srs_wrist import SRSHeldWrist, held_wrist_stage
 from catenary_pin.nodes.elbow import elbow_closed_form
 from catenary_pin.nodes.equilibrium import BACKEND as CHAIN_BACKEND
 from catenary_pin.nodes.equilibrium import SLACK, TAUT
@@ -33,11 +33,9 @@ from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 _EYE3 = np.eye(3)
 _F64 = np.dtype(np.float64)
 _NO_FORCES = np.zeros((4, 3))  # the auxiliary forces of a common-field-only solve
-# The turns of _fixed_wrist's wrist directions: +-30, ..., +-150 degrees (cosines, sines).
-_TURN_ANGLES = np.deg2rad(np.repeat([30.0, 60.0, 90.0, 120.0, 150.0], 2) * np.tile([1.0, -1.0], 5))
-_TURNS = np.column_stack([np.cos(_TURN_ANGLES), np.sin(_TURN_ANGLES)])
 
-class SRSStrategy(SRSSearch):
+
+class SRSStrategy(SRSHeldWrist):
     field_dim = 3
 
     def __init__(self, ctx: SolveContext):
@@ -184,22 +182,6 @@ class SRSStrategy(SRSSearch):
                                    beta, solves, psi)
         return out if out is not None else (sol, beta, solves, False)
 
-    def _held_wrist_compiled(self, position, prev, common, W0, solves) -> IKResult | None:
-        """A position target whose chain stays slack under every field of the admissibility
-        loop: the held wrists of :meth:`_wrist_candidates` about the slack optimum's wrist
-        ``W0``, in one compiled search (:meth:`PoseKernel.first_wrist`), each with the field's
-        elbow, so that every link is stretched. None (the general path, with its held-node
-        search over both ends of the slack link) when none decodes inside the limits."""
-        k = self.kernel
-        G = k.with_field(common)
-        L = k.L if prev is None else k.with_reference(prev)
-        j, code, psi = k.first_wrist(self._wrist_candidates(position, W0, True), position, G, L,
-                                     n_steps=1)
-        if code != FOUND:
-            return None
-        out = self._wrist_found(position, prev, G, solves, psi)
-        return _held_wrist_stage(out) if out is not None else None
-
     def _finish_compiled(self, position, rotation, slack, nodes, backend, beta, solves,
                          psi) -> IKResult | None:
         """The result of the kernel's angles (inside the limits) once Pinocchio FK confirms them
@@ -261,7 +243,7 @@ class SRSStrategy(SRSSearch):
                     and np.max(sol.link_slack) > ctx.eps):
                 out = self._fixed_wrist(position, prev, sol, common, solves, hs, lattice=False)
                 if out is not None:
-                    return _held_wrist_stage(out)
+                    return held_wrist_stage(out)
                 sol, beta, more = ctx.admissible(prob, common, S, position,
                                                  soft_weight=o.soft_weight)
                 solves += more
@@ -285,119 +267,6 @@ class SRSStrategy(SRSSearch):
         if out is not None:
             return out
         return res if res is not None else self.decode(*decode_args)
-
-    def _fixed_wrist(self, position, prev, sol, common, solves, hs,
-                     lattice: bool = True) -> IKResult | None:
-        """Position only: the wrist's place on its sphere around the tip is redundant. When the
-        field's choice is slack or out of limits, hold the wrist on a few directions and solve
-        the one-free-node (elbow circle) problem, as for a full pose; then, with ``lattice``,
-        on the whole sphere."""
-        ctx, S = self.ctx, self.dec.S
-        prob3 = None
-        if hs or ctx.node_constraints:
-            prob3 = ctx.problem(ProblemShape(3, tuple(ctx.lengths[:2]),
-                                             n_halfspaces=slots(len(hs))))
-            ctx.set_constraints(prob3, None, hs)
-        r3 = ctx.lengths[2]
-        W0 = sol.nodes[2] if sol.nodes is not None else position + r3 * unit(S - position)
-        wrists = self._wrist_candidates(position, W0, sol.nodes is not None)
-        # The compiled search skips, in one call, the wrists whose elbow circle has no branch
-        # inside the limits (what the loop below would find one decode at a time).
-        k = self.kernel if not hs and not ctx.node_constraints else None
-        if k is not None:
-            G = k.with_field(common if np.ndim(common) == 1 else common[1])
-            L = k.L if prev is None else k.with_reference(prev)
-        i = 0
-        while i < len(wrists):
-            if k is not None:
-                j, code, psi = k.first_wrist(wrists[i:], position, G, L, n_steps=1)
-                if j < 0:
-                    break
-                i += j
-                if code == FOUND:  # what the loop's closed form and decoding would give
-                    out = self._wrist_found(position, prev, G, solves, psi)
-                    if out is not None:
-                        return out
-            W = wrists[i]
-            i += 1
-            if hs and halfspace_violation(W[None], hs) > ctx.pos_tol:
-                continue  # a held wrist outside the workspace
-            if hs or ctx.node_constraints:
-                sol3, beta3, solves3 = ctx.admissible(prob3, common, S, W)
-            else:  # the same optimum in closed form: no convex solve needed
-                sol3, beta3, solves3 = elbow_closed_form(S, W, ctx.lengths[:2], common), 0, 0
-            solves += solves3
-            if sol3.status != "optimal" or np.max(sol3.link_slack) > ctx.eps:
-                continue
-            out = self.decode(sol3.nodes[1], W, position, position, None, prev, sol3, beta3,
-                              solves, "coarse", hs, report=False)
-            if out is not None and out.success:
-                out.extras["wrist_fixed"] = True
-                return out
-        if hs or not lattice:
-            return None
-        # Then the whole sphere of wrist places around the tip (a Fibonacci lattice, nearest to
-        # the field's choice first), each with the full elbow-circle search: a joint at its limit
-        # (the shoulder's elevation, say) can leave only a small patch of wrist places.
-        lattice = _fibonacci_sphere(256 if self.kernel is not None else 64)
-        wrists = [position + r3 * d for d in lattice[np.argsort(-(lattice @ unit(W0 - position)))]]
-        # Last, the wrist at an extreme shoulder-wrist distance (joint 4 at a limit, the inner or
-        # outer edge of the workspace).
-        wrists += [self._wrist_in_elbow_range(position, W0, (d, d)) for d in self.sw_extremes]
-        for W in wrists:
-            if W is None:
-                continue
-            sol3 = elbow_closed_form(S, W, ctx.lengths[:2], common)
-            if sol3.status != "optimal":
-                continue
-            out = self.decode(sol3.nodes[1], W, position, position, None, prev, sol3, 0.0,
-                              solves, True, hs, report=False)
-            if out is not None and out.success:
-                out.extras["wrist_fixed"] = True
-                return out
-        return None
-
-    def _wrist_found(self, position, prev, G, solves, psi) -> IKResult | None:
-        """The result of the wrist that :meth:`PoseKernel.first_wrist` found (its angles, elbow
-        and wrist in the kernel's ``out``), once Pinocchio FK confirms it; None otherwise."""
-        k = self.kernel
-        E, W = k.out[7:10].copy(), k.out[10:13].copy()
-        nodes3 = np.array([self.dec.S, E, W])
-        slack = self.ctx.lengths[:2] - np.sqrt(np.sum(np.diff(nodes3, axis=0) ** 2, axis=1))
-        out = self._finish_compiled(position, None, slack, nodes3, "closed_form", 0.0, solves,
-                                    psi)
-        if out is None:
-            return None
-        if prev is not None:  # the solution the continuity rule would start from
-            sol3 = NodeSolution("optimal", nodes3, slack, 0.0, float(G[15] @ E), 0.0,
-                                "closed_form")
-            out = self._keep_continuity(out, E, W, position, position, None, prev, sol3, 0.0,
-                                        solves, "coarse", ())
-        out.extras["wrist_fixed"] = True
-        return out
-
-    def _wrist_candidates(self, tip, W0, field_wrist: bool) -> np.ndarray:
-        """The held wrists a position target tries, in order
-        (:func:`~catenary_pin.decode.kernel.wrist_candidates`): the wrist nearest the field's
-        ``W0`` with an elbow angle inside joint 4's limits (|W - S| depends on joint 4 only),
-        ``W0`` itself, towards and away from the shoulder, then that turned by +-30 ... 150
-        degrees."""
-        dmin, dmax = self.sw_range
-        return wrist_candidates(np.asarray(tip, dtype=float), np.asarray(W0, dtype=float),
-                                bool(field_wrist), self.dec.S, float(self.ctx.lengths[2]),
-                                float(dmin), float(dmax), _TURNS)
-
-    def _wrist_in_elbow_range(self, tip, W0, sw_range=None):
-        """The point W with |W - tip| = r3 and |W - S| inside the range joint 4's limits allow
-        (or ``sw_range``), nearest to ``W0`` (None when the two spheres do not meet)."""
-        S = self.dec.S
-        dmin, dmax = self.sw_range if sw_range is None else sw_range
-        dist = float(np.clip(np.linalg.norm(W0 - S), dmin, dmax))
-        circle = sphere_circle(S, tip, dist, float(self.ctx.lengths[2]))
-        if circle is None:
-            return None
-        on = point_on_circle(*circle, W0 - S)
-        return on if on is not None else circle[0] + circle[2] * perpendicular(circle[1])
 
     # --- decoding -----------------------------------------------------------------------------
     def decode(self, E, W, tip, position, rotation, prev, sol, beta, solves, may_turn, hs=(),
@@ -452,10 +321,3 @@ class SRSStrategy(SRSSearch):
             out.message = ("no configuration inside the joint limits on the elbow circle and "
                            "the 8 decoding branches")
         return out
-
-
-def _held_wrist_stage(out: IKResult) -> IKResult:
-    """Report a held wrist as the admissibility loop's held-node stage (node 2 of S, E, W, tip:
-    where Pinocchio FK puts it)."""
-    out.extras["admissibility"] = {"stage": "held_nodes", "held": {2: np.array(out.nodes[2])}}
-    return out

@@ -653,8 +653,12 @@ def chain_socp(cost, col, P, lengths, lin_node, lin_a, lin_o, ball_node, ball_c,
         gz = 0.0  # |G^T z| (Clarabel's normalisation of the dual residual)
         for a in range(n):
             gz += (rd[a] - c[a]) ** 2
-        dres = math.sqrt(np.sum(rd * rd)) / max(1.0, cn, math.sqrt(gz))
-        pobj = np.sum(c * x)
+        rr = 0.0
+        pobj = 0.0
+        for a in range(n):
+            rr += rd[a] * rd[a]
+            pobj += c[a] * x[a]
+        dres = math.sqrt(rr) / max(1.0, cn, math.sqrt(gz))
         if (pres <= IPM_TOL and dres <= IPM_TOL
                 and gap <= IPM_TOL * max(1.0, abs(pobj))):
             _write_nodes(x, col, P, nodes, d)
@@ -901,7 +905,10 @@ def chain_socp(cost, col, P, lengths, lin_node, lin_a, lin_o, ball_node, ball_c,
             for a in range(d1):
                 sq[j, a] += alpha * dsq[j, a]
                 zq[j, a] += alpha * dzq[j, a]
-        if not math.isfinite(np.sum(x)) or math.sqrt(np.sum(x * x)) > 1e12 * max(1.0, hn):
+        xx = 0.0  # no temporary arrays in the iterations
+        for a in range(n):
+            xx += x[a] * x[a]
+        if not math.isfinite(xx) or math.sqrt(xx) > 1e12 * max(1.0, hn):
             return UNCERTIFIED, it
     return UNCERTIFIED, IPM_MAX_ITER
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sysconfig
 from dataclasses import dataclass, field
@@ -177,9 +178,10 @@ class Robot:
             v = real_array(q, name)
         if v.shape != (self.model.nq,):
             raise InvalidArgumentError(name, f"expected shape ({self.model.nq},), got {v.shape}")
-        if not np.all(np.isfinite(v)):
+        big = float(np.abs(v).max()) if v.size else 0.0  # NaN when an entry is NaN
+        if not math.isfinite(big):
             raise InvalidArgumentError(name, "contains NaN or infinite values")
-        if np.max(np.abs(v), initial=0.0) > Q_BOUND:
+        if big > Q_BOUND:
             raise InvalidArgumentError(name, f"values beyond {Q_BOUND:g}: no joint angle or "
                                        "position that far keeps float precision")
         return v

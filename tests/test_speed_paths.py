@@ -137,6 +137,88 @@ def test_constrained_stage_declines_violated_inactive_slot():
     assert code == eq.DECLINED
 
 
+
+def _active_set(field, target, hs_n, hs_o, lc, lr, ln, lo, dup=False):
+    """:func:`eq.active_set_chain` on a problem's rows (those of :func:`eq.constrained_stage`),
+    from the chain's optimum; ``dup``: every row twice (a singular active set)."""
+    m = len(field)
+    held = np.zeros(m, dtype=bool)
+    held[0] = held[-1] = True
+    P = np.zeros((m, 2))
+    P[-1] = target
+    L = np.array(L7)
+    ok, _, ln_, la, lo_, bn, bc, br = eq.stage_rows(held, P, L, hs_n, hs_o,
+                                                    np.eye(3)[:, :2].copy(), np.zeros(3), lc,
+                                                    lr, ln, lo, 2)
+    assert ok
+    if dup:
+        ln_, la, lo_ = np.r_[ln_, ln_], np.r_[la, la], np.r_[lo_, lo_]
+    start, tau = np.empty((m, 2)), np.empty(2)
+    if eq.equilibrium_tau(field, P[0], P[-1], L, start, tau)[0] != eq.TAUT:
+        return None, None
+    nodes = np.empty((m, 2))
+    return eq.active_set_chain(field, P, L, ln_, la, lo_, bn, bc, br, tau, start, nodes), nodes
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_active_set_chain_matches_clarabel_and_ipm(seed):
+    """The certified active-set dual (tried when the chain's optimum violates a row): where it
+    certifies, Clarabel's optimum and the interior-point one (objective to 1e-8 relative);
+    wherever it does not, it says so (the interior-point solve then runs). Planes only (the
+    planar tracker's local constraints), balls, and every row twice (a singular active set)."""
+    rng = np.random.default_rng(100 + seed)
+    certified = declined = 0
+    for k in range(40):
+        field, ref, target, hs_n, hs_o, lc, lr, ln, lo = _random_planar(rng)
+        if k % 2 == 0:
+            lr = np.full(len(field), 1e6)
+        code, nodes = _active_set(field, target, hs_n, hs_o, lc, lr, ln, lo, dup=k % 5 == 4)
+        if code is None:
+            continue
+        prob, sol = _clarabel(field, target, hs_n, hs_o, lc, lr, ln, lo)
+        if code != eq.AS_CERTIFIED:
+            declined += 1
+            continue
+        certified += 1
+        assert sol.status == "optimal"
+        assert prob.violation(nodes) <= 1e-9 * 70
+        assert np.all(np.abs(np.linalg.norm(np.diff(nodes, axis=0), axis=1) - 10.0) <= 1e-9 * 70)
+        f, f_cl = _objective(field, nodes), _objective(field, sol.nodes)
+        assert f <= f_cl + 1e-8 * max(1.0, abs(f_cl))
+        assert abs(f - f_cl) <= 1e-7 * max(1.0, abs(f_cl))
+        c_ipm, n_ipm, _ = _stage(field, target, hs_n, hs_o, lc, lr, ln, lo, try_chain=False)
+        if c_ipm == eq.TAUT:
+            assert abs(f - _objective(field, n_ipm)) <= 1e-8 * max(1.0, abs(f))
+    assert certified >= 10
+
+
+def test_active_set_chain_declines_what_it_cannot_certify():
+    """Infeasible problems, a start that violates nothing, and a tracker step whose optimum has
+    a slack link (the dual's tensions vanish there): never certified."""
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        args = _random_planar(rng, infeasible=True)
+        code, _ = _active_set(*args[:1], *args[2:])
+        assert code != eq.AS_CERTIFIED
+    # nothing violated: no row to start from
+    field, ref, target = _random_planar(rng)[:3]
+    none = (np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2, 2)),
+            np.zeros((0, 2)))
+    code, _ = _active_set(field, target, *none)
+    assert code == eq.AS_UNCERTIFIED
+    # a floor under node 2 and a wall at node 3: the link between them goes slack
+    th = 5 * np.pi / 8
+    field = np.tile([np.cos(th), np.sin(th)], (8, 1))
+    target = np.array([20.0, 10.0])
+    hs_n = np.array([[0.0, -1.0, 0.0], [1.0, -0.5, 0.0]])
+    hs_o = np.array([3.0, 12.0])
+    code, nodes = _active_set(field, target, hs_n, hs_o, *none[2:])
+    _, sol = _clarabel(field, target, hs_n, hs_o, *none[2:], local=False)
+    assert sol.status == "optimal"
+    assert np.max(10.0 - np.linalg.norm(np.diff(sol.nodes, axis=0), axis=1)) > 1.0
+    assert code == eq.AS_STALLED
+
+
 def test_redundant_rows_left_out_keep_the_optimum():
     """Half-planes far out of reach change nothing (they are left out of the solve)."""
     rng = np.random.default_rng(11)

@@ -940,6 +940,332 @@ def _write_nodes(x, col, P, nodes, d):
             nodes[i, a] = x[col[i] * d + a] if col[i] >= 0 else P[i, a]
 
 
+# --- the certified active-set solve: the chain's dual with multipliers on binding rows --------
+#
+# When the chain's optimum violates some linear rows, the rows that bind at the constrained
+# optimum are usually those: with multipliers ``lam_r >= 0`` on rows ``a_r . p_{k_r} <= o_r``, the
+# link tensions become ``T_i = tau + C_i + sum_{k_r <= i} lam_r a_r`` and the dual is the smooth
+# convex function of ``(tau, lam)``
+#
+# .. math:: \psi = \sum_i l_i |T_i| - \tau^\top (p_n - p_0) - \sum_r \lambda_r (a_r^\top p_n - o_r)
+#
+# whose gradient is the closure ``sum_i l_i u_i - (p_n - p_0)`` and, per row, ``a_r . (p_n -
+# p_{k_r}) - a_r . p_n + o_r`` (with the closure: ``o_r - a_r . p_{k_r}``). Newton's method on it
+# for a guessed active set, rows with a negative multiplier dropped and violated rows added, a
+# few rounds. An answer is taken only when the KKT conditions hold to the interior-point method's
+# own tolerances (IPM_TOL: primal residual, dual residual, gap; the multipliers nonnegative, every
+# ball met); anything else runs :func:`chain_socp` as before.
+
+AS_ROUNDS = 8
+AS_NEWTON = 40
+AS_CERTIFIED, AS_SINGULAR, AS_STALLED, AS_UNCERTIFIED, AS_ROUNDS_OUT = 0, 1, 2, 3, 4
+
+
+@_inline
+def _as_tensions(tau, lam, act, Cc, lin_node, lin_a, T):
+    """Link tensions ``T_i`` for ``tau`` and the active rows' multipliers; the smallest norm."""
+    n, d = Cc.shape
+    for i in range(n):
+        for a in range(d):
+            T[i, a] = tau[a] + Cc[i, a]
+    for r in range(lin_node.shape[0]):
+        if act[r]:
+            for i in range(lin_node[r], n):
+                for a in range(d):
+                    T[i, a] += lam[r] * lin_a[r, a]
+    small = math.inf
+    for i in range(n):
+        s = 0.0
+        for a in range(d):
+            s += T[i, a] * T[i, a]
+        small = min(small, math.sqrt(s))
+    return small
+
+
+@_inline
+def _as_psi(T, tau, lam, act, lengths, D, target, lin_a, lin_o):
+    n, d = T.shape
+    v = 0.0
+    for i in range(n):
+        s = 0.0
+        for a in range(d):
+            s += T[i, a] * T[i, a]
+        v += lengths[i] * math.sqrt(s)
+    for a in range(d):
+        v -= tau[a] * D[a]
+    for r in range(lin_a.shape[0]):
+        if act[r]:
+            at = -lin_o[r]
+            for a in range(d):
+                at += lin_a[r, a] * target[a]
+            v -= lam[r] * at
+    return v
+
+
+@_jit
+def active_set_chain(field, P, lengths, lin_node, lin_a, lin_o, b_node, b_c, b_r, tau0, start,
+                     nodes):
+    """The chain's node problem (base ``P[0]`` and target ``P[-1]`` held, every other node free)
+    with linear rows ``lin_a[r] . p_{lin_node[r]} <= lin_o[r]`` and balls, by the active-set
+    dual above, from the tension ``tau0``: the row that ``start`` (m, d) violates most first,
+    then the most violated row of each answer, a row with a negative multiplier dropped.
+    Writes the nodes when certified (every link taut) and returns AS_CERTIFIED; else why not
+    (AS_SINGULAR: a vanishing tension or a singular Newton matrix; AS_STALLED: no minimum for
+    the active set, e.g. a link that goes slack; AS_UNCERTIFIED: nothing violated in ``start``,
+    or the KKT residuals above the tolerances; AS_ROUNDS_OUT)."""
+    m, d = field.shape
+    n = m - 1
+    nl = lin_node.shape[0]
+    nb = b_node.shape[0]
+    base = P[0]
+    target = P[n]
+    D = np.empty(d)
+    for a in range(d):
+        D[a] = target[a] - base[a]
+    Cc = np.zeros((n, d))
+    cn = 0.0
+    for i in range(1, n):
+        for a in range(d):
+            Cc[i, a] = Cc[i - 1, a] + field[i, a]
+            cn += field[i, a] * field[i, a]
+    cn = math.sqrt(cn)
+    hn = 0.0
+    total = 0.0
+    for i in range(n):
+        hn = max(hn, lengths[i])
+        total += lengths[i]
+    for a in range(d):
+        hn = max(hn, abs(base[a]), abs(target[a]))
+    for r in range(nl):
+        hn = max(hn, abs(lin_o[r]))
+    for j in range(nb):
+        hn = max(hn, abs(b_r[j]))
+        for a in range(d):
+            hn = max(hn, abs(b_c[j, a]))
+    scale = max(1.0, hn)
+    act = np.zeros(nl, dtype=np.bool_)
+    lam = np.zeros(nl)
+    worst = 0.0
+    radd = -1
+    for r in range(nl):  # the most violated row first (a dual active-set method)
+        v = -lin_o[r]
+        for a in range(d):
+            v += lin_a[r, a] * start[lin_node[r], a]
+        if v > worst:
+            worst = v
+            radd = r
+    if radd < 0:
+        return AS_UNCERTIFIED
+    act[radd] = True
+    tau = np.empty(d)
+    for a in range(d):
+        tau[a] = tau0[a]
+    T = np.empty((n, d))
+    X = np.empty((m, d))
+    Q = np.zeros((n + 1, d, d))
+    idx = np.empty(nl, dtype=np.int64)
+    H = np.zeros((d + nl, d + nl))
+    Lm = np.zeros((d + nl, d + nl))
+    g = np.empty(d + nl)
+    step = np.empty(d + nl)
+    yv = np.empty(d + nl)
+    tau_t = np.empty(d)
+    lam_t = np.empty(nl)
+    Tt = np.empty((n, d))
+    F0 = np.empty(d)
+    tol = 1e-13 * scale
+    for _rnd in range(AS_ROUNDS):
+        na = 0
+        for r in range(nl):
+            if act[r]:
+                idx[na] = r
+                na += 1
+        N = d + na
+        if _as_tensions(tau, lam, act, Cc, lin_node, lin_a, T) <= 1e-12 * max(cn, 1e-300):
+            return AS_SINGULAR
+        f = _as_psi(T, tau, lam, act, lengths, D, target, lin_a, lin_o)
+        done = False
+        best = math.inf
+        stalled = 0
+        for _it in range(AS_NEWTON):
+            # nodes, the closure and the Hessian's prefix sums Q[k] = sum_{i<k} J_i
+            for a in range(d):
+                X[0, a] = base[a]
+            for i in range(n):
+                s = 0.0
+                for a in range(d):
+                    s += T[i, a] * T[i, a]
+                rt = math.sqrt(s)
+                w = lengths[i] / rt
+                for a in range(d):
+                    X[i + 1, a] = X[i, a] + lengths[i] * T[i, a] / rt
+                for a in range(d):
+                    for b in range(d):
+                        Q[i + 1, a, b] = Q[i, a, b] + w * ((1.0 if a == b else 0.0)
+                                                           - T[i, a] * T[i, b] / s)
+            gn = 0.0
+            for a in range(d):
+                F0[a] = X[n, a] - target[a]
+                g[a] = F0[a]
+                gn = max(gn, abs(F0[a]))
+            for j in range(na):
+                r = idx[j]
+                k = lin_node[r]
+                v = lin_o[r]
+                for a in range(d):
+                    v += lin_a[r, a] * (F0[a] - X[k, a])
+                g[d + j] = v
+                gn = max(gn, abs(v))
+            stalled = stalled + 1 if gn > 0.5 * best else 0
+            best = min(best, gn)
+            if gn <= tol or (stalled >= 3 and gn <= 1e-10 * scale):
+                done = True
+                break
+            if stalled >= 4:
+                break  # no minimum for this active set (a link going slack): the IPM decides
+            # Hessian: [Q_n, (Q_n - Q_k) a; ., a^T (Q_n - Q_max(k, k')) a']
+            for a in range(d):
+                for b in range(d):
+                    H[a, b] = Q[n, a, b]
+            for j in range(na):
+                r = idx[j]
+                k = lin_node[r]
+                for a in range(d):
+                    v = 0.0
+                    for b in range(d):
+                        v += (Q[n, a, b] - Q[k, a, b]) * lin_a[r, b]
+                    H[a, d + j] = v
+                    H[d + j, a] = v
+                for jj in range(j + 1):
+                    s2 = idx[jj]
+                    kk = max(k, lin_node[s2])
+                    v = 0.0
+                    for a in range(d):
+                        for b in range(d):
+                            v += lin_a[r, a] * (Q[n, a, b] - Q[kk, a, b]) * lin_a[s2, b]
+                    H[d + j, d + jj] = v
+                    H[d + jj, d + j] = v
+            tr = 0.0
+            for a in range(N):
+                tr += H[a, a]
+            for a in range(N):
+                H[a, a] += 1e-14 * tr + 1e-300
+            if not _chol_solve(H, N, g, step, Lm, yv):
+                return AS_SINGULAR
+            slope = 0.0
+            for a in range(N):
+                slope += g[a] * step[a]
+            t = 1.0
+            ft = f
+            while True:
+                for a in range(d):
+                    tau_t[a] = tau[a] - t * step[a]
+                for r in range(nl):
+                    lam_t[r] = lam[r]
+                for j in range(na):
+                    lam_t[idx[j]] = lam[idx[j]] - t * step[d + j]
+                sm = _as_tensions(tau_t, lam_t, act, Cc, lin_node, lin_a, Tt)
+                if sm > 1e-12 * max(cn, 1e-300):
+                    ft = _as_psi(Tt, tau_t, lam_t, act, lengths, D, target, lin_a, lin_o)
+                    if ft <= f - 1e-4 * t * slope + 1e-15 * (abs(f) + total * scale):
+                        break
+                t *= 0.5
+                if t < 1e-10:
+                    break
+            if t < 1e-10:
+                break
+            for a in range(d):
+                tau[a] = tau_t[a]
+            for r in range(nl):
+                lam[r] = lam_t[r]
+            for i in range(n):
+                for a in range(d):
+                    T[i, a] = Tt[i, a]
+            f = ft
+        if not done:
+            return AS_STALLED
+        # the active set: drop the most negative multiplier, else add the most violated row
+        jneg = -1
+        low = 0.0
+        for j in range(na):
+            if lam[idx[j]] < low:
+                low = lam[idx[j]]
+                jneg = idx[j]
+        if jneg >= 0:
+            act[jneg] = False
+            lam[jneg] = 0.0
+            continue
+        radd = -1
+        worst = tol
+        for r in range(nl):
+            if act[r]:
+                continue
+            v = -lin_o[r]
+            for a in range(d):
+                v += lin_a[r, a] * X[lin_node[r], a]
+            if v > worst:
+                worst = v
+                radd = r
+        if radd >= 0:
+            act[radd] = True
+            lam[radd] = 0.0
+            continue
+        # certificate, with the interior-point method's measures: primal residual (closure,
+        # active rows, violations), dual residual (each free node's balance), gap
+        for a in range(d):
+            X[n, a] = target[a]
+        pres = 0.0
+        for a in range(d):
+            pres += F0[a] * F0[a]
+        gap = 0.0
+        for r in range(nl):
+            v = -lin_o[r]
+            for a in range(d):
+                v += lin_a[r, a] * X[lin_node[r], a]
+            if act[r]:
+                pres += v * v
+                gap -= lam[r] * v
+            elif v > 0.0:
+                pres += v * v
+        for j in range(nb):
+            s = 0.0
+            for a in range(d):
+                s += (X[b_node[j], a] - b_c[j, a]) ** 2
+            v = math.sqrt(s) - b_r[j]
+            if v > 0.0:
+                pres += v * v
+        pres = math.sqrt(pres) / scale
+        for i in range(n):
+            s = 0.0
+            dt = 0.0
+            for a in range(d):
+                s += T[i, a] * T[i, a]
+                dt += T[i, a] * (X[i + 1, a] - X[i, a])
+            gap += lengths[i] * math.sqrt(s) - dt
+        rr = 0.0
+        gz = 0.0
+        pobj = 0.0
+        for k in range(1, n):
+            for a in range(d):
+                v = T[k - 1, a] - T[k, a]
+                gz += v * v
+                for r in range(nl):
+                    if act[r] and lin_node[r] == k:
+                        v += lam[r] * lin_a[r, a]
+                v += field[k, a]
+                rr += v * v
+                pobj += field[k, a] * X[k, a]
+        dres = math.sqrt(rr) / max(1.0, cn, math.sqrt(gz))
+        if not (pres <= IPM_TOL and dres <= IPM_TOL
+                and abs(gap) <= IPM_TOL * max(1.0, abs(pobj))):
+            return AS_UNCERTIFIED
+        for i in range(m):
+            for a in range(d):
+                nodes[i, a] = X[i, a]
+        return AS_CERTIFIED
+    return AS_ROUNDS_OUT
+
+
 _NO_ROWS = (np.zeros(0, dtype=np.int64), None, np.zeros(0))
 
 
@@ -997,33 +1323,25 @@ DECLINED = 3  # a constraint slot violated by construction: the convex solver re
 INACTIVE_BALL = 1e6  # catenary_pin.nodes.constraints.INACTIVE_RADIUS
 
 
-@_jit
-def constrained_stage(field, held, P, lengths, hs_n, hs_o, T, origin, lc, lr, ln, lo,
-                      try_chain, nodes, slack):
-    """One solve of the admissibility loop with workspace and local constraints, in one call:
-    the constraints as rows in problem coordinates, the chain's dual first (``try_chain``: only
-    the base and the target held) when its optimum meets them, else :func:`chain_socp`.
+_E_I = np.zeros(0, dtype=np.int64)
+_E_A = np.zeros((0, 1))
+_E_O = np.zeros(0)
 
-    ``held`` (m,) marks the held nodes (points in ``P``); ``hs_n`` (k, 3), ``hs_o``: world
-    half-spaces ``n . x <= o`` on every free node; ``T`` (3, d), ``origin`` (3,): world ->
-    problem coordinates ``(x - origin) @ T`` (the identity for a 3-D problem); ``lc`` (m, w)
-    centres, ``lr`` radii, ``ln`` (m, 2, w) plane normals, ``lo`` (m, 2) offsets: the local
-    constraints in world coordinates of dimension ``w`` (2-D ones read as z = 0; zero rows:
-    none), as :meth:`~catenary_pin.ik.context.SolveContext.set_constraints` installs them. A
-    linear row that no point within reach of its node can violate is left out (the feasible set
-    is the same). Writes the nodes and the link slack; returns TAUT (solved: optimal, whatever
-    its slack), UNCERTIFIED or DECLINED."""
-    m, d = field.shape
+
+@_jit
+def stage_rows(held, P, lengths, hs_n, hs_o, T, origin, lc, lr, ln, lo, d):
+    """The rows of :func:`constrained_stage` in problem coordinates (dimension ``d``): returns
+    ``(ok, cum, lin_node, lin_a, lin_o, b_node, b_c, b_r)``, ``cum`` the lengths' prefix sums;
+    ``ok`` False when a slot is violated by construction (DECLINED)."""
+    m = held.shape[0]
     cum = np.zeros(m)
     for i in range(1, m):
         cum[i] = cum[i - 1] + lengths[i - 1]
     total = cum[m - 1]
     tol = 1e-9 * max(1.0, total)
-    col = np.full(m, -1, dtype=np.int64)
     nv = 0
     for i in range(m):
         if not held[i]:
-            col[i] = nv
             nv += 1
     k = hs_o.shape[0]
     ha = np.zeros((k, d))
@@ -1042,7 +1360,7 @@ def constrained_stage(field, held, P, lengths, hs_n, hs_o, T, origin, lc, lr, ln
             ha[r, a] = c
             nz = nz or c != 0.0
         if not nz and v < 0.0:
-            return DECLINED
+            return False, cum, _E_I, _E_A, _E_O, _E_I, _E_A, _E_O
         hz[r] = nz
     nloc = lc.shape[0]
     w = lc.shape[1]
@@ -1081,7 +1399,7 @@ def constrained_stage(field, held, P, lengths, hs_n, hs_o, T, origin, lc, lr, ln
                 nz = nz or ln[i, sl, b] != 0.0
             if not nz:
                 if lo[i, sl] < 0.0:
-                    return DECLINED
+                    return False, cum, _E_I, _E_A, _E_O, _E_I, _E_A, _E_O
                 continue
             lin_node[cnt] = i
             for a in range(d):
@@ -1100,15 +1418,43 @@ def constrained_stage(field, held, P, lengths, hs_n, hs_o, T, origin, lc, lr, ln
                 b_c[nb, a] = c
             b_r[nb] = lr[i]
             nb += 1
-    lin_node = lin_node[:cnt]
-    lin_a = lin_a[:cnt]
-    lin_o = lin_o[:cnt]
-    b_node = b_node[:nb]
-    b_c = b_c[:nb]
-    b_r = b_r[:nb]
+    return (True, cum, lin_node[:cnt], lin_a[:cnt], lin_o[:cnt], b_node[:nb], b_c[:nb],
+            b_r[:nb])
+
+
+@_jit
+def constrained_stage(field, held, P, lengths, hs_n, hs_o, T, origin, lc, lr, ln, lo,
+                      try_chain, nodes, slack):
+    """One solve of the admissibility loop with workspace and local constraints, in one call:
+    the constraints as rows in problem coordinates, the chain's dual first (``try_chain``: only
+    the base and the target held) when its optimum meets them, else :func:`chain_socp`.
+
+    ``held`` (m,) marks the held nodes (points in ``P``); ``hs_n`` (k, 3), ``hs_o``: world
+    half-spaces ``n . x <= o`` on every free node; ``T`` (3, d), ``origin`` (3,): world ->
+    problem coordinates ``(x - origin) @ T`` (the identity for a 3-D problem); ``lc`` (m, w)
+    centres, ``lr`` radii, ``ln`` (m, 2, w) plane normals, ``lo`` (m, 2) offsets: the local
+    constraints in world coordinates of dimension ``w`` (2-D ones read as z = 0; zero rows:
+    none), as :meth:`~catenary_pin.ik.context.SolveContext.set_constraints` installs them. A
+    linear row that no point within reach of its node can violate is left out (the feasible set
+    is the same). Writes the nodes and the link slack; returns TAUT (solved: optimal, whatever
+    its slack), UNCERTIFIED or DECLINED."""
+    m, d = field.shape
+    ok, cum, lin_node, lin_a, lin_o, b_node, b_c, b_r = stage_rows(
+        held, P, lengths, hs_n, hs_o, T, origin, lc, lr, ln, lo, d)
+    if not ok:
+        return DECLINED
+    col = np.full(m, -1, dtype=np.int64)
+    nv = 0
+    for i in range(m):
+        if not held[i]:
+            col[i] = nv
+            nv += 1
+    cnt = lin_node.shape[0]
+    nb = b_node.shape[0]
     guess = np.empty((m, d))
     if try_chain:
-        code, _, _, _ = equilibrium(field, P[0], P[m - 1], lengths, nodes)
+        tau = np.empty(d)
+        code, _, _, _ = equilibrium_tau(field, P[0], P[m - 1], lengths, nodes, tau)
         if code != UNCERTIFIED:
             worst = -math.inf
             for r in range(cnt):
@@ -1125,6 +1471,11 @@ def constrained_stage(field, held, P, lengths, hs_n, hs_o, T, origin, lc, lr, ln
                 slack_and_objective(field, nodes, lengths, slack)
                 return TAUT
             guess[:, :] = nodes
+            if code == TAUT and active_set_chain(field, P, lengths, lin_node, lin_a, lin_o,
+                                                 b_node, b_c, b_r, tau, guess,
+                                                 nodes) == AS_CERTIFIED:
+                slack_and_objective(field, nodes, lengths, slack)
+                return TAUT
         else:
             try_chain = False
     if not try_chain:  # the straight lines between held nodes

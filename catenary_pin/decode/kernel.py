@@ -439,18 +439,33 @@ def solve_pose_q(p, R, G, L, slots, out):
     scalar path's Python would in several."""
     code, psi = solve_pose(p, R, G, L, out)
     if code == FOUND:
-        S, E, W = _v(G[0]), (out[7], out[8], out[9]), (out[10], out[11], out[12])
-        out[13] = _norm(_v(G[1])) - _norm(_sub(E, S))
-        out[14] = _norm(_v(G[2])) - _norm(_sub(W, E))
-        for i in range(3):  # the node points S, E, W, tip
-            out[15 + i], out[18 + i], out[21 + i], out[24 + i] = S[i], E[i], W[i], p[i]
-        for i in range(7):
-            j = 27 + slots[i]
-            if slots[7 + i]:
-                out[j], out[j + 1] = math.cos(out[i]), math.sin(out[i])
-            else:
-                out[j] = out[i]
+        _write_found(p, G, slots, out)
     return code, psi
+
+
+@_jit
+def _write_found(p, G, slots, out):
+    """After a branch is found (angles in ``out[:7]``, elbow and wrist in ``out[7:13]``): the
+    link slacks into ``out[13:15]``, the node points S, E, W and the tip ``p`` into
+    ``out[15:27]``, the configuration into ``out[27:]`` (:func:`solve_pose_q`)."""
+    S, E, W = _v(G[0]), (out[7], out[8], out[9]), (out[10], out[11], out[12])
+    out[13] = _norm(_v(G[1])) - _norm(_sub(E, S))
+    out[14] = _norm(_v(G[2])) - _norm(_sub(W, E))
+    for i in range(3):  # the node points S, E, W, tip
+        out[15 + i], out[18 + i], out[21 + i], out[24 + i] = S[i], E[i], W[i], p[i]
+    _write_q(slots, out)
+
+
+@_jit
+def _write_q(slots, out):
+    """The configuration of the angles ``out[:7]`` into ``out[27:]``: chain joint ``i`` at
+    ``slots[i]``, or ``(cos, sin)`` from there for a continuous joint (``slots[7 + i]`` is 1)."""
+    for i in range(7):
+        j = 27 + slots[i]
+        if slots[7 + i]:
+            out[j], out[j + 1] = math.cos(out[i]), math.sin(out[i])
+        else:
+            out[j] = out[i]
 
 
 @_jit
@@ -685,14 +700,38 @@ def wrist_candidates(tip, W0, field_wrist, S, r3, dmin, dmax, turns):
 
 
 @_jit
-def first_wrist(Ws, tip, G, L, n_steps, out):
+def decode_position_q(E, W, tip, G, L, slots, held_first, S, r3, dmin, dmax, turns, out):
+    """A position target's nodes ``E``, ``W`` (a chain solve) decoded towards ``tip`` with a
+    coarse elbow-circle scan (:func:`decode_nodes`), unless ``held_first``; when no branch is
+    inside the limits (or ``held_first``), the held wrists of :func:`wrist_candidates` about
+    ``W`` (joint 4's shoulder distances ``[dmin, dmax]``), the first that decodes
+    (:func:`first_wrist`). Returns ``(code, psi, held)``; on ``FOUND`` the angles are in
+    ``out[:7]`` and the configuration in ``out[27:]``, and with ``held`` (a held wrist) the
+    elbow, wrist, slacks and node points as :func:`solve_pose_q` writes them."""
+    eye = np.eye(3)
+    code, psi = LIMITS, 0.0
+    if not held_first:
+        code, psi = decode_nodes(E, W, tip, eye, False, G, L, 1, out)
+        if code == FOUND:
+            _write_q(slots, out)
+            return code, psi, False
+        if code != LIMITS:
+            return code, psi, False
+    Ws = wrist_candidates(tip, W, True, S, r3, dmin, dmax, turns)
+    _, code, psi = first_wrist(Ws, tip, G, L, 1, slots, out)
+    return code, psi, code == FOUND
+
+
+@_jit
+def first_wrist(Ws, tip, G, L, n_steps, slots, out):
     """A position target's wrist candidates ``Ws`` (K, 3), in order: each with the field's elbow
     (``G[15]``) in closed form, as :func:`solve_pose` places it, decoded towards ``tip`` with
     ``n_steps`` of elbow-circle scan (:func:`decode_nodes`). Returns ``(i, code, psi)`` for the
     first candidate whose code is not ``LIMITS`` (a branch found, its angles in ``out[:7]`` and
     the field's elbow and the wrist in ``out[7:13]``; or a singular case for the caller's rules),
     or ``(-1, LIMITS, 0)``. A candidate off the elbow's reach is skipped, as the closed form
-    reports it infeasible."""
+    reports it infeasible. On ``FOUND`` the slacks, node points and configuration follow
+    (:func:`solve_pose_q`'s ``out[13:]``)."""
     T = _v(tip)
     eye = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     for i in range(Ws.shape[0]):
@@ -706,6 +745,8 @@ def first_wrist(Ws, tip, G, L, n_steps, out):
         if code != LIMITS:
             out[7], out[8], out[9] = E[0], E[1], E[2]
             out[10], out[11], out[12] = W[0], W[1], W[2]
+            if code == FOUND:
+                _write_found(T, G, slots, out)
             return i, code, psi
     return -1, LIMITS, 0.0
 
@@ -865,7 +906,12 @@ class PoseKernel:
         """:func:`first_wrist` over the wrist candidates ``Ws`` (K, 3)."""
         return first_wrist(np.ascontiguousarray(Ws, dtype=float), np.asarray(tip, dtype=float),
                            self.G if G is None else G, self.L if L is None else L, n_steps,
-                           self.out)
+                           self.slots, self.out)
+
+    def decode_position(self, E, W, tip, G, L, held_first, wrists) -> tuple[int, float, bool]:
+        """:func:`decode_position_q`; ``wrists``: ``(S, r3, dmin, dmax, turns)`` of the held
+        wrist candidates. The configuration is in :attr:`q` on ``FOUND``."""
+        return decode_position_q(E, W, tip, G, L, self.slots, held_first, *wrists, self.out)
 
     def solve(self, p, R, G=None, L=None) -> tuple[int, float]:
         """Kernel solve of one target; the angles, elbow and wrist are in :attr:`out`."""

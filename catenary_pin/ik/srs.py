@@ -22,7 +22,7 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.srs_search import JUMP, _jump
-from catenary_pin.ik.srs_wrist import SRSHeldWrist, held_wrist_stage
+from catenary_pin.ik.srs_wrist import WRIST_TURNS, SRSHeldWrist, held_wrist_stage
 from catenary_pin.nodes.elbow import elbow_closed_form
 from catenary_pin.nodes.equilibrium import BACKEND as CHAIN_BACKEND
 from catenary_pin.nodes.equilibrium import SLACK, TAUT
@@ -59,6 +59,9 @@ class SRSStrategy(SRSHeldWrist):
         self.error_bound = len(robot.structure.link_lengths) * ctx.eps
         self.rot_tol = o.orientation_tolerance
         self.kernel = None
+        # The held wrists' constants for the kernel (decode.kernel.wrist_candidates).
+        self.wrist_args = (self.dec.S, float(ctx.lengths[2]), float(self.sw_range[0]),
+                           float(self.sw_range[1]), WRIST_TURNS)
         # The compiled path: exact link lengths only (an approximate structure's widened balls
         # need the general path's polish); it always applies the joint limits.
         if (ctx.backend.closed_forms and not robot.approximate and o.joint_limits
@@ -154,41 +157,50 @@ class SRSStrategy(SRSHeldWrist):
             code, beta, solves = chain_admissible(c, aux, S, position, ctx.lengths,
                                                   float(o.alpha), float(o.beta_step),
                                                   float(o.beta_max), ctx.eps, nodes, slack)
-        if code == SLACK:
-            # Still slack at beta_max: hold a node, the wrist first (the held-node search of
-            # SolveContext.admissible holds an end of the slack link; holding the wrist on its
-            # sphere about the tip, inside joint 4's range, leaves a two-link stretch that the
-            # field's elbow stretches by construction), compiled; the general path otherwise.
-            return self._held_wrist_compiled(position, prev, common, nodes[2], solves)
-        if code != TAUT:
+        # Still slack at beta_max: hold a node, the wrist first (the held-node search of
+        # SolveContext.admissible holds an end of the slack link; holding the wrist on its sphere
+        # about the tip, inside joint 4's range, leaves a two-link stretch that the field's elbow
+        # stretches by construction), compiled; the general path otherwise.
+        held_first = code == SLACK
+        if code != TAUT and not held_first:
             return None
+        G = k.G if common is self.default_field else k.with_field(common)
+        L = k.L if prev is None else k.with_reference(prev)
+        code, psi, held = k.decode_position(nodes[1], nodes[2], position, G, L, held_first,
+                                            self.wrist_args)
+        if held_first:
+            W = k.out[10:13].copy()
+            out = self._wrist_found(position, prev, G, solves, psi) if code == FOUND else None
+            if out is None:
+                return None
+            # The held wrist stands unless the continuity rule chose another answer.
+            return held_wrist_stage(out, W if prev is None else None)
         sol = NodeSolution("optimal", nodes, slack, 0.0, np.nan, 0.0, CHAIN_BACKEND)
         sol.stage = "common" if beta == 0.0 else "proposition4"
-        L = k.L if prev is None else k.with_reference(prev)
-        code, psi = k.decode(nodes[1], nodes[2], position, None, L, n_steps=1)
-        if code == LIMITS:
+        if held:
             # No branch in the limits on the coarse scan: the held-wrist search of _fixed_wrist,
             # compiled (its first candidate that decodes), as the general path would run it.
-            wrists = self._wrist_candidates(position, nodes[2], True)
-            G = k.with_field(common)
-            j, code, psi = k.first_wrist(wrists, position, G, L, n_steps=1)
-            out = self._wrist_found(position, prev, G, solves, psi) if code == FOUND else None
-            # Else the general path, with the admissible nodes and knowing that they do not
-            # decode on the coarse scan (its own decoding would find the same).
+            out = self._wrist_found(position, prev, G, solves, psi)
             return out if out is not None else (sol, beta, solves, True)
+        if code == LIMITS:
+            # Nor any held wrist: the general path, with the admissible nodes and knowing that
+            # they do not decode on the coarse scan (its own decoding would find the same).
+            return sol, beta, solves, True
         if code != FOUND or (prev is not None and _jump(k.out[:7], prev) > JUMP):
             return sol, beta, solves, False
-        out = self._finish_compiled(position, None, sol.link_slack, sol.nodes, sol.backend,
-                                   beta, solves, psi)
+        out = self._finish_compiled(position, None, slack, nodes, CHAIN_BACKEND, beta, solves,
+                                    psi, k.q.copy())
         return out if out is not None else (sol, beta, solves, False)
 
-    def _finish_compiled(self, position, rotation, slack, nodes, backend, beta, solves,
-                         psi) -> IKResult | None:
-        """The result of the kernel's angles (inside the limits) once Pinocchio FK confirms them
-        (``slack``, ``nodes``, ``backend``: of the node solution decoded); None hands over to
-        the general finish (polish, reports)."""
+    def _finish_compiled(self, position, rotation, slack, nodes, backend, beta, solves, psi,
+                         q=None) -> IKResult | None:
+        """The result of the kernel's angles (inside the limits; their configuration ``q`` when
+        the kernel wrote it) once Pinocchio FK confirms them (``slack``, ``nodes``, ``backend``:
+        of the node solution decoded); None hands over to the general finish (polish,
+        reports)."""
         k, ctx = self.kernel, self.ctx
-        q = ctx.robot.configuration(k.out[:7])
+        if q is None:
+            q = ctx.robot.configuration(k.out[:7])
         pos_err, rot_err = k.fk_check(q, position, rotation if rotation is not None else _EYE3)
         if rotation is None:
             rot_err = 0.0

@@ -25,29 +25,13 @@ from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 # The turns of the held wrist's directions: +-30, ..., +-150 degrees (cosines, sines).
 _TURN_ANGLES = np.deg2rad(np.repeat([30.0, 60.0, 90.0, 120.0, 150.0], 2) * np.tile([1.0, -1.0], 5))
-_TURNS = np.column_stack([np.cos(_TURN_ANGLES), np.sin(_TURN_ANGLES)])
+WRIST_TURNS = np.column_stack([np.cos(_TURN_ANGLES), np.sin(_TURN_ANGLES)])
 
 
 class SRSHeldWrist(SRSSearch):
     """Mixed into :class:`~catenary_pin.ik.srs.SRSStrategy`, which provides, besides
     :class:`~catenary_pin.ik.srs_search.SRSSearch`'s needs, ``kernel``, ``sw_range``,
     ``sw_extremes``, :meth:`decode` and :meth:`_finish_compiled`."""
-
-    def _held_wrist_compiled(self, position, prev, common, W0, solves) -> IKResult | None:
-        """A position target whose chain stays slack under every field of the admissibility
-        loop: the held wrists of :meth:`_wrist_candidates` about the slack optimum's wrist
-        ``W0``, in one compiled search (:meth:`PoseKernel.first_wrist`), each with the field's
-        elbow, so that every link is stretched. None (the general path, with its held-node
-        search over both ends of the slack link) when none decodes inside the limits."""
-        k = self.kernel
-        G = k.with_field(common)
-        L = k.L if prev is None else k.with_reference(prev)
-        j, code, psi = k.first_wrist(self._wrist_candidates(position, W0, True), position, G, L,
-                                     n_steps=1)
-        if code != FOUND:
-            return None
-        out = self._wrist_found(position, prev, G, solves, psi)
-        return held_wrist_stage(out) if out is not None else None
 
     def _fixed_wrist(self, position, prev, sol, common, solves, hs,
                      lattice: bool = True) -> IKResult | None:
@@ -121,14 +105,14 @@ class SRSHeldWrist(SRSSearch):
         return None
 
     def _wrist_found(self, position, prev, G, solves, psi) -> IKResult | None:
-        """The result of the wrist that :meth:`PoseKernel.first_wrist` found (its angles, elbow
-        and wrist in the kernel's ``out``), once Pinocchio FK confirms it; None otherwise."""
+        """The result of the wrist that the kernel's held-wrist search found (its angles, elbow,
+        wrist, slacks, node points and configuration in the kernel's ``out``), once Pinocchio FK
+        confirms it; None otherwise."""
         k = self.kernel
-        E, W = k.out[7:10].copy(), k.out[10:13].copy()
-        nodes3 = np.array([self.dec.S, E, W])
-        slack = self.ctx.lengths[:2] - np.sqrt(np.sum(np.diff(nodes3, axis=0) ** 2, axis=1))
+        o = k.out[7:27].copy()
+        E, W, slack, nodes3 = o[0:3], o[3:6], o[6:8], o[8:17].reshape(3, 3)
         out = self._finish_compiled(position, None, slack, nodes3, "closed_form", 0.0, solves,
-                                    psi)
+                                    psi, k.q.copy())
         if out is None:
             return None
         if prev is not None:  # the solution the continuity rule would start from
@@ -148,7 +132,7 @@ class SRSHeldWrist(SRSSearch):
         dmin, dmax = self.sw_range
         return wrist_candidates(np.asarray(tip, dtype=float), np.asarray(W0, dtype=float),
                                 bool(field_wrist), self.dec.S, float(self.ctx.lengths[2]),
-                                float(dmin), float(dmax), _TURNS)
+                                float(dmin), float(dmax), WRIST_TURNS)
 
     def _wrist_in_elbow_range(self, tip, W0, sw_range=None):
         """The point W with |W - tip| = r3 and |W - S| inside the range joint 4's limits allow
@@ -163,8 +147,9 @@ class SRSHeldWrist(SRSSearch):
         return on if on is not None else circle[0] + circle[2] * perpendicular(circle[1])
 
 
-def held_wrist_stage(out: IKResult) -> IKResult:
-    """Report a held wrist as the admissibility loop's held-node stage (node 2 of S, E, W, tip:
-    where Pinocchio FK puts it)."""
-    out.extras["admissibility"] = {"stage": "held_nodes", "held": {2: np.array(out.nodes[2])}}
+def held_wrist_stage(out: IKResult, W=None) -> IKResult:
+    """Report a held wrist ``W`` as the admissibility loop's held-node stage (node 2 of S, E, W,
+    tip; by default where Pinocchio FK puts it)."""
+    W = np.array(out.nodes[2]) if W is None else W
+    out.extras["admissibility"] = {"stage": "held_nodes", "held": {2: W}}
     return out

@@ -9,6 +9,7 @@ from conftest import robot
 
 import catenary_pin as cp
 from catenary_pin.ik.batch import solve_srs_batch
+from catenary_pin.ik.result import STATUSES
 
 
 @pytest.mark.parametrize("name", ["pa10", "iiwa14", "iiwa14_drake.urdf"])
@@ -81,3 +82,23 @@ def test_batch_argument_errors():
         solve_srs_batch(r, np.zeros((2, 3)), R, threads=True)
     res = solve_srs_batch(r, np.zeros((2, 3)), R, threads=np.int64(2))
     assert len(res.q) == 2
+
+
+def test_batch_refuses_non_finite_and_non_rotations_by_name():
+    """One compiled pass checks the rotations (finite entries, orthonormal, proper); a huge
+    finite entry is a bad rotation, not a NaN."""
+    r = cp.load_robot("pa10")
+    P, R = np.zeros((3, 3)), np.tile(np.eye(3), (3, 1, 1))
+    for bad, match in ((np.nan, "NaN or infinite"), (np.inf, "NaN or infinite"),
+                       (1e308, "proper rotation"), (2.0, "proper rotation")):
+        Rb = R.copy()
+        Rb[1, 0, 0] = bad
+        with pytest.raises(cp.InvalidArgumentError, match=match) as e:
+            cp.solve_srs_batch(r, P, Rb)
+        assert e.value.argument == "rotations"
+    Rb = R.copy()
+    Rb[2] = np.diag([1.0, 1.0, -1.0])  # a reflection
+    with pytest.raises(cp.InvalidArgumentError, match="proper rotation"):
+        cp.solve_srs_batch(r, P, Rb)
+    res = cp.solve_srs_batch(r, P, R)
+    assert res.status.dtype.kind == "U" and set(res.status) <= set(STATUSES)

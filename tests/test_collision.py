@@ -145,10 +145,13 @@ def test_coal_normal_points_from_first_to_second_and_points_are_world(offset):
     T2 = coal.Transform3s(R, t + R @ [offset, 0.0, 0.0])
     d, p1, p2, n = _raw(cap, T1, box, T2)
     assert d == pytest.approx(offset - 0.6, abs=1e-9)
-    np.testing.assert_allclose(n, R @ [1.0, 0.0, 0.0], atol=1e-9)  # from capsule towards box
-    np.testing.assert_allclose(p2 - p1, d * n, atol=1e-9)
-    assert R.T @ (p1 - t) == pytest.approx([0.1, 0.0, (R.T @ (p1 - t))[2]], abs=1e-9)
-    assert (R.T @ (p2 - t))[0] == pytest.approx(offset - 0.5, abs=1e-9)  # box face, world frame
+    # A penetration's normal comes from coal's EPA, iterative with its own tolerance (it moved by
+    # 7e-7 after other tests had run in the same process): the convention is the direction.
+    tol = 1e-9 if offset > 0.6 else 1e-5
+    np.testing.assert_allclose(n, R @ [1.0, 0.0, 0.0], atol=tol)  # from capsule towards box
+    np.testing.assert_allclose(p2 - p1, d * n, atol=tol)
+    assert R.T @ (p1 - t) == pytest.approx([0.1, 0.0, (R.T @ (p1 - t))[2]], abs=tol)
+    assert (R.T @ (p2 - t))[0] == pytest.approx(offset - 0.5, abs=tol)  # box face, world frame
 
 
 # ----------------------------------------------------------------------------------------------

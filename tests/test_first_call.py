@@ -36,7 +36,7 @@ with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
     from catenary_pin.decode.kernel import rotation_defects
 from catenary_pin import _numba_cache
-dev, det = rotation_defects(np.eye(3)[None])
+dev, det, _ = rotation_defects(np.eye(3)[None])
 print(json.dumps({{"dev": dev, "det": det, "fallback": sorted(set(_numba_cache._FALLBACK.values())),
                    "temp": str(_numba_cache.temp_cache_dir()),
                    "warnings": [str(w.message) for w in caught]}}))

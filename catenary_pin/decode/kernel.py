@@ -810,16 +810,19 @@ def confirm_joint_frames(J, M, start, codes, P, Rs, pos_tol, rot_tol, pos_err, r
 
 @_jit
 def rotation_defects(Rs):
-    """``max |R^T R - I|`` (entrywise) and the smallest determinant over ``Rs`` (N, 3, 3)."""
-    dev, det = 0.0, math.inf
+    """``max |R^T R - I|`` (entrywise) and the smallest determinant over ``Rs`` (N, 3, 3), and
+    the sum of all entries (not finite when an entry is not: the caller's finite test)."""
+    dev, det, total = 0.0, math.inf, 0.0
     for n in range(Rs.shape[0]):
         R = _m(Rs[n])
         for i in range(3):
             for j in range(3):
                 g = R[i] * R[j] + R[3 + i] * R[3 + j] + R[6 + i] * R[6 + j]
                 dev = max(dev, abs(g - (1.0 if i == j else 0.0)))
+        for i in range(9):
+            total += R[i]
         det = min(det, _dot((R[0], R[1], R[2]), _cross((R[3], R[4], R[5]), (R[6], R[7], R[8]))))
-    return dev, det
+    return dev, det, total
 
 
 def _frame_memory(data, fid):

@@ -22,6 +22,7 @@ the scalar solver would.
 
 from __future__ import annotations
 
+import math
 import numbers
 import os
 import time
@@ -37,6 +38,7 @@ from catenary_pin.ik.solver import IKSolver
 from catenary_pin.robots.model import Robot
 from catenary_pin.validate import as_vector
 
+_STATUS_DTYPE = np.dtype(f"<U{max(map(len, st.STATUSES))}")
 FK_BLOCK = 1024  # targets confirmed by FK between two releases of the GIL
 
 
@@ -79,11 +81,11 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
         raise InvalidArgumentError("rotations", f"expected shape ({len(P)}, 3, 3), got {Rt.shape}")
     if not np.isfinite(P).all():
         raise InvalidArgumentError("positions", "contain NaN or infinite values")
-    if not np.isfinite(Rt).all():
-        raise InvalidArgumentError("rotations", "contain NaN or infinite values")
     if len(P):
-        dev, det = rotation_defects(Rt)
-        if dev > 1e-6 or det < 0:
+        dev, det, total = rotation_defects(Rt)  # one pass, the finite test included
+        if not math.isfinite(total) and not np.isfinite(Rt).all():
+            raise InvalidArgumentError("rotations", "contain NaN or infinite values")
+        if not dev <= 1e-6 or not det >= 0:
             raise InvalidArgumentError("rotations", "not all proper rotation matrices")
     if threads is not None and (isinstance(threads, bool)
                                 or not isinstance(threads, numbers.Integral) or threads < 1):
@@ -126,7 +128,8 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
                                      success)
                 if used > 1:
                     time.sleep(0)
-    status = np.where(success, st.SUCCESS, st.SOLVER_ERROR).astype(object)
+    # Fixed-width strings (every status fits): an object array would cost a reference per row.
+    status = np.where(success, st.SUCCESS, st.SOLVER_ERROR).astype(_STATUS_DTYPE)
     # Everything else, one by one through the scalar solver (singular cases, limits, polish).
     fallback = ~success
     for i in np.flatnonzero(fallback):

@@ -79,10 +79,11 @@ def compiled_success(**values) -> IKResult:
     ``values`` (``nodes`` may be a callable, as for the constructor), then ``success`` and
     ``status``."""
     res = object.__new__(IKResult)
-    d = res.__dict__
-    d.update(_DEFAULTS)
-    d["_nodes"] = values.pop("nodes")
-    d.update(values)
-    d["success"], d["status"] = True, SUCCESS
-    d.setdefault("extras", {})
+    values["_nodes"] = values.pop("nodes")
+    if "extras" not in values:
+        values["extras"] = {}
+    res.__dict__ = {**_SUCCESS_DEFAULTS, **values}
     return res
+
+
+_SUCCESS_DEFAULTS = {**_DEFAULTS, "success": True, "status": SUCCESS}

@@ -15,7 +15,7 @@ from functools import partial
 
 import numpy as np
 
-from catenary_pin.decode.kernel import FOUND, LIMITS
+from catenary_pin.decode.kernel import FOUND, LIMITS, solve_pose_q
 from catenary_pin.decode.srs import SRSDecoder
 from catenary_pin.geometry import rot
 from catenary_pin.ik import result as st
@@ -32,6 +32,10 @@ from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 _EYE3 = np.eye(3)
 _F64 = np.dtype(np.float64)
+# The layouts the kernel takes as they are: a C-contiguous float64 vector, and a rotation in C
+# (numpy's) or Fortran (Pinocchio's) order.
+_P_STRIDES = (8,)
+_R_STRIDES = ((24, 8), (8, 24))
 _NO_FORCES = np.zeros((4, 3))  # the auxiliary forces of a common-field-only solve
 
 
@@ -93,10 +97,9 @@ class SRSStrategy(SRSHeldWrist):
         goes in as it is: the kernels are compiled for both layouts."""
         k, ctx = self.kernel, self.ctx
         if not (type(position) is np.ndarray and type(rotation) is np.ndarray
-                and position.dtype == _F64 and rotation.dtype == _F64
+                and position.dtype is _F64 and rotation.dtype is _F64
                 and position.shape == (3,) and rotation.shape == (3, 3)
-                and position.flags.c_contiguous
-                and (rotation.flags.c_contiguous or rotation.flags.f_contiguous)):
+                and position.strides == _P_STRIDES and rotation.strides in _R_STRIDES):
             try:
                 p, R = np.asarray(position), np.asarray(rotation)
             except (TypeError, ValueError, OverflowError):
@@ -116,7 +119,8 @@ class SRSStrategy(SRSHeldWrist):
         if q_prev is not None:
             prev = ctx.robot.chain_angles(ctx.robot.check_q(q_prev, "q_prev"))
             L = k.with_reference(prev)
-        code, psi = k.solve_q(position, rotation, G, L)
+        code, psi = solve_pose_q(position, rotation, k.G if G is None else G,
+                                 k.L if L is None else L, k.slots, k.out)
         if code != FOUND or (prev is not None and _jump(k.out[:7], prev) > JUMP):
             return None  # the general path decides (a jump: it looks for a continuous answer)
         q = k.q.copy()

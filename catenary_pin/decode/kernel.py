@@ -708,10 +708,9 @@ def decode_position_q(E, W, tip, G, L, slots, held_first, S, r3, dmin, dmax, tur
     (:func:`first_wrist`). Returns ``(code, psi, held)``; on ``FOUND`` the angles are in
     ``out[:7]`` and the configuration in ``out[27:]``, and with ``held`` (a held wrist) the
     elbow, wrist, slacks and node points as :func:`solve_pose_q` writes them."""
-    eye = np.eye(3)
     code, psi = LIMITS, 0.0
     if not held_first:
-        code, psi = decode_nodes(E, W, tip, eye, False, G, L, 1, out)
+        code, psi = decode_nodes(E, W, tip, _EYE, False, G, L, 1, out)
         if code == FOUND:
             _write_q(slots, out)
             return code, psi, False

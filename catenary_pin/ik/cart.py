@@ -30,7 +30,7 @@ from catenary_pin.decode.planar import planar_angles
 from catenary_pin.geometry import cross, rot, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
-from catenary_pin.ik.planar import fast_admissible, fast_finish, frozen, plane_reference
+from catenary_pin.ik.planar import fast_admissible, fast_finish, plane_reference, same_field
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.equilibrium import (
     planar_arm_angles,
@@ -126,9 +126,7 @@ class CartStrategy:
         """``alpha`` times the common field on the ``m`` nodes, kept while the same field comes
         back (the vertical field of every solve)."""
         key = self._cache.get("track_field")
-        if key is not None and ((key[0] is common and frozen(common))
-                                or (np.shape(common) == key[1].shape
-                                    and bool(np.all(common == key[1])))):
+        if key is not None and same_field(common, key[0], key[1]):
             return key[2]
         cf = np.ascontiguousarray(self.ctx.options.alpha * common_field(m, common))
         self._cache["track_field"] = (common, np.array(common, dtype=float), cf)
@@ -295,14 +293,13 @@ class CartStrategy:
             turn = prev[1] if prev is not None else z.q0[1]
             u = rot(w, turn - z.q0[1]) @ s.plane.ex
         u = unit(u)
-        normal = cross(u, w)  # the plane (node0, u, w): world -> plane coordinates by T
-        T = np.empty((3, 2))
+        plane = Plane(node0, u, w, cross(u, w))
+        T = np.empty((3, 2))  # world -> plane coordinates
         T[:, 0], T[:, 1] = u, w
         if field is None:  # the horizontal part along the plane's own axis: towards the target
             common = self.cart_field(u)
         c2 = common @ T  # one vector, or one row per node (Remark 1)
-        dg = goal - node0
-        goal2 = np.array((dg @ u, dg @ w))  # Plane.to_plane(goal)
+        goal2 = plane.to_plane(goal)
         shape2 = self._shape(2, len(hs), local is not None)
         second = None
         if fast_ok:
@@ -315,7 +312,6 @@ class CartStrategy:
         if second is not None:
             sol, beta, solves = second
         else:
-            plane = Plane(node0, u, w, normal)
             p2 = ctx.problem(shape2)
             ctx.set_constraints(p2, local, hs, plane=plane)
             sol, beta, solves = ctx.admissible(p2, c2, np.zeros(2), goal2,
@@ -331,14 +327,13 @@ class CartStrategy:
                else planar_angles(sol.nodes, self.phi0, self.signs))
         angles = np.empty(len(arm) + 2)
         angles[0], angles[1], angles[2:] = z.q0[0] + track, turn, arm
-        nodes_w = node0 + sol.nodes[:, :1] * u + sol.nodes[:, 1:2] * w  # Plane.to_world
-        goal_w = (node0 + sol.nodes[-1, 0] * u + sol.nodes[-1, 1] * w
-                  if o.target_mode == "soft" else position)
+        nodes_w = plane.to_world(sol.nodes)
+        goal_w = plane.to_world(sol.nodes[-1]) if o.target_mode == "soft" else position
         if fast_ok:
             out = fast_finish(ctx, angles, prev, nodes_w, goal_w, sol, beta, solves + solves1)
         else:
             out = ctx.finish(angles, prev, nodes_w, goal_w, None, sol, beta, solves + solves1)
-        out.extras["plane_offset"] = float(np.abs((nodes_w - node0) @ normal).max())
+        out.extras["plane_offset"] = float(np.abs((nodes_w - node0) @ plane.normal).max())
         out.extras["cart_stage"] = {"stage": sol1.stage, "held": dict(sol1.held or {}),
                                     "track": float(track)}
         return out

@@ -169,9 +169,18 @@ class SolveContext:
             stages = stages[:0] + [("common", lambda: np.zeros_like(cf))]
         sol, beta, solves = self._beta_loop(prob, cf, stages, base, target, chain, kw)
         if hold and sol.status == "optimal" and np.max(sol.link_slack) > self.eps and m >= 3:
-            sol, beta, n = hold_nodes(self, prob, cf, pull, base, target, sol, beta, hint, kw)
+            sol, beta, n = self.hold(prob, common, base, target, sol, beta, hint, **kw)
             solves += n
         return sol, beta, solves
+
+    def hold(self, prob: NodeProblemBackend, common, base, target, sol, beta, hint=None, **kw):
+        """The held-node search (:func:`hold_nodes`) for ``sol``, which :meth:`admissible`
+        without ``hold`` left slack (same ``common``, ends and keywords). Returns ``(solution,
+        beta, solves)``."""
+        m = prob.shape.n_nodes
+        cf = self.options.alpha * common_field(m, common)
+        pull = pull_direction(common, [i for i in prob.shape.free if i < m])
+        return hold_nodes(self, prob, cf, pull, base, target, sol, beta, hint, kw)
 
     def _beta_loop(self, prob, cf, stages, base, target, chain, kw):
         """The paper's pseudocode: ``cf``, then ``cf + beta * alpha * forces`` for each stage's

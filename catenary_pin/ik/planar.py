@@ -9,6 +9,7 @@ from functools import partial
 import numpy as np
 import pinocchio as pin
 
+from catenary_pin.decode.angles import within
 from catenary_pin.decode.planar import planar_angles
 from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.ik import result as st
@@ -87,13 +88,18 @@ class _Consts:
         return keys == self.fixed_keys or self.fixed == tuple(sorted(keys))
 
     def fits_field(self, common) -> bool:
-        if common is self.src and frozen(common):
-            return True
-        c = self.common
-        return np.shape(common) == c.shape and bool(np.all(common == c))
+        return same_field(common, self.src, self.common)
 
     def fits(self, common, fixed) -> bool:
         return self.fits_fixed(fixed) and self.fits_field(common)
+
+
+def same_field(common, src, values) -> bool:
+    """Whether the field ``common`` is the one cached from ``src`` with the numbers ``values``:
+    the same read-only object, or equal numbers."""
+    if common is src and frozen(common):
+        return True
+    return np.shape(common) == values.shape and bool(np.all(common == values))
 
 
 def frozen(a) -> bool:
@@ -200,14 +206,12 @@ def fast_admissible(ctx: SolveContext, lengths, common, base, target, fixed, fra
 
 
 class _FinishConsts:
-    """What :func:`fast_finish` reads of a context, computed once: the limits with the
-    tolerance of :func:`~catenary_pin.decode.angles.within`, the prismatic snap and whether the
-    chain values of a configuration are the decoded values themselves (no continuous joint)."""
+    """What :func:`fast_finish` reads of a context, computed once: the prismatic snap and
+    whether the chain values of a configuration are the decoded values themselves (no
+    continuous joint)."""
 
     def __init__(self, ctx: SolveContext):
         r = ctx.robot
-        self.lo_t = ctx.lo - 1e-9
-        self.hi_t = ctx.hi + 1e-9
         self.slack = 1e-7 * max(1.0, r.structure.reach)
         self.q0 = np.asarray(ctx.zero.q0, dtype=float)
         self.direct = not bool(r._chain_slots()[1].any())
@@ -241,8 +245,7 @@ def fast_finish(ctx: SolveContext, angles, prev, nodes, position, sol, beta, sol
     pos_err = math.dist(fc.data.oMf[fc.frame].translation, position)
     # the chain values of q: the decoded ones, unless a continuous joint stores (cos, sin)
     chain = a if fc.direct else r.chain_angles(q)
-    if not (pos_err <= ctx.pos_tol and bool((chain >= fc.lo_t).all())
-            and bool((chain <= fc.hi_t).all())):
+    if not (pos_err <= ctx.pos_tol and within(chain, ctx.lo, ctx.hi)):
         return ctx.finish(angles, prev, nodes, position, None, sol, beta, solves)
     extras = {"node_solution": nodes if nodes is not None else sol.nodes}
     if sol.stage:
@@ -320,12 +323,11 @@ class PlanarStrategy:
         plane = s.plane
         o = ctx.options
         if len(position) == 3:
-            dp = position - plane.origin
-            off = float(dp @ plane.normal)
+            off = float((position - plane.origin) @ plane.normal)
             if abs(off) > ctx.pos_tol:
                 return ctx.fail(st.INFEASIBLE, f"target is {off:.4g} off the motion plane: "
                                 "no configuration of a planar chain reaches it", prev)
-            target = np.array((dp @ plane.ex, dp @ plane.ey))  # plane.to_plane(position)
+            target = plane.to_plane(position)
         else:
             target = position
         m = s.n_nodes
@@ -354,10 +356,9 @@ class PlanarStrategy:
                                    fixed, self.frame, hs, local, self._cache)
         if fast is not None:
             sol, beta, solves = fast
-            ex, ey = plane.ex, plane.ey
-            goal = plane.origin + target[0] * ex + target[1] * ey  # plane.to_world(target)
+            goal = plane.to_world(target)
             sol.nodes[-1] = target
-            nodes_w = plane.origin + sol.nodes[:, :1] * ex + sol.nodes[:, 1:2] * ey
+            nodes_w = plane.to_world(sol.nodes)
             angles = planar_arm_angles(sol.nodes, self.phi0, self.signs)
             if rotation is None:
                 return fast_finish(ctx, angles, prev, nodes_w, goal, sol, beta, solves)

@@ -260,8 +260,8 @@ class SRSStrategy(SRSHeldWrist):
                 out = self._fixed_wrist(position, prev, sol, common, solves, hs, lattice=False)
                 if out is not None:
                     return held_wrist_stage(out)
-                sol, beta, more = ctx.admissible(prob, common, S, position,
-                                                 soft_weight=o.soft_weight)
+                sol, beta, more = ctx.hold(prob, common, S, position, sol, beta,
+                                           soft_weight=o.soft_weight)
                 solves += more
         res = ctx.from_solution(sol, beta, solves, prev)
         final = rotation is not None or local is not None or o.target_mode != "equal"

@@ -31,7 +31,9 @@ WRIST_TURNS = np.column_stack([np.cos(_TURN_ANGLES), np.sin(_TURN_ANGLES)])
 class SRSHeldWrist(SRSSearch):
     """Mixed into :class:`~catenary_pin.ik.srs.SRSStrategy`, which provides, besides
     :class:`~catenary_pin.ik.srs_search.SRSSearch`'s needs, ``kernel``, ``sw_range``,
-    ``sw_extremes``, :meth:`decode` and :meth:`_finish_compiled`."""
+    ``sw_extremes``, ``wrist_args`` (the constants of
+    :func:`~catenary_pin.decode.kernel.wrist_candidates` after the tip, the field's wrist and
+    its flag), :meth:`decode` and :meth:`_finish_compiled`."""
 
     def _fixed_wrist(self, position, prev, sol, common, solves, hs,
                      lattice: bool = True) -> IKResult | None:
@@ -129,10 +131,8 @@ class SRSHeldWrist(SRSSearch):
         ``W0`` with an elbow angle inside joint 4's limits (|W - S| depends on joint 4 only),
         ``W0`` itself, towards and away from the shoulder, then that turned by +-30 ... 150
         degrees."""
-        dmin, dmax = self.sw_range
         return wrist_candidates(np.asarray(tip, dtype=float), np.asarray(W0, dtype=float),
-                                bool(field_wrist), self.dec.S, float(self.ctx.lengths[2]),
-                                float(dmin), float(dmax), WRIST_TURNS)
+                                bool(field_wrist), *self.wrist_args)
 
     def _wrist_in_elbow_range(self, tip, W0, sw_range=None):
         """The point W with |W - tip| = r3 and |W - S| inside the range joint 4's limits allow

@@ -89,12 +89,10 @@ def _phi(tau, Cc, lengths, D, mu):
     return v
 
 
-@_jit
-def _solve_small(H, g, out):
-    """``H out = g`` for a symmetric positive definite 2x2 or 3x3 ``H`` (Cholesky)."""
-    d = H.shape[0]
-    Lm = np.zeros((3, 3))
-    for i in range(d):
+@_inline
+def _chol_solve(H, n, rhs, out, Lm, y):
+    """Cholesky factor of ``H`` (n x n) into ``Lm`` and solve ``H out = rhs``; False if not SPD."""
+    for i in range(n):
         for j in range(i + 1):
             s = H[i, j]
             for k in range(j):
@@ -105,18 +103,28 @@ def _solve_small(H, g, out):
                 Lm[i, i] = math.sqrt(s)
             else:
                 Lm[i, j] = s / Lm[j, j]
-    y = np.zeros(3)
-    for i in range(d):
-        s = g[i]
+    _chol_back(Lm, n, rhs, out, y)
+    return True
+
+
+@_inline
+def _chol_back(Lm, n, rhs, out, y):
+    for i in range(n):
+        s = rhs[i]
         for k in range(i):
             s -= Lm[i, k] * y[k]
         y[i] = s / Lm[i, i]
-    for i in range(d - 1, -1, -1):
+    for i in range(n - 1, -1, -1):
         s = y[i]
-        for k in range(i + 1, d):
+        for k in range(i + 1, n):
             s -= Lm[k, i] * out[k]
         out[i] = s / Lm[i, i]
-    return True
+
+
+@_jit
+def _solve_small(H, g, out):
+    """``H out = g`` for a symmetric positive definite 2x2 or 3x3 ``H`` (Cholesky)."""
+    return _chol_solve(H, H.shape[0], g, out, np.zeros((3, 3)), np.zeros(3))
 
 
 @_jit
@@ -450,38 +458,6 @@ def _max_step(v, dv, j, d1):
             if r2 > 0.0:
                 t = min(t, r2)
     return t
-
-
-@_inline
-def _chol_solve(H, n, rhs, out, Lm, y):
-    """Cholesky factor of ``H`` (n x n) into ``Lm`` and solve ``H out = rhs``; False if not SPD."""
-    for i in range(n):
-        for j in range(i + 1):
-            s = H[i, j]
-            for k in range(j):
-                s -= Lm[i, k] * Lm[j, k]
-            if i == j:
-                if s <= 0.0:
-                    return False
-                Lm[i, i] = math.sqrt(s)
-            else:
-                Lm[i, j] = s / Lm[j, j]
-    _chol_back(Lm, n, rhs, out, y)
-    return True
-
-
-@_inline
-def _chol_back(Lm, n, rhs, out, y):
-    for i in range(n):
-        s = rhs[i]
-        for k in range(i):
-            s -= Lm[i, k] * y[k]
-        y[i] = s / Lm[i, i]
-    for i in range(n - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, n):
-            s -= Lm[k, i] * out[k]
-        out[i] = s / Lm[i, i]
 
 
 @_jit

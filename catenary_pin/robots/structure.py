@@ -55,6 +55,8 @@ class Plane:
 
     def to_plane(self, p: np.ndarray) -> np.ndarray:
         d = np.asarray(p, dtype=float) - self.origin
+        if d.ndim == 1:  # one point (a solve's target): no stacking
+            return np.array((d @ self.ex, d @ self.ey))
         return np.stack([d @ self.ex, d @ self.ey], axis=-1)
 
     def to_world(self, uv: np.ndarray) -> np.ndarray:

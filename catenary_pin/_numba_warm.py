@@ -45,6 +45,8 @@ def warm() -> float:
         P = np.array([M.translation for M in poses])
         R = np.array([M.rotation for M in poses])
         solve_srs_batch(robot, P, R)
+        # The threaded batch (its chunk flags): enough rows for two kernel threads.
+        solve_srs_batch(robot, np.repeat(P, 1000, axis=0), np.repeat(R, 1000, axis=0), threads=2)
     for name in ("planar7", "cart9"):
         robot = cp.load_robot(name)
         solver = cp.IKSolver(robot)

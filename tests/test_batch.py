@@ -34,6 +34,35 @@ def test_batch_matches_scalar_and_fk(name):
         np.testing.assert_allclose(res.q[i], solver.solve(P[i], R[i]).q, atol=1e-9)
 
 
+def test_threaded_batch_matches_one_thread():
+    """The kernel threads claim chunks from an atomic counter and publish them by flags: the
+    rows come out exactly as one thread writes them, whatever order the chunks were taken in,
+    with unreachable and out-of-limit targets mixed in."""
+    r = robot("iiwa14")
+    rng = np.random.default_rng(11)
+    poses = [r.ee_pose(r.random_configuration(rng)) for _ in range(2000)]
+    P = np.array([M.translation for M in poses])
+    R = np.array([M.rotation for M in poses])
+    P[::97] += 5.0  # unreachable
+    # Targets outside the joint limits: configurations past joint 2's limit.
+    q = r.random_configuration(rng)
+    q[1] = r.model.upperPositionLimit[1] + 0.3
+    M = r.ee_pose(q)
+    P[5::211], R[5::211] = M.translation, M.rotation
+    P, R = np.tile(P, (3, 1)), np.tile(R, (3, 1, 1))  # 6000 rows: up to 3 threads
+    solver = cp.IKSolver(r, backend="closed_form")
+    one = solve_srs_batch(r, P, R, solver=solver, threads=1)
+    assert one.threads == 1 and 0 < one.success.sum() < len(P)
+    for k in (2, 3):
+        res = solve_srs_batch(r, P, R, solver=solver, threads=k)
+        assert res.threads == k
+        np.testing.assert_array_equal(res.q, one.q)
+        np.testing.assert_array_equal(res.status, one.status)
+        np.testing.assert_array_equal(res.success, one.success)
+        np.testing.assert_array_equal(res.fallback, one.fallback)
+        np.testing.assert_array_equal(res.position_error, one.position_error)
+
+
 def test_batch_reports_unreachable():
     r = robot("pa10")
     S = r.nodes(r.neutral())[0]

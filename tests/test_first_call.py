@@ -118,7 +118,7 @@ def test_warm_up_command_reports_every_kernel(tmp_path):
     assert "catenary_pin kernels:" in proc.stdout
     data = json.loads(report.read_text())
     names = {k["kernel"].rsplit(".", 1)[-1] for k in data["kernels"]}
-    assert {"solve_pose_q", "frame_error", "solve_poses_q", "decode_nodes", "confirm_joint_frames",
-            "admissible"} <= names
+    assert {"solve_pose_q", "frame_error", "solve_pose_chunks", "chunk_done", "decode_nodes",
+            "confirm_joint_frames", "admissible"} <= names
     entry = [k for k in data["kernels"] if k["hits"] or k["misses"]]
     assert entry and all(k["signatures"] >= 1 for k in entry)

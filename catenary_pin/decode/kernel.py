@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin._numba_cache import jit as _cached_jit
+from catenary_pin.decode.atomics import fetch_add, load_acquire, store_release
 from catenary_pin.geometry import perpendicular as orthogonal_unit
 
 FOUND = 0  # a branch inside the limits; angles valid
@@ -751,22 +752,41 @@ def first_wrist(Ws, tip, G, L, n_steps, slots, out):
 
 
 @_jit
-def solve_poses_q(P, Rs, G, L, slots, Q, codes):
-    """:func:`solve_pose` over ``N`` targets, each found branch written as its Pinocchio
-    configuration into the row of ``Q`` (N, nq), as :func:`solve_pose_q` places it (``Q``'s
-    other entries are left as they are: the neutral configuration, say)."""
+def solve_pose_chunks(P, Rs, G, L, slots, Q, codes, bounds, state):
+    """:func:`solve_pose` over ``N`` targets in the row chunks ``[bounds[c], bounds[c + 1])``,
+    each found branch written as its Pinocchio configuration into the row of ``Q`` (N, nq), as
+    :func:`solve_pose_q` places it (``Q``'s other entries are left as they are: the neutral
+    configuration, say), and each row's code into ``codes``.
+
+    Any number of threads may run it at once on the same arrays: each claims the next chunk from
+    the counter ``state[0]`` (an atomic increment) until none is left, and once a chunk's rows
+    are written sets its flag ``state[1 + c]`` to 1 with release ordering (:func:`chunk_done`
+    reads it), so that a thread never needs the GIL between two chunks."""
     out = np.empty(13)
-    for n in range(P.shape[0]):
-        code, _ = solve_pose(P[n], Rs[n], G, L, out)
-        codes[n] = code
-        if code == FOUND:
-            q = Q[n]
-            for i in range(7):
-                j = slots[i]
-                if slots[7 + i]:
-                    q[j], q[j + 1] = math.cos(out[i]), math.sin(out[i])
-                else:
-                    q[j] = out[i]
+    n_chunks = bounds.shape[0] - 1
+    while True:
+        c = fetch_add(state, 0, 1)
+        if c >= n_chunks:
+            return
+        for n in range(bounds[c], bounds[c + 1]):
+            code, _ = solve_pose(P[n], Rs[n], G, L, out)
+            codes[n] = code
+            if code == FOUND:
+                q = Q[n]
+                for i in range(7):
+                    j = slots[i]
+                    if slots[7 + i]:
+                        q[j], q[j + 1] = math.cos(out[i]), math.sin(out[i])
+                    else:
+                        q[j] = out[i]
+        store_release(state, 1 + c, 1)
+
+
+@_jit
+def chunk_done(state, c):
+    """Whether chunk ``c`` of :func:`solve_pose_chunks` is written (acquire ordering: its rows
+    are then visible to the caller)."""
+    return load_acquire(state, 1 + c) == 1
 
 
 @_jit

@@ -4,12 +4,14 @@ For a full pose the node problem has one free node, the elbow, and its solution 
 (:func:`catenary_pin.nodes.elbow.elbow_closed_form`): the minimiser of the linear field over
 the circle where :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet. Decoding is closed form
 too, so a whole batch is the compiled kernel of :mod:`catenary_pin.decode.kernel` over the rows
-(on a thread pool: the kernel releases the GIL); no convex solver runs.
+on threads that release the GIL and claim row chunks from an atomic counter
+(:mod:`catenary_pin.decode.atomics`), so that they never wait for the GIL between chunks; no
+convex solver runs.
 
 Every configuration is then checked by Pinocchio FK, one ``pin.forwardKinematics`` call per
-target, on the calling thread while the pool solves the next chunks (Pinocchio's Python calls hold
-the GIL; the kernel does not). The placement of the end effector's parent joint is read straight
-from the Pinocchio Data that the call wrote
+target, on the calling thread while the kernel threads solve the next chunks (Pinocchio's Python
+calls hold the GIL; the kernel does not). The placement of the end effector's parent joint is
+read straight from the Pinocchio Data that the call wrote
 (:meth:`~catenary_pin.decode.kernel.PoseKernel.fk_joint_frames`) and the frame's fixed placement
 applied in the compiled check, as Pinocchio's ``updateFramePlacement`` does, so that a target
 costs one FK call and a 96-byte copy on that thread (the kernel writes the configurations
@@ -25,13 +27,18 @@ from __future__ import annotations
 import math
 import numbers
 import os
+import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from catenary_pin.decode.kernel import confirm_joint_frames, rotation_defects, solve_poses_q
+from catenary_pin.decode.kernel import (
+    chunk_done,
+    confirm_joint_frames,
+    rotation_defects,
+    solve_pose_chunks,
+)
 from catenary_pin.errors import InvalidArgumentError, UnsupportedStructureError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.solver import IKSolver
@@ -39,7 +46,8 @@ from catenary_pin.robots.model import Robot
 from catenary_pin.validate import as_vector
 
 _STATUS_DTYPE = np.dtype(f"<U{max(map(len, st.STATUSES))}")
-FK_BLOCK = 1024  # targets confirmed by FK between two releases of the GIL
+CHUNKS_PER_THREAD = 16  # the kernel threads take chunks as they go: an even load
+WAIT_S = 2e-5  # the FK thread's sleep while the next chunk is being solved
 
 
 @dataclass
@@ -110,24 +118,19 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
     kernel = solver._kernel if not solver.options.halfspaces else None
     used = 1
     if kernel is not None and n:
-        G = kernel.with_field(field)
-        codes = np.empty(n, dtype=np.int64)
-        tol = (solver.pos_tol, solver.options.orientation_tolerance)
         used = _thread_count(n, None if threads is None else int(threads))
+        codes = np.full(n, -1, dtype=np.int64)  # -1: not solved (not judged by the FK check)
+        tol = (solver.pos_tol, solver.options.orientation_tolerance)
         M = kernel.frame_in_joint
-        for a, b in _kernel_chunks(P, Rt, G, kernel.L, kernel.slots, q_out, codes, used):
-            # Pinocchio FK of chunk [a, b) while the pool solves the next ones, in blocks: the
-            # GIL is let go between them (sleep(0)), or a pool thread that needs it to start its
-            # next chunk would wait for the interpreter's switch interval (5 ms) each time. Every
-            # row goes through FK (a row the kernel did not settle, rare, holds the neutral q and
-            # is not judged), so that the rows need no gathering.
-            for c in range(a, b, FK_BLOCK):
-                e = min(c + FK_BLOCK, b)
-                J = kernel.fk_joint_frames(q_out[c:e])  # Pinocchio FK, target by target
-                confirm_joint_frames(J, M, c, codes, P, Rt, tol[0], tol[1], pos_err, rot_err,
-                                     success)
-                if used > 1:
-                    time.sleep(0)
+        for a, b in _solved_chunks(P, Rt, kernel.with_field(field), kernel.L, kernel.slots,
+                                   q_out, codes, used):
+            # Pinocchio FK of the chunk [a, b), one target after another, while the kernel
+            # threads solve the next ones. Every row goes through FK (a row the kernel did not
+            # settle, rare, holds the neutral q and is not judged), so that the rows need no
+            # gathering.
+            J = kernel.fk_joint_frames(q_out[a:b])
+            confirm_joint_frames(J, M, a, codes, P, Rt, tol[0], tol[1], pos_err, rot_err,
+                                 success)
     # Fixed-width strings (every status fits): an object array would cost a reference per row.
     status = np.where(success, st.SUCCESS, st.SOLVER_ERROR).astype(_STATUS_DTYPE)
     # Everything else, one by one through the scalar solver (singular cases, limits, polish).
@@ -152,19 +155,44 @@ def _thread_count(n: int, threads: int | None) -> int:
     return min(threads or min(os.cpu_count() or 1, 8), max(1, n // 2000))
 
 
-def _kernel_chunks(P, Rt, G, L, slots, Q, codes, k):
-    """Solve row chunks with the kernel on ``k`` threads (it releases the GIL), the
-    configurations into ``Q``, yielding each chunk's bounds once it is done, in order."""
+def _solved_chunks(P, Rt, G, L, slots, Q, codes, k):
+    """Solve the rows with the kernel (:func:`~catenary_pin.decode.kernel.solve_pose_chunks`) on
+    ``k`` threads, the configurations into ``Q``, yielding each chunk's bounds, in order, once
+    its rows are written. The threads claim chunks from a shared counter and publish them by a
+    flag per chunk (release/acquire), so they hold the GIL only to start and to end; the
+    calling thread, which confirms the chunks by FK, sleeps while the next one is not ready."""
     n = len(P)
     if k <= 1:
-        solve_poses_q(P, Rt, G, L, slots, Q, codes)
+        bounds = np.array([0, n], dtype=np.int64)
+        solve_pose_chunks(P, Rt, G, L, slots, Q, codes, bounds, np.zeros(2, dtype=np.int64))
         yield 0, n
         return
-    bounds = np.linspace(0, n, 16 * k + 1).astype(int)
-    with ThreadPoolExecutor(k) as pool:
-        jobs = [(a, b, pool.submit(solve_poses_q, P[a:b], Rt[a:b], G, L, slots, Q[a:b],
-                                   codes[a:b]))
-                for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
-        for a, b, job in jobs:
-            job.result()
-            yield a, b
+    bounds = np.linspace(0, n, CHUNKS_PER_THREAD * k + 1).astype(np.int64)
+    n_chunks = len(bounds) - 1
+    state = np.zeros(n_chunks + 1, dtype=np.int64)
+    errors: list[BaseException] = []
+
+    def work():
+        try:
+            solve_pose_chunks(P, Rt, G, L, slots, Q, codes, bounds, state)
+        except BaseException as e:  # pragma: no cover - reported by the calling thread
+            errors.append(e)
+
+    pool = [threading.Thread(target=work, name=f"catenary-batch-{i}", daemon=True)
+            for i in range(k)]
+    for t in pool:
+        t.start()
+    try:
+        for c in range(n_chunks):
+            while not chunk_done(state, c):
+                if errors or not any(t.is_alive() for t in pool):
+                    if chunk_done(state, c):
+                        break
+                    raise errors[0] if errors else RuntimeError(
+                        "the batch's kernel threads ended before solving every chunk")
+                time.sleep(WAIT_S)
+            yield int(bounds[c]), int(bounds[c + 1])
+    finally:
+        state[0] = n_chunks  # nothing left to claim: the threads end after their chunk
+        for t in pool:
+            t.join()

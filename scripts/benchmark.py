@@ -53,7 +53,9 @@ Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by na
 * ``fk-floor``: not a solver: the floor of any verified answer, one
   ``pin.framesForwardKinematics`` of an in-limit configuration from Python, reading the
   end-effector frame and one ``np.linalg.norm``; interleaved with the peers, so that every median
-  is also reported as a ratio to it (``x floor``).
+  is also reported as a ratio to it (``x floor``). As after every peer's solve, the harness's
+  checks (:func:`judge`, :func:`fk_errors`) run after each timed FK call, untimed: every timed
+  call starts from the state those checks leave the caches in.
 
 A peer that is not installed (pink, ikpy: the ``bench`` extra; roboticstoolbox: the ``bench``
 extra; Drake: ``pip install -e '.[drake]'``, kept apart because its wheel is large) or cannot load
@@ -704,9 +706,14 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
                     pass
                 continue
             t = targets[i]
-            if peer == FLOOR:  # not a solver: its time only, judged by nothing
+            if peer == FLOOR:
+                # Not a solver: its time only. The harness's checks still run after it, as after
+                # every peer's solve, so that each timed call starts from the same cache state.
+                sec = fk_floor(robot, floor_q[i], t.position)
+                judge(robot, floor_q[i], t)
+                fk_errors(robot, floor_q[i], t)
                 row["n_success"] += 1
-                row["_times"].append(1e3 * fk_floor(robot, floor_q[i], t.position))
+                row["_times"].append(1e3 * sec)
                 continue
             try:
                 q, sec = solve(peer, robot, t, q0)
@@ -747,9 +754,12 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
     return rows
 
 
-def run_batch(robot, n: int, seed: int, threads: int | None = None) -> dict:
+def run_batch(robot, n: int, seed: int, threads: int | None = None, repeats: int = 3) -> dict:
     """catenary_pin.solve_srs_batch on ``n`` seeded full-pose targets in one call (FK
-    verification included); the rate is targets over the call's wall time."""
+    verification included); the rate is targets over the call's wall time. The call runs
+    ``repeats`` times (one solver, the same targets) and the run of median wall time is
+    reported, all of them listed (a shared machine has slow spells, and one call is one
+    peer: interleaving cannot share them out)."""
     from catenary_pin.ik.batch import solve_srs_batch
 
     poses = make_targets(robot, n, seed + 1)
@@ -758,9 +768,13 @@ def run_batch(robot, n: int, seed: int, threads: int | None = None) -> dict:
     R = np.array([M.rotation for M in poses])
     solver = IKSolver(robot, backend="closed_form")
     solve_srs_batch(robot, P[:2], R[:2], solver=solver)  # warm-up (compiled kernels)
-    c0, t0 = time.process_time(), time.perf_counter()
-    res = solve_srs_batch(robot, P, R, solver=solver, threads=threads)
-    total, cpu = time.perf_counter() - t0, time.process_time() - c0
+    runs = []
+    for _ in range(repeats):
+        c0, t0 = time.process_time(), time.perf_counter()
+        res = solve_srs_batch(robot, P, R, solver=solver, threads=threads)
+        runs.append((time.perf_counter() - t0, time.process_time() - c0, res))
+    runs.sort(key=lambda r: r[0])
+    total, cpu, res = runs[len(runs) // 2]
     fails: dict = {}
     n_ok = 0
     for q, t in zip(res.q, targets, strict=True):
@@ -780,8 +794,9 @@ def run_batch(robot, n: int, seed: int, threads: int | None = None) -> dict:
             # CPU time of all the process's threads per target: what the call costs whatever
             # else the machine runs (its wall time on T idle cores is about cpu / T).
             "cpu_us_per_target": 1e6 * cpu / max(1, n),
-            "note": f"one call on {n} targets (seed {seed + 1}); median and p95 are the call "
-                    "time / targets"}
+            "runs": repeats, "run_times_s": [r[0] for r in runs],
+            "note": f"one call on {n} targets (seed {seed + 1}), the median of {repeats} runs; "
+                    "median and p95 are the call time / targets"}
 
 
 def _scenario_row(case: str, robot: str, steps, total: float, note: str) -> dict:
@@ -1107,7 +1122,8 @@ def main(argv=None) -> int:
                 floor = next((r for r in rows if r["case"] == f"{robot.name}/pose"
                               and r["peer"] == FLOOR and r.get("median_ms")), None)
                 for threads in (None, 1):
-                    row = run_batch(robot, a.batch_targets, a.seed, threads=threads)
+                    row = run_batch(robot, a.batch_targets, a.seed, threads=threads,
+                                    repeats=1 if a.short else 3)
                     row["floor_ratio"] = None if floor is None else \
                         row["median_ms"] / floor["median_ms"]
                     rows.append(row)

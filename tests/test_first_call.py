@@ -71,7 +71,7 @@ def test_a_fresh_process_loads_the_kernels_another_compiled(tmp_path):
     env = _env(NUMBA_CACHE_DIR=str(cache))
     first = _run(SOLVE, env, tmp_path)
     assert first["status"] == "success"
-    solve = _kernel(first, "kernel.solve_pose_q")
+    solve = _kernel(first, "kernel.solve_pose_w")
     assert solve["misses"] >= 1 and solve["hits"] == 0  # compiled into the empty cache
     assert str(cache) in solve["cache_path"]
     assert list(cache.rglob("*.nbi")) and list(cache.rglob("*.nbc"))
@@ -79,7 +79,7 @@ def test_a_fresh_process_loads_the_kernels_another_compiled(tmp_path):
     assert second["status"] == "success"
     for k in second["kernels"]:  # everything the solve needed came from the cache
         assert k["misses"] == 0 and k["hits"] >= 1, k
-    assert _kernel(second, "kernel.solve_pose_q")["hits"] >= 1
+    assert _kernel(second, "kernel.solve_pose_w")["hits"] >= 1
 
 
 def test_no_cache_location_falls_back_to_the_temporary_folder(tmp_path):
@@ -118,7 +118,7 @@ def test_warm_up_command_reports_every_kernel(tmp_path):
     assert "catenary_pin kernels:" in proc.stdout
     data = json.loads(report.read_text())
     names = {k["kernel"].rsplit(".", 1)[-1] for k in data["kernels"]}
-    assert {"solve_pose_q", "frame_error", "solve_pose_chunks", "chunk_done", "decode_nodes",
+    assert {"solve_pose_w", "check_pose_w", "solve_pose_chunks", "chunk_done", "decode_nodes",
             "confirm_joint_frames", "admissible"} <= names
     entry = [k for k in data["kernels"] if k["hits"] or k["misses"]]
     assert entry and all(k["signatures"] >= 1 for k in entry)

@@ -203,6 +203,32 @@ def test_results_pickle_with_their_nodes():
     np.testing.assert_allclose(copy.deepcopy(res).nodes, back.nodes, atol=0)
 
 
+def test_compiled_results_read_like_constructed_ones():
+    """A compiled success holds only what it sets; every other field reads the dataclass's
+    default, and the dataclass tools (fields, replace, repr, pickling) see a whole result."""
+    import dataclasses
+    import pickle
+
+    r = robot("iiwa14")
+    fast, _ = _pair(r)
+    M = _poses(r, 1, 8)[0]
+    res = fast.solve(M.translation, M.rotation)
+    assert res.success and res.backend == "closed_form"
+    built = cp.IKResult(**{f.name: getattr(res, f.name) for f in dataclasses.fields(res)})
+    for f in dataclasses.fields(cp.IKResult):
+        a, b = getattr(res, f.name), getattr(built, f.name)
+        if f.default is not dataclasses.MISSING and f.name not in res.__dict__:
+            assert a is f.default or (a != a and f.default != f.default), f.name
+        assert a is b or np.array_equal(a, b, equal_nan=isinstance(a, float)), f.name
+    assert res.message == "" and res.refined is False and res.reached_fraction == 1.0
+    changed = dataclasses.replace(res, message="x")
+    assert changed.message == "x" and res.message == "" and changed.solve_time == res.solve_time
+    assert "min_distance=nan" in repr(res)
+    back = pickle.loads(pickle.dumps(res))
+    assert back.solve_time == res.solve_time and back.refined is False
+    np.testing.assert_array_equal(back.q, res.q)
+
+
 def test_huge_numbers_are_named():
     r = robot("pa10")
     with pytest.raises(cp.InvalidArgumentError, match="position"):

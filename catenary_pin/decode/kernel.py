@@ -183,15 +183,19 @@ def _middle(R, w1, w2, w3):
 
 
 @_jit
-def _middle_in_limits(mid, j, L):
-    """Whether one of the middle angles ``mid`` (:func:`_middle`) shifts into joint ``j``'s
-    limits, as :func:`_in_limits` shifts and tests it."""
+def _middle_distance(mid, j, L):
+    """The smallest distance to joint ``j``'s reference of the middle angles ``mid``
+    (:func:`_middle`) that shift into its limits, as :func:`_in_limits` shifts and measures
+    them; inf when neither does. It is a lower bound of joint ``j``'s term in the cost of any
+    branch with these middle angles."""
     ok, b1, b2 = mid
     if not ok:
-        return False
-    x1 = _shift(b1[0], L[2, j], L[0, j], L[1, j])
-    x2 = _shift(b2[0], L[2, j], L[0, j], L[1, j])
-    return (L[0, j] - 1e-9 <= x1 <= L[1, j] + 1e-9) or (L[0, j] - 1e-9 <= x2 <= L[1, j] + 1e-9)
+        return math.inf
+    r, lo, hi = L[2, j], L[0, j], L[1, j]
+    x1 = _shift(b1[0], r, lo, hi)
+    x2 = _shift(b2[0], r, lo, hi)
+    d = abs(x1 - r) if lo - 1e-9 <= x1 <= hi + 1e-9 else math.inf
+    return min(d, abs(x2 - r)) if lo - 1e-9 <= x2 <= hi + 1e-9 else d
 
 
 @_jit
@@ -320,14 +324,22 @@ def _best_branch(E, W, Rt, tip, full, j4a, j4b, G, L, strict, out):
         # limits is not reported as singular (it could not be chosen: no previous-value rule
         # applies to it).
         mid_s = _middle(R123, w1, w2, w3)
-        if not _middle_in_limits(mid_s, 1, L):
+        bound = _middle_distance(mid_s, 1, L)
+        if bound == math.inf:
             continue
         R567, mid_w = R14, mid_s  # position targets: the wrist is _wrist_for_tip's
+        bound = abs(x4 - L[2, 3]) + bound
         if full:
             R567 = _mm(_mm(_t(R14), Rt), _t(Ree0))
             mid_w = _middle(R567, w5, w6, w7)
-            if not _middle_in_limits(mid_w, 5, L):
+            bound = bound + _middle_distance(mid_w, 5, L)
+            if bound == math.inf:
                 continue
+        # No branch of this joint 4 can beat the best of the other: its cost, a sum of the same
+        # non-negative terms and more (rounding is monotone), is at least this bound. A split
+        # that would be singular here could not win either (the bound holds for any split).
+        if bound >= best:
+            continue
         ok, s1, s2 = _split_mid(R123, w1, w2, w3, x3, tol2, mid_s)
         if not ok:
             if strict:
@@ -430,25 +442,65 @@ def solve_pose(p, R, G, L, out):
     return _decode(E, W, Rt, W, True, d, z, G, L, 2, out)
 
 
+# The work array of the single-target path (:func:`solve_pose_w`, :func:`check_pose_w`): one
+# kernel argument instead of five, since each array argument costs numba's dispatcher about
+# 0.1 us. Offsets: the robot's constants ``G`` (18, 3), the limits and reference ``L`` (3, 7), the
+# configuration slots (as floats), the end-effector frame's placement in its parent joint
+# (Pinocchio's storage), the target (position, then the rotation row by row; written by the
+# solve), and ``out`` (27 values, then the configuration).
+W_G, W_L, W_SLOTS, W_FRAME, W_TARGET, W_OUT = 0, 54, 75, 89, 101, 113
+
+
 @_jit
-def solve_pose_q(p, R, G, L, slots, out):
-    """:func:`solve_pose`, then (when a branch is found) the link slacks
-    :math:`r_1 - |E - S|`, :math:`r_2 - |W - E|` into ``out[13:15]``, the node points S, E, W
-    and the tip into ``out[15:27]`` and the Pinocchio configuration into ``out[27:]``: chain
-    joint ``i`` at ``slots[i]``, or ``(cos, sin)`` from there for a continuous joint
-    (``slots[7 + i]`` is 1); the other entries are left as they are. One call does what the
-    scalar path's Python would in several."""
-    code, psi = solve_pose(p, R, G, L, out)
+def solve_pose_w(p, R, W):
+    """One full-pose target (:func:`solve_pose`), its constants and results in the work array ``W``
+    (offsets ``W_*``). On ``FOUND``, also: the link slacks :math:`r_1 - |E - S|`,
+    :math:`r_2 - |W - E|` into ``out[13:15]``, the node points S, E, W and the tip into
+    ``out[15:27]``, the Pinocchio configuration into ``out[27:]`` (:func:`_write_q`; the other
+    entries are left as they are) and the target into ``W`` for :func:`check_pose_w`. One call
+    does what the scalar path's Python would in several."""
+    if p.shape[0] != 3 or R.shape[0] != 3 or R.shape[1] != 3:
+        return UNCHECKED, 0.0  # the caller checks the layout only: the general path names it
+    G = W[W_G:W_L].reshape((18, 3))
+    out = W[W_OUT:]
+    code, psi = solve_pose(p, R, G, W[W_L:W_SLOTS].reshape((3, 7)), out)
     if code == FOUND:
-        _write_found(p, G, slots, out)
+        _write_found(p, G, W[W_SLOTS:W_FRAME], out)
+        Rt = _m(R)
+        for i in range(3):
+            W[W_TARGET + i] = p[i]
+        for i in range(9):
+            W[W_TARGET + 3 + i] = Rt[i]
     return code, psi
+
+
+@_jit
+def check_pose_w(J, W):
+    """Position and orientation error of the end effector at ``J * M`` against the target that
+    :func:`solve_pose_w` copied into ``W``; ``J``: the placement of the frame's parent joint that
+    Pinocchio's ``forwardKinematics`` wrote, ``M`` the frame's fixed placement in it (both
+    Pinocchio's storage; ``J * M`` is what ``updateFramePlacement`` computes)."""
+    t = W[W_TARGET:W_OUT]
+    return _joint_frame_error(J, W[W_FRAME:W_TARGET], (t[0], t[1], t[2]),
+                              (t[3], t[4], t[5], t[6], t[7], t[8], t[9], t[10], t[11]))
+
+
+@_jit
+def _joint_frame_error(f, M, p, Rt):
+    """Errors of the placement ``f * M`` (both 12 values in Pinocchio's storage: the rotation
+    column by column, then the translation) against the position ``p`` and the rotation ``Rt``
+    (a row-major 9-tuple)."""
+    Rm = (M[0], M[3], M[6], M[1], M[4], M[7], M[2], M[5], M[8])
+    Rj = (f[0], f[3], f[6], f[1], f[4], f[7], f[2], f[5], f[8])
+    return _pose_error(_add(_mv(Rj, (M[9], M[10], M[11])), (f[9], f[10], f[11])), _mm(Rj, Rm),
+                       p, Rt)
 
 
 @_jit
 def _write_found(p, G, slots, out):
     """After a branch is found (angles in ``out[:7]``, elbow and wrist in ``out[7:13]``): the
     link slacks into ``out[13:15]``, the node points S, E, W and the tip ``p`` into
-    ``out[15:27]``, the configuration into ``out[27:]`` (:func:`solve_pose_q`)."""
+    ``out[15:27]``, the configuration into ``out[27:]`` (:func:`_write_q`)."""
     S, E, W = _v(G[0]), (out[7], out[8], out[9]), (out[10], out[11], out[12])
     out[13] = _norm(_v(G[1])) - _norm(_sub(E, S))
     out[14] = _norm(_v(G[2])) - _norm(_sub(W, E))
@@ -462,7 +514,7 @@ def _write_q(slots, out):
     """The configuration of the angles ``out[:7]`` into ``out[27:]``: chain joint ``i`` at
     ``slots[i]``, or ``(cos, sin)`` from there for a continuous joint (``slots[7 + i]`` is 1)."""
     for i in range(7):
-        j = 27 + slots[i]
+        j = 27 + int(slots[i])  # the slots may be stored as floats (solve_pose_w)
         if slots[7 + i]:
             out[j], out[j + 1] = math.cos(out[i]), math.sin(out[i])
         else:
@@ -470,11 +522,10 @@ def _write_q(slots, out):
 
 
 @_jit
-def frame_error(F, p, R):
-    """Position and orientation error of the placement ``F`` (12: Pinocchio's storage, the
-    rotation column by column, then the translation) against the target ``p``, ``R``."""
-    Rf = (F[0], F[3], F[6], F[1], F[4], F[7], F[2], F[5], F[8])
-    return _pose_error((F[9], F[10], F[11]), Rf, _v(p), _m(R))
+def joint_frame_error(J, M, p, R):
+    """Position and orientation error of the end effector at ``J * M`` (:func:`check_pose_w`)
+    against the target ``p``, ``R``."""
+    return _joint_frame_error(J, M, _v(p), _m(R))
 
 
 @_jit
@@ -708,7 +759,7 @@ def decode_position_q(E, W, tip, G, L, slots, held_first, S, r3, dmin, dmax, tur
     ``W`` (joint 4's shoulder distances ``[dmin, dmax]``), the first that decodes
     (:func:`first_wrist`). Returns ``(code, psi, held)``; on ``FOUND`` the angles are in
     ``out[:7]`` and the configuration in ``out[27:]``, and with ``held`` (a held wrist) the
-    elbow, wrist, slacks and node points as :func:`solve_pose_q` writes them."""
+    elbow, wrist, slacks and node points as :func:`solve_pose_w` writes them."""
     code, psi = LIMITS, 0.0
     if not held_first:
         code, psi = decode_nodes(E, W, tip, _EYE, False, G, L, 1, out)
@@ -731,7 +782,7 @@ def first_wrist(Ws, tip, G, L, n_steps, slots, out):
     the field's elbow and the wrist in ``out[7:13]``; or a singular case for the caller's rules),
     or ``(-1, LIMITS, 0)``. A candidate off the elbow's reach is skipped, as the closed form
     reports it infeasible. On ``FOUND`` the slacks, node points and configuration follow
-    (:func:`solve_pose_q`'s ``out[13:]``)."""
+    (:func:`solve_pose_w`'s ``out[13:]``)."""
     T = _v(tip)
     eye = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     for i in range(Ws.shape[0]):
@@ -755,7 +806,7 @@ def first_wrist(Ws, tip, G, L, n_steps, slots, out):
 def solve_pose_chunks(P, Rs, G, L, slots, Q, codes, bounds, state):
     """:func:`solve_pose` over ``N`` targets in the row chunks ``[bounds[c], bounds[c + 1])``,
     each found branch written as its Pinocchio configuration into the row of ``Q`` (N, nq), as
-    :func:`solve_pose_q` places it (``Q``'s other entries are left as they are: the neutral
+    :func:`solve_pose_w` places it (``Q``'s other entries are left as they are: the neutral
     configuration, say), and each row's code into ``codes``.
 
     Any number of threads may run it at once on the same arrays: each claims the next chunk from
@@ -813,16 +864,11 @@ def confirm_joint_frames(J, M, start, codes, P, Rs, pos_tol, rot_tol, pos_err, r
     placement in that joint (``model.frames[id].placement``); both in Pinocchio's storage (the
     rotation column by column, then the translation). ``J[m] * M`` is what Pinocchio's
     ``updateFramePlacement`` computes."""
-    Rm = (M[0], M[3], M[6], M[1], M[4], M[7], M[2], M[5], M[8])
-    tm = (M[9], M[10], M[11])
     for m in range(J.shape[0]):
         n = start + m
         if codes[n] != FOUND:
             continue
-        f = J[m]
-        Rj = (f[0], f[3], f[6], f[1], f[4], f[7], f[2], f[5], f[8])
-        e = _pose_error(_add(_mv(Rj, tm), (f[9], f[10], f[11])), _mm(Rj, Rm), _v(P[n]),
-                        _m(Rs[n]))
+        e = _joint_frame_error(J[m], M, _v(P[n]), _m(Rs[n]))
         pos_err[n], rot_err[n] = e[0], e[1]
         success[n] = e[0] <= pos_tol and e[1] <= rot_tol
 
@@ -842,13 +888,6 @@ def rotation_defects(Rs):
             total += R[i]
         det = min(det, _dot((R[0], R[1], R[2]), _cross((R[3], R[4], R[5]), (R[6], R[7], R[8]))))
     return dev, det, total
-
-
-def _frame_memory(data, fid):
-    """The 12 doubles of ``data.oMf[fid]`` (rotation column-major, then translation) as a byte
-    view of Pinocchio's own storage, which ``framesForwardKinematics`` overwrites in place; None
-    when the binding does not expose it that way (then FK is read through the SE3 objects)."""
-    return _placement_memory(data.oMf[fid])
 
 
 def _placement_memory(M):
@@ -878,33 +917,70 @@ class PoseKernel:
 
     def __init__(self, robot, dec, lo, hi, field, ref):
         w = np.asarray(dec.w, dtype=float)
-        self.G = np.ascontiguousarray(np.vstack([
-            dec.S, dec.a, dec.b, w, orthogonal_unit(w[2]), orthogonal_unit(w[6]), dec.R_ee0,
-            field, dec.w_ee, dec.t0]), dtype=float)
-        self.L = np.ascontiguousarray(np.vstack([lo, hi, ref]), dtype=float)
+        G = np.vstack([dec.S, dec.a, dec.b, w, orthogonal_unit(w[2]), orthogonal_unit(w[6]),
+                       dec.R_ee0, field, dec.w_ee, dec.t0])
+        L = np.vstack([lo, hi, ref])
         self.robot = robot
         self.model, self.data, self.fid = robot.model, robot.data, robot.ee_frame_id
-        # The single-target path (:meth:`solve_q`, :meth:`fk_check`): the configuration after
-        # the 27 values of solve_pose_q (the neutral configuration outside the chain), and a
-        # Pinocchio Data of its own whose end-effector frame is read in place after each FK call.
         idx, two, q0 = robot._chain_slots()
         self.slots = np.concatenate([idx, two]).astype(np.int64)
-        self.out = np.concatenate([np.zeros(27), q0]).astype(float)
-        self.q = self.out[27:]  # a view: solve_q writes it
-        self.fk_data = self.model.createData()
-        # The batch's FK (fk_joint_frames): the frame's parent joint read in place, then the
-        # frame's fixed placement applied in the kernel.
+        # The frame's placement in its parent joint (the FK checks apply it, as Pinocchio's
+        # updateFramePlacement does).
         self.jid = self.model.frames[self.fid].parentJoint
         Mf = self.model.frames[self.fid].placement
         self.frame_in_joint = np.concatenate([Mf.rotation.ravel(order="F"), Mf.translation])
-        self.frame = None
-        view = _frame_memory(self.fk_data, self.fid)
+        # The work array of the single-target path (solve_pose_w; offsets W_*); G, L and out
+        # are views of it, for the other kernels. ``out`` ends with the configuration (the
+        # neutral one outside the chain), which :attr:`q` views.
+        self.W = np.concatenate([G.ravel(), L.ravel(), self.slots, self.frame_in_joint,
+                                 np.zeros(12), np.zeros(27), q0]).astype(float)
+        self.G = self.W[W_G:W_L].reshape(18, 3)
+        self.L = self.W[W_L:W_SLOTS].reshape(3, 7)
+        self.out = self.W[W_OUT:]
+        self.q = self.out[27:]
+        self._slack, self._nodes = self.out[13:15], self.out[15:27].reshape(4, 3)
+        # A Pinocchio Data of the kernel's own, whose placement of the frame's parent joint is
+        # read in place after each forwardKinematics call (None when the binding does not
+        # expose Pinocchio's storage: then the SE3 objects are read).
+        self.fk_data = self.model.createData()
+        self.joint = None
+        view = _placement_memory(self.fk_data.oMi[self.jid])
         if view is not None:
             F = np.frombuffer(view, dtype=np.float64)
-            pin.framesForwardKinematics(self.model, self.fk_data, q0)
-            M = self.fk_data.oMf[self.fid]
+            pin.forwardKinematics(self.model, self.fk_data, q0)
+            M = self.fk_data.oMi[self.jid]
             if np.array_equal(F, np.concatenate([M.rotation.ravel(order="F"), M.translation])):
-                self.frame = F
+                self.joint = F
+
+    def work(self, G=None, L=None) -> np.ndarray:
+        """A copy of the work array :attr:`W` with another ``G`` (a field) or ``L`` (a
+        reference)."""
+        W = self.W.copy()
+        if G is not None:
+            W[W_G:W_L] = G.ravel()
+        if L is not None:
+            W[W_L:W_SLOTS] = L.ravel()
+        return W
+
+    def results(self, W) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The configuration, the link slacks and the node points (4, 3) that
+        :func:`solve_pose_w` wrote into ``W``, as arrays of the caller's own (copies when ``W``
+        is :attr:`W`, which the next solve overwrites; views of a copy made by :meth:`work`)."""
+        if W is self.W:
+            return self.q.copy(), self._slack.copy(), self._nodes.copy()
+        out = W[W_OUT:]
+        return out[27:], out[13:15], out[15:27].reshape(4, 3)
+
+    def check(self, W) -> tuple[float, float]:
+        """Pinocchio FK of the configuration that :func:`solve_pose_w` wrote into ``W``: one
+        ``forwardKinematics`` call on the kernel's own Data, the placement read where Pinocchio
+        wrote it and the errors against ``W``'s target (:func:`check_pose_w`)."""
+        q = self.q if W is self.W else W[W_OUT + 27:]
+        if self.joint is None:
+            t = W[W_TARGET:W_OUT]
+            return self.fk_error(q, t[:3], t[3:].reshape(3, 3))
+        pin.forwardKinematics(self.model, self.fk_data, q)
+        return check_pose_w(self.joint, W)
 
     def with_reference(self, ref) -> np.ndarray:
         L = self.L.copy()
@@ -939,19 +1015,13 @@ class PoseKernel:
         """Kernel solve of one target; the angles, elbow and wrist are in :attr:`out`."""
         return solve_pose(p, R, self.G if G is None else G, self.L if L is None else L, self.out)
 
-    def solve_q(self, p, R, G=None, L=None) -> tuple[int, float]:
-        """:func:`solve_pose_q`: the angles, elbow, wrist, slacks and node points in :attr:`out`,
-        the configuration in :attr:`q` (a view of its end; valid when the code is ``FOUND``)."""
-        return solve_pose_q(p, R, self.G if G is None else G, self.L if L is None else L,
-                            self.slots, self.out)
-
     def fk_check(self, q, p, R) -> tuple[float, float]:
-        """:meth:`fk_error` through the kernel's own Data: one ``framesForwardKinematics`` call
-        and the frame read where Pinocchio wrote it."""
-        if self.frame is None:
+        """:meth:`fk_error` through the kernel's own Data: one ``forwardKinematics`` call and
+        the placement of the frame's parent joint read where Pinocchio wrote it."""
+        if self.joint is None:
             return self.fk_error(q, p, R)
-        pin.framesForwardKinematics(self.model, self.fk_data, q)
-        return frame_error(self.frame, p, R)
+        pin.forwardKinematics(self.model, self.fk_data, q)
+        return joint_frame_error(self.joint, self.frame_in_joint, p, R)
 
     def fk_error(self, q, p, R) -> tuple[float, float]:
         """Position and orientation error of ``q``'s end effector, by Pinocchio FK."""

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -70,20 +70,17 @@ def _set_nodes(self, value):
 IKResult.nodes = property(_get_nodes, _set_nodes, doc="Node points of ``q`` (n_nodes, 3), or None.")
 
 
-_DEFAULTS = {f.name: f.default for f in fields(IKResult) if f.default is not MISSING}
-
-
 def compiled_success(**values) -> IKResult:
     """An :class:`IKResult` of a success without the dataclass constructor (the compiled paths,
-    where the constructor would be a sixth of a full-pose solve): the defaults, then
-    ``values`` (``nodes`` may be a callable, as for the constructor), then ``success`` and
-    ``status``."""
+    where the constructor would be a sixth of a full-pose solve): ``values`` (``nodes`` may be a
+    callable, as for the constructor) and ``success``, ``status`` and ``extras`` (empty unless
+    given) in the instance; every other field reads its default from the class, as a field of
+    a plain default does once the dataclass is built."""
     res = object.__new__(IKResult)
     values["_nodes"] = values.pop("nodes")
+    values["success"] = True
+    values["status"] = SUCCESS
     if "extras" not in values:
         values["extras"] = {}
-    res.__dict__ = {**_SUCCESS_DEFAULTS, **values}
+    res.__dict__ = values
     return res
-
-
-_SUCCESS_DEFAULTS = {**_DEFAULTS, "success": True, "status": SUCCESS}

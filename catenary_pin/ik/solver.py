@@ -39,6 +39,7 @@ from catenary_pin.nodes.shape import NodeProblemBackend, ProblemShape
 from catenary_pin.robots.model import Robot
 from catenary_pin.validate import all_finite, as_position, as_rotation, embed3
 
+_clock = time.perf_counter
 STRATEGIES = {"srs": SRSStrategy, "planar": PlanarStrategy, "cart": CartStrategy}
 
 
@@ -64,6 +65,7 @@ class IKSolver:
         # option half-spaces (neither of which it knows).
         self._pose_kernel = (self.kind == "srs" and not self.options.obstacles
                              and not self.options.certify and not self.options.halfspaces)
+        self._fast_pose = self._pose_kernel and getattr(self.strategy, "kernel", None) is not None
         # Obstacles: a layer that checks the free answer and searches when it collides.
         self.collision = None
         if self.options.obstacles or self.options.certify:
@@ -91,6 +93,7 @@ class IKSolver:
     @_kernel.setter
     def _kernel(self, value) -> None:
         self.strategy.kernel = value
+        self._fast_pose = self._pose_kernel and value is not None
 
     def problem(self, shape: ProblemShape) -> NodeProblemBackend:
         """The compiled problem of ``shape``, built on first use only."""
@@ -130,12 +133,12 @@ class IKSolver:
                 "this IKSolver is already solving in another thread; use one solver per thread")
         try:
             # The regular full pose of an S-R-S arm: the compiled path, straight from here.
-            if (rotation is not None and local is None and halfspaces is None
-                    and self._pose_kernel and self.strategy.kernel is not None):
-                t0 = time.perf_counter()
+            if (self._fast_pose and rotation is not None and local is None
+                    and halfspaces is None):
+                t0 = _clock()
                 res = self.strategy.solve_pose_compiled(position, rotation, q_prev, field)
                 if res is not None:
-                    res.solve_time = time.perf_counter() - t0
+                    res.solve_time = _clock() - t0
                     return res
                 return self._solve(position, rotation, q_prev, field, local, halfspaces, True)
             return self._solve(position, rotation, q_prev, field, local, halfspaces)

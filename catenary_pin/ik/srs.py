@@ -15,7 +15,7 @@ from functools import partial
 
 import numpy as np
 
-from catenary_pin.decode.kernel import FOUND, LIMITS, solve_pose_q
+from catenary_pin.decode.kernel import FOUND, LIMITS, W_OUT, solve_pose_w
 from catenary_pin.decode.srs import SRSDecoder
 from catenary_pin.geometry import rot
 from catenary_pin.ik import result as st
@@ -96,9 +96,9 @@ class SRSStrategy(SRSHeldWrist):
         which names the bad argument). A column-major rotation (Pinocchio's ``SE3.rotation``)
         goes in as it is: the kernels are compiled for both layouts."""
         k, ctx = self.kernel, self.ctx
+        # The strides fix the number of dimensions and the layout; the kernel checks the shape.
         if not (type(position) is np.ndarray and type(rotation) is np.ndarray
                 and position.dtype is _F64 and rotation.dtype is _F64
-                and position.shape == (3,) and rotation.shape == (3, 3)
                 and position.strides == _P_STRIDES and rotation.strides in _R_STRIDES):
             try:
                 p, R = np.asarray(position), np.asarray(rotation)
@@ -112,27 +112,28 @@ class SRSStrategy(SRSHeldWrist):
                 return None
             position = np.ascontiguousarray(p, dtype=float)
             rotation = np.ascontiguousarray(R, dtype=float)
-        G = L = prev = None
-        if field is not None:
-            f = ctx.check_field(field, 3)
-            G = k.with_field(f if f.ndim == 1 else f[1])  # a full pose: the elbow's row
-        if q_prev is not None:
-            prev = ctx.robot.chain_angles(ctx.robot.check_q(q_prev, "q_prev"))
-            L = k.with_reference(prev)
-        code, psi = solve_pose_q(position, rotation, k.G if G is None else G,
-                                 k.L if L is None else L, k.slots, k.out)
-        if code != FOUND or (prev is not None and _jump(k.out[:7], prev) > JUMP):
+        W = k.W
+        prev = None
+        if field is not None or q_prev is not None:
+            G = L = None
+            if field is not None:
+                f = ctx.check_field(field, 3)
+                G = k.with_field(f if f.ndim == 1 else f[1])  # a full pose: the elbow's row
+            if q_prev is not None:
+                prev = ctx.robot.chain_angles(ctx.robot.check_q(q_prev, "q_prev"))
+                L = k.with_reference(prev)
+            W = k.work(G, L)
+        code, psi = solve_pose_w(position, rotation, W)
+        if code != FOUND or (prev is not None and _jump(W[W_OUT:W_OUT + 7], prev) > JUMP):
             return None  # the general path decides (a jump: it looks for a continuous answer)
-        q = k.q.copy()
-        pos_err, rot_err = k.fk_check(q, position, rotation)
+        pos_err, rot_err = k.check(W)
         if pos_err > ctx.pos_tol or rot_err > self.rot_tol:
             return None
-        out = k.out[:27].copy()  # this result's own slacks and node points
+        q, slack, nodes = k.results(W)
         return st.compiled_success(
             q=q, nodes=partial(ctx.robot.nodes, q.copy()), position_error=pos_err,
-            orientation_error=rot_err, link_slack=out[13:15], error_bound=self.error_bound,
-            backend="closed_form", elbow_rotation=psi,
-            extras={"node_solution": out[15:27].reshape(4, 3)})
+            orientation_error=rot_err, link_slack=slack, error_bound=self.error_bound,
+            backend="closed_form", elbow_rotation=psi, extras={"node_solution": nodes})
 
     def _solve_position_compiled(self, position, prev, common):
         """A position target without the convex solver: the chain's equilibrium through the

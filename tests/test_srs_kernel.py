@@ -397,3 +397,35 @@ def test_batch_fk_applies_the_frame_as_pinocchio_does(name):
     P2, R2 = np.array([M.translation for M in Ms]), np.array([M.rotation for M in Ms])
     sk.confirm_joint_frames(J, k.frame_in_joint, 0, codes, P2, R2, 1e-9, 1e-9, pos, rot, ok)
     assert ok.sum() == n - 1 and not ok[7]
+
+
+@pytest.mark.parametrize("axes", [((0, 0, 1), (0, 1, 0), (0, 0, 1)),  # z-y-z: the closed pair
+                                  ((0, 0, 1), (0, 1, 0), (1, 0, 0)),  # z-y-x: two splits
+                                  ((1, 0, 0), (0, 0.6, 0.8), (1, 0, 0))])
+def test_both_davenport_splits_rebuild_the_rotation(axes):
+    """The second split of proper Euler axes comes from the first, (a + pi, -b, c + pi), without
+    trigonometry; both splits rebuild the rotation, for those axes as for general ones."""
+    w1, w2, w3 = (tuple(np.asarray(w, dtype=float)) for w in axes)
+    x3 = tuple(cp.geometry.perpendicular(np.array(w3)))
+    rng = np.random.default_rng(21)
+
+    def rot(w, a):
+        return np.array(sk._rodrigues(w, a)).reshape(3, 3)
+
+    n = 0
+    for _ in range(300):
+        R = rot(w1, rng.uniform(-np.pi, np.pi)) @ rot(w2, rng.uniform(-np.pi, np.pi)) \
+            @ rot(w3, rng.uniform(-np.pi, np.pi))
+        ok, s1, s2 = sk._split(tuple(R.ravel()), w1, w2, w3, x3, 1e-12)
+        if not ok:
+            continue
+        n += 1
+        for a, b, c in (s1, s2):
+            np.testing.assert_allclose(rot(w1, a) @ rot(w2, b) @ rot(w3, c), R, atol=1e-12)
+        assert not np.allclose(s1, s2)  # two distinct solutions
+        # The second split as the general formula computes it, up to 2 pi.
+        mid = sk._middle(tuple(R.ravel()), w1, w2, w3)
+        ok2, g2 = sk._split1(w1, w2, w3, x3, tuple(R @ w3), tuple(R @ x3), mid[2], 1e-12)
+        assert ok2
+        np.testing.assert_allclose(np.angle(np.exp(1j * (np.array(g2) - s2))), 0.0, atol=1e-9)
+    assert n > 250

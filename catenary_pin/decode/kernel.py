@@ -212,6 +212,14 @@ def _split_mid(R, w1, w2, w3, x3, tol2, mid):
     Rw3, Rx3 = _mv(R, w3), _mv(R, x3)
     ok, b1, b2 = mid
     ok1, s1 = _split1(w1, w2, w3, x3, Rw3, Rx3, b1, tol2)
+    if (abs(w1[0] - w3[0]) + abs(w1[1] - w3[1]) + abs(w1[2] - w3[2]) <= 1e-12
+            and abs(_dot(w1, w2)) <= 1e-12):
+        # Proper Euler axes (w3 = w1, w2 orthogonal to it: the S-R-S arms' z-y-z): then
+        # rot(w1, a + pi) rot(w2, -b) rot(w1, c + pi) = rot(w1, a) rot(w2, b) rot(w1, c), since
+        # rot(w1, pi) rot(w2, -b) rot(w1, pi) = rot(-w2, -b). The middle angles are b and -b
+        # (_middle's base angle is 0, up to the axes' rounding), so the second split needs no
+        # trigonometry; it is singular exactly when the first is (both at sin b = 0).
+        return ok and ok1, s1, (s1[0] + math.pi, b2[0], s1[2] + math.pi)
     ok2, s2 = _split1(w1, w2, w3, x3, Rw3, Rx3, b2, tol2)
     return ok and ok1 and ok2, s1, s2
 

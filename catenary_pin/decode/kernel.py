@@ -183,19 +183,15 @@ def _middle(R, w1, w2, w3):
 
 
 @_jit
-def _middle_distance(mid, j, L):
-    """The smallest distance to joint ``j``'s reference of the middle angles ``mid``
-    (:func:`_middle`) that shift into its limits, as :func:`_in_limits` shifts and measures
-    them; inf when neither does. It is a lower bound of joint ``j``'s term in the cost of any
-    branch with these middle angles."""
+def _middle_in_limits(mid, j, L):
+    """Whether one of the middle angles ``mid`` (:func:`_middle`) shifts into joint ``j``'s
+    limits, as :func:`_in_limits` shifts and tests it."""
     ok, b1, b2 = mid
     if not ok:
-        return math.inf
-    r, lo, hi = L[2, j], L[0, j], L[1, j]
-    x1 = _shift(b1[0], r, lo, hi)
-    x2 = _shift(b2[0], r, lo, hi)
-    d = abs(x1 - r) if lo - 1e-9 <= x1 <= hi + 1e-9 else math.inf
-    return min(d, abs(x2 - r)) if lo - 1e-9 <= x2 <= hi + 1e-9 else d
+        return False
+    x1 = _shift(b1[0], L[2, j], L[0, j], L[1, j])
+    x2 = _shift(b2[0], L[2, j], L[0, j], L[1, j])
+    return (L[0, j] - 1e-9 <= x1 <= L[1, j] + 1e-9) or (L[0, j] - 1e-9 <= x2 <= L[1, j] + 1e-9)
 
 
 @_jit
@@ -332,22 +328,14 @@ def _best_branch(E, W, Rt, tip, full, j4a, j4b, G, L, strict, out):
         # limits is not reported as singular (it could not be chosen: no previous-value rule
         # applies to it).
         mid_s = _middle(R123, w1, w2, w3)
-        bound = _middle_distance(mid_s, 1, L)
-        if bound == math.inf:
+        if not _middle_in_limits(mid_s, 1, L):
             continue
         R567, mid_w = R14, mid_s  # position targets: the wrist is _wrist_for_tip's
-        bound = abs(x4 - L[2, 3]) + bound
         if full:
             R567 = _mm(_mm(_t(R14), Rt), _t(Ree0))
             mid_w = _middle(R567, w5, w6, w7)
-            bound = bound + _middle_distance(mid_w, 5, L)
-            if bound == math.inf:
+            if not _middle_in_limits(mid_w, 5, L):
                 continue
-        # No branch of this joint 4 can beat the best of the other: its cost, a sum of the same
-        # non-negative terms and more (rounding is monotone), is at least this bound. A split
-        # that would be singular here could not win either (the bound holds for any split).
-        if bound >= best:
-            continue
         ok, s1, s2 = _split_mid(R123, w1, w2, w3, x3, tol2, mid_s)
         if not ok:
             if strict:

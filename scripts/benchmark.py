@@ -830,9 +830,10 @@ def run_planar(short: bool) -> dict:
         res = planar.run(moves=moves)
         return _scenario_row("planar7/obstacles", "planar7", res.steps,
                              time.perf_counter() - t0,
-                             "per-step solve times (all steps, GJK distances, local constraints "
-                             "and Proposition 5 retries included); success = step safe and "
-                             "reached")
+                             "per-step solve times (the solver's, summed over a step's "
+                             "Proposition 5 retries); total_s: the whole run, with coal's "
+                             "distances, the local constraints and the checks of the "
+                             "interpolated motion; success = step safe and reached")
 
     return _middle_run(once, 1 if short else 3)
 

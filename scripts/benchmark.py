@@ -53,9 +53,7 @@ Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by na
 * ``fk-floor``: not a solver: the floor of any verified answer, one
   ``pin.framesForwardKinematics`` of an in-limit configuration from Python, reading the
   end-effector frame and one ``np.linalg.norm``; interleaved with the peers, so that every median
-  is also reported as a ratio to it (``x floor``). As after every peer's solve, the harness's
-  checks (:func:`judge`, :func:`fk_errors`) run after each timed FK call, untimed: every timed
-  call starts from the state those checks leave the caches in.
+  is also reported as a ratio to it (``x floor``).
 
 A peer that is not installed (pink, ikpy: the ``bench`` extra; roboticstoolbox: the ``bench``
 extra; Drake: ``pip install -e '.[drake]'``, kept apart because its wheel is large) or cannot load
@@ -706,14 +704,9 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
                     pass
                 continue
             t = targets[i]
-            if peer == FLOOR:
-                # Not a solver: its time only. The harness's checks still run after it, as after
-                # every peer's solve, so that each timed call starts from the same cache state.
-                sec = fk_floor(robot, floor_q[i], t.position)
-                judge(robot, floor_q[i], t)
-                fk_errors(robot, floor_q[i], t)
+            if peer == FLOOR:  # not a solver: its time only, judged by nothing
                 row["n_success"] += 1
-                row["_times"].append(1e3 * sec)
+                row["_times"].append(1e3 * fk_floor(robot, floor_q[i], t.position))
                 continue
             try:
                 q, sec = solve(peer, robot, t, q0)

@@ -507,14 +507,21 @@ def _write_found(p, G, slots, out):
 
 @_jit
 def _write_q(slots, out):
-    """The configuration of the angles ``out[:7]`` into ``out[27:]``: chain joint ``i`` at
-    ``slots[i]``, or ``(cos, sin)`` from there for a continuous joint (``slots[7 + i]`` is 1)."""
+    """The configuration of the angles ``out[:7]`` into ``out[27:]`` (:func:`_put_q`)."""
+    _put_q(slots, out, out, 27)
+
+
+@_jit
+def _put_q(slots, angles, q, start):
+    """The chain angles ``angles[:7]`` into the configuration ``q[start:]``: chain joint ``i``
+    at ``slots[i]``, or ``(cos, sin)`` from there for a continuous joint (``slots[7 + i]`` is
+    1); the other entries are left as they are."""
     for i in range(7):
-        j = 27 + int(slots[i])  # the slots may be stored as floats (solve_pose_w)
+        j = start + int(slots[i])  # the slots may be stored as floats (solve_pose_w)
         if slots[7 + i]:
-            out[j], out[j + 1] = math.cos(out[i]), math.sin(out[i])
+            q[j], q[j + 1] = math.cos(angles[i]), math.sin(angles[i])
         else:
-            out[j] = out[i]
+            q[j] = angles[i]
 
 
 @_jit
@@ -819,13 +826,7 @@ def solve_pose_chunks(P, Rs, G, L, slots, Q, codes, bounds, state):
             code, _ = solve_pose(P[n], Rs[n], G, L, out)
             codes[n] = code
             if code == FOUND:
-                q = Q[n]
-                for i in range(7):
-                    j = slots[i]
-                    if slots[7 + i]:
-                        q[j], q[j + 1] = math.cos(out[i]), math.sin(out[i])
-                    else:
-                        q[j] = out[i]
+                _put_q(slots, out, Q[n], 0)
         store_release(state, 1 + c, 1)
 
 

@@ -41,7 +41,7 @@ def main() -> int:
     args = parser.parse_args()
     if not args.no_system:
         install_chromium()
-    extras = "test,bench"
+    extras = "test,bench,docs"
     if not PY.exists():
         print(f"creating {VENV}", flush=True)
         venv.EnvBuilder(with_pip=True).create(VENV)

@@ -115,7 +115,6 @@ def test_nodes_follow_pinocchio_fk(name):
     "name, words",
     [
         ("lbr_iiwa_14_r820_rosi.urdf", ["joint_a3", "joint_a4", "0.0004362"]),
-        ("pa10_openhrp3.urdf", ["J5", "J6", "J7", "0.0025"]),
         ("panda_on_rail_mplib.urdf", ["panda_joint3-panda_joint4", "0.0825"]),
     ],
 )
@@ -126,8 +125,15 @@ def test_near_structures_rejected_with_offsets(name, words):
         assert w in str(e.value)
 
 
-@pytest.mark.parametrize("name, residual", [("lbr_iiwa_14_r820_rosi.urdf", 4.4e-4),
-                                            ("pa10_openhrp3.urdf", 2.5e-3)])
+def test_offset_wrist_pa10_is_an_exact_offset_arm():
+    """The OpenHRP3 PA-10's wrist axes miss each other by 2.5 mm: not S-R-S, but an exact
+    offset arm (axes 5 and 6 meet, the tip on axis 7), whatever the tolerance."""
+    for tol in (None, 5e-3):
+        r = robot("pa10_openhrp3.urdf", tolerance=tol)
+        assert r.kind == "offset_srs" and not r.approximate
+
+
+@pytest.mark.parametrize("name, residual", [("lbr_iiwa_14_r820_rosi.urdf", 4.4e-4)])
 def test_near_structures_accepted_with_tolerance(name, residual):
     r = robot(name, tolerance=5e-3)
     assert r.kind == "srs"
@@ -135,8 +141,7 @@ def test_near_structures_accepted_with_tolerance(name, residual):
     assert 0 < r.structure.residual <= residual
 
 
-@pytest.mark.parametrize("name, words", [("panda", ["panda_joint6-panda_joint7"]),
-                                         ("ur5", ["shoulder_lift_joint-elbow_joint", "0.425"])])
+@pytest.mark.parametrize("name, words", [("ur5", ["shoulder_lift_joint-elbow_joint", "0.425"])])
 def test_example_robot_data_arms_rejected(name, words):
     with pytest.raises(cp.UnsupportedStructureError) as e:
         cp.load_robot(name)

@@ -30,6 +30,7 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.cart import CartStrategy
 from catenary_pin.ik.collision import CollisionSolver
 from catenary_pin.ik.context import SolveContext
+from catenary_pin.ik.offset_srs import OffsetSRSStrategy
 from catenary_pin.ik.options import IKOptions, check_options, known_options
 from catenary_pin.ik.planar import PlanarStrategy
 from catenary_pin.ik.result import IKResult
@@ -40,7 +41,8 @@ from catenary_pin.robots.model import Robot
 from catenary_pin.validate import all_finite, as_position, as_rotation, embed3
 
 _clock = time.perf_counter
-STRATEGIES = {"srs": SRSStrategy, "planar": PlanarStrategy, "cart": CartStrategy}
+STRATEGIES = {"srs": SRSStrategy, "planar": PlanarStrategy, "cart": CartStrategy,
+              "offset_srs": OffsetSRSStrategy}
 
 
 class IKSolver:

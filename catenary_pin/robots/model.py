@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import sysconfig
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,7 +51,20 @@ _ERD_ALIASES = {
     "ur10": "ur_description/urdf/ur10_robot.urdf",
     "xarm7": "xarm_description/urdf/xarm7.urdf",
     "so100": "so_arm_description/urdf/so100.urdf",
+    "so101": "so_arm_description/urdf/so101.urdf",
+    "kinova": "kinova_description/robots/kinova.urdf",
+    "tiago": "tiago_description/robots/tiago.urdf",
+    "tiago_no_hand": "tiago_description/robots/tiago_no_hand.urdf",
+    "tiago_dual": "tiago_description/robots/tiago_dual.urdf",
+    "tiago_pro": "tiago_pro_description/robots/tiago_pro.urdf",
+    "talos": "talos_data/robots/talos_reduced.urdf",
+    "talos_left_arm": "talos_data/robots/talos_left_arm.urdf",
+    "panda_collision": "panda_description/urdf/panda_collision.urdf",
 }
+
+# Joints of a hand, not of the arm: the default tip stops before them (a finger or a jaw is
+# never the arm's flange).
+_HAND_WORDS = ("finger", "gripper", "jaw", "thumb", "knuckle", "palm", "hand_")
 
 
 def example_robot_data_dir() -> Path | None:
@@ -81,12 +95,16 @@ def resolve_urdf(name_or_path: str | os.PathLike) -> tuple[str, Path]:
         rel = _ERD_ALIASES.get(text, f"{text}_description/urdf/{text}.urdf")
         if (erd / rel).is_file():
             return text, erd / rel
+        found = sorted(erd.glob(f"*/*/{text}.urdf")) if "/" not in text else []
+        if found:  # any other robot example-robot-data ships, by its file's name
+            return text, found[0]
     path = Path(text)
     if path.is_file():
         return path.stem, path
     if path.suffix == ".urdf" or os.sep in text:
         raise RobotNotFoundError(f"URDF file not found: {text}")
-    known = ", ".join(BUNDLED + tuple(_ERD_ALIASES))
+    shipped = sorted(p.stem for p in erd.glob("*/*/*.urdf")) if erd is not None else []
+    known = ", ".join(dict.fromkeys(BUNDLED + tuple(_ERD_ALIASES) + tuple(shipped)))
     raise RobotNotFoundError(
         f"unknown robot {text!r}: not a bundled robot, an example-robot-data robot or a file. "
         f"Known names: {known}"
@@ -100,7 +118,10 @@ class Robot:
     Attributes:
         name: robot name (bundled name, example-robot-data name or URDF file stem).
         urdf: path of the URDF used.
-        model, data: the Pinocchio model and a data buffer.
+        model, data: the Pinocchio model and a data buffer for the caller's own Pinocchio calls
+            (one thread). :meth:`nodes` and :meth:`ee_pose` use one ``Data`` per thread
+            (:meth:`fk_data`) and each :class:`~catenary_pin.IKSolver` owns its own, so a Robot
+            may be shared by solvers and readers in several threads.
         ee_frame: name of the end-effector frame; ``ee_frame_id`` its Pinocchio id.
         structure: the :class:`~catenary_pin.robots.structure.NodeStructure`.
     """
@@ -152,22 +173,43 @@ class Robot:
     def neutral(self) -> np.ndarray:
         return pin.neutral(self.model)
 
+    def fk_data(self) -> pin.Data:
+        """This thread's Pinocchio ``Data`` for the robot's own FK (:meth:`nodes`,
+        :meth:`ee_pose`), created on the thread's first call: another thread's FK can never
+        land between an FK call and the read of its result (about 0.1 us a call, where a lock
+        costs as much and a ``Data`` per call 45 us)."""
+        local = self.__dict__.get("_fk_local")
+        if local is None:
+            local = self.__dict__.setdefault("_fk_local", threading.local())  # atomic
+        data = getattr(local, "data", None)
+        if data is None:
+            data = local.data = self.model.createData()
+        return data
+
     def nodes(self, q: np.ndarray) -> np.ndarray:
         """Node points (world frame, shape (n_nodes, 3)) of configuration ``q``, by Pinocchio."""
         q = self.check_q(q)
-        pin.framesForwardKinematics(self.model, self.data, q)
+        data = self.fk_data()
+        pin.framesForwardKinematics(self.model, data, q)
         s = self.structure
         out = np.empty((s.n_nodes, 3))
         for i, (f, loc) in enumerate(zip(s.node_frames, s.node_local, strict=True)):
-            m = self.data.oMf[self.ee_frame_id] if f is None else self.data.oMi[f]
+            m = data.oMf[self.ee_frame_id] if f is None else data.oMi[f]
             out[i] = m.act(loc)
         return out
 
     def ee_pose(self, q: np.ndarray) -> pin.SE3:
         """End-effector placement in the world frame (Pinocchio FK)."""
         q = self.check_q(q)
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[self.ee_frame_id].copy()
+        data = self.fk_data()
+        pin.framesForwardKinematics(self.model, data, q)
+        return data.oMf[self.ee_frame_id].copy()
+
+    def __getstate__(self):  # the per-thread buffers and cached solvers stay behind
+        state = dict(self.__dict__)
+        state.pop("_fk_local", None)
+        state["solvers"] = {}
+        return state
 
     # --- joint-space helpers --------------------------------------------------------------------
     def check_q(self, q, name: str = "q") -> np.ndarray:
@@ -271,21 +313,77 @@ def _chain_to(model: pin.Model, joint: int) -> list[int]:
     return chain[::-1]
 
 
-def _default_ee_frame(model: pin.Model) -> int:
-    """The tip frame: on the deepest joint, the last body frame (URDF order puts it last)."""
+def _hand_joints(model: pin.Model, mimic: set[str]) -> set[int]:
+    """Joints of a hand (by name), mimic joints and prismatic joints below the arm (fingers)."""
+    hand = set()
+    for j in range(1, model.njoints):
+        name = model.names[j].lower()
+        if model.parents[j] in hand or name in mimic or any(w in name for w in _HAND_WORDS):
+            hand.add(j)
+    # A prismatic leaf joint after revolute ones is a finger (Panda, Baxter), not a track.
+    children = {model.parents[j] for j in range(1, model.njoints)}
+    for j in range(1, model.njoints):
+        short = model.joints[j].shortname()
+        prismatic = "Prismatic" in short or short.startswith("JointModelP")
+        if prismatic and j not in children and model.parents[j] > 0:
+            hand.add(j)
+    return hand
+
+
+def _body_frame(model: pin.Model, joint: int) -> int | None:
+    """The last body frame (URDF order) the joint carries: its link or a fixed child of it (a
+    flange, a tool frame)."""
+    ids = [fid for fid, f in enumerate(model.frames)
+           if f.type == pin.FrameType.BODY and f.parentJoint == joint]
+    return ids[-1] if ids else None
+
+
+def _default_ee_frame(model: pin.Model, mimic: set[str] | None = None) -> int:
+    """The arm's tip: the last body carried by the last joint of the longest chain of arm joints
+    (hand, finger, jaw and mimic joints excluded: a finger is never the tip). Several arms of
+    that length (Baxter) are refused: the caller names one with ``ee_frame``."""
+    hand = _hand_joints(model, mimic or set())
     depth = {0: 0}
     for j in range(1, model.njoints):
-        depth[j] = depth[model.parents[j]] + 1
-    best, best_key = None, None
-    for fid, f in enumerate(model.frames):
-        if f.type != pin.FrameType.BODY:
-            continue
-        key = (depth[f.parentJoint], fid)
-        if best_key is None or key > best_key:
-            best, best_key = fid, key
-    if best is None or best_key[0] == 0:
+        depth[j] = depth[model.parents[j]] + (0 if j in hand else 1)
+    arm = [j for j in range(1, model.njoints) if j not in hand]
+    if not arm:
         raise URDFError("the model has no moving body: no serial chain to solve for")
-    return best
+    deepest = max(depth[j] for j in arm)
+    ends = [j for j in arm if depth[j] == deepest]
+    tips = [_body_frame(model, j) for j in ends]
+    if len(ends) > 1:
+        names = [model.frames[f].name for f in tips if f is not None]
+        raise InvalidArgumentError(
+            "ee_frame", f"the model has {len(ends)} arms of {deepest} joints (ending at "
+            f"{[model.names[j] for j in ends]}): pass ee_frame= one of their frames, e.g. "
+            f"{names}")
+    if tips[0] is None:
+        raise URDFError(f"joint {model.names[ends[0]]!r} moves no body frame")
+    return tips[0]
+
+
+def _frame_id(model: pin.Model, name: str, path: Path) -> int:
+    """The id of frame ``name``; a name shared by several frames (a fixed joint and its child
+    link) is served when they coincide, and refused when they do not."""
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not ids:
+        frames = [f.name for f in model.frames]
+        raise InvalidArgumentError("ee_frame", f"no frame {name!r} in {path.name}; frames are "
+                                   f"{frames}")
+    if len(ids) > 1:
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, pin.neutral(model))
+        first = data.oMf[ids[0]]
+        same = all(model.frames[i].parentJoint == model.frames[ids[0]].parentJoint
+                   and np.allclose((first.inverse() * data.oMf[i]).homogeneous, np.eye(4),
+                                   atol=1e-12) for i in ids[1:])
+        if not same:
+            kinds = [str(model.frames[i].type).split(".")[-1] for i in ids]
+            raise InvalidArgumentError(
+                "ee_frame", f"{len(ids)} frames of {path.name} are named {name!r} ({kinds}) "
+                "and lie at different places: rename one in the URDF")
+    return ids[0]
 
 
 def load_robot(
@@ -327,13 +425,11 @@ def load_robot(
     if model.njoints <= 1:
         raise URDFError(f"URDF {path} has no moving joint")
     if ee_frame is None:
-        fid = _default_ee_frame(model)
+        fid = _default_ee_frame(model, _mimic_names(path))
     else:
-        if not isinstance(ee_frame, str) or not model.existFrame(ee_frame):
-            frames = [f.name for f in model.frames]
-            raise InvalidArgumentError("ee_frame", f"no frame {ee_frame!r} in {path.name}; "
-                                       f"frames are {frames}")
-        fid = model.getFrameId(ee_frame)
+        if not isinstance(ee_frame, str):
+            raise InvalidArgumentError("ee_frame", f"expected a frame name, got {ee_frame!r}")
+        fid = _frame_id(model, ee_frame, path)
     notes: list[str] = []
     if tip_offset is not None:
         try:
@@ -343,8 +439,6 @@ def load_robot(
         if off.shape != (3,) or not np.all(np.isfinite(off)):
             raise InvalidArgumentError("tip_offset", "must be 3 finite numbers")
         fid = _add_tip(model, fid, off)
-    else:
-        fid = _tip_off_axis(model, fid, notes)
     chain = _chain_to(model, model.frames[fid].parentJoint)
     _check_limits(path, model, chain)
     _unset_limits(model, chain, notes)
@@ -359,7 +453,21 @@ def load_robot(
     # A scale from the joint placements, so that unit-free robots get a proportionate tolerance.
     scale = max(1.0, sum(np.linalg.norm(model.jointPlacements[j].translation) for j in chain))
     default_tol = 1e-9 * scale
-    structure = analyse(model, fid, chain, tolerance or default_tol, default_tol)
+    try:
+        structure = analyse(model, fid, chain, tolerance or default_tol, default_tol)
+    except UnsupportedStructureError as e:
+        # The default tip of a chain whose last frame lies on its last axis (a pendulum without
+        # a tip frame): the last body's centre of mass, which notes report. A requested frame is
+        # never replaced.
+        tip = _tip_off_axis(model, fid, notes) if ee_frame is None and tip_offset is None \
+            else fid
+        if tip == fid:
+            raise UnsupportedStructureError(
+                f"{e}. Try another ee_frame (the arm's flange or tool frame), "
+                "tip_offset=(x, y, z) for a point off the last axis, or tolerance= above the "
+                "offset to accept a near-structure") from None
+        fid = tip
+        structure = analyse(model, fid, chain, tolerance or default_tol, default_tol)
     _refuse_mimic(path, model, chain)  # after the structure: its report names more joints
     return Robot(
         name=name, urdf=path, model=model, data=model.createData(),
@@ -401,6 +509,18 @@ def _tip_off_axis(model: pin.Model, fid: int, notes: list[str]) -> int:
     )
     frame_in_joint = f.placement
     return _add_tip(model, fid, frame_in_joint.actInv(com))
+
+
+def _mimic_names(path: Path) -> set[str]:
+    """Names (lower case) of the URDF's mimic joints."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        raise URDFError(f"cannot parse URDF {path}: {e}") from None
+    return {(j.get("name") or "").lower() for j in root.iter("joint")
+            if j.find("mimic") is not None}
 
 
 def _refuse_mimic(path: Path, model: pin.Model, chain: list[int]) -> None:

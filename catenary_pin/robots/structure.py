@@ -12,6 +12,10 @@ joint frames, so any description of the same mechanism gives the same nodes:
 * **srs** -- seven revolute joints whose axes meet three at a time: (1, 2, 3) at the shoulder
   S, (3, 4, 5) at the elbow E and (5, 6, 7) at the wrist W (DLR, PA-10, KUKA iiwa; Table 2).
   The nodes are S, E, W and the end-effector point T.
+* **offset_srs** -- seven revolute joints, axes 1, 2, 3 meeting at S, axes 5 and 6 meeting at W,
+  axis 4 offset from axes 3 and 5, the tip on axis 7 (Franka Panda, xArm7). The nodes are S, the
+  point E of axis 4 nearest axis 3, W and T: each pair is fixed in one link, so the distances
+  are constant (:mod:`catenary_pin.decode.offset_srs`).
 
 Each test is run at several configurations; a residual (a miss distance between axes that should
 meet, a change of a link length) above ``tolerance`` rejects the structure with an error naming the
@@ -28,7 +32,7 @@ import pinocchio as pin
 from catenary_pin.errors import UnsupportedStructureError
 from catenary_pin.geometry import perpendicular
 
-KINDS = ("planar", "cart", "srs")
+KINDS = ("planar", "cart", "srs", "offset_srs")
 _ANGLE_TOL = 1e-7
 
 
@@ -335,6 +339,37 @@ class _Analysis:
         frames = [self.chain[2], self.chain[4], self.chain[6], None]
         return self._finish("srs", frames, nodes_per_q, residual, defects, groups=groups)
 
+    def offset_srs(self) -> NodeStructure:
+        defects: dict[str, float] = {}
+
+        def record(key, value):
+            defects[key] = max(defects.get(key, 0.0), float(value))
+
+        nodes_per_q = []
+        n = self.names
+        for lines, ee in zip(self.lines, self.ee_points, strict=True):
+            S, res = concurrent_point(lines[0:3])
+            record(f"shoulder ({n[0]}, {n[1]}, {n[2]}) miss", res)
+            _, E, d34 = closest_points(lines[2], lines[3])
+            if not np.isfinite(d34):  # parallel axes 3 and 4: no elbow point
+                record(f"{n[2]} parallel to {n[3]}", np.inf)
+                E = lines[3].point
+            pa, pb, d56 = closest_points(lines[4], lines[5])
+            record(f"wrist ({n[4]}, {n[5]}) miss", d56 if np.isfinite(d56) else np.inf)
+            W = 0.5 * (pa + pb)
+            ax = lines[6]
+            record(f"tip off axis {n[6]}", np.linalg.norm(np.cross(ee - ax.point, ax.direction)))
+            nodes_per_q.append(np.array([S, E, W, ee]))
+        worst = max(defects, key=defects.get)
+        residual = defects[worst]
+        if residual > self.tol:
+            raise UnsupportedStructureError(
+                f"not an offset S-R-S arm either: {worst} by {residual:.4g} (tolerance "
+                f"{self.tol:.3g})")
+        frames = [self.chain[2], self.chain[3], self.chain[5], None]
+        return self._finish("offset_srs", frames, nodes_per_q, residual, defects,
+                            groups=((0, 1, 2), (3,), (4, 5)))
+
     def offsets_report(self) -> str:
         """Consecutive axis pairs that neither meet nor coincide, for error messages."""
         bad = []
@@ -390,7 +425,17 @@ def analyse(
     if n >= 4 and not revolute[0] and all(revolute[1:]) and an.parallel_defect(2) <= _ANGLE_TOL:
         return an.cart()
     if n == 7 and all(revolute):
-        return an.srs()
+        # An exact structure first (an exact offset arm beats an approximate S-R-S one), then
+        # the near-structures the caller's tolerance accepts.
+        errors = []
+        for tol in dict.fromkeys((min(tolerance, default_tolerance), tolerance)):
+            an.tol = tol
+            for kind in (an.srs, an.offset_srs):
+                try:
+                    return kind()
+                except UnsupportedStructureError as e:
+                    errors.append(str(e))
+        raise UnsupportedStructureError("; ".join(errors[-2:]))
     kinds = "".join("R" if r else "P" for r in revolute)
     raise UnsupportedStructureError(
         f"unsupported structure: chain {kinds} ({', '.join(an.names)}) is neither a planar chain, "

@@ -1,0 +1,162 @@
+"""Offset 7-DOF arms (Panda, xArm7): the strategy over :mod:`catenary_pin.decode.offset_srs`.
+
+*Position targets* are the paper's problem as it stands: the nodes S, E, W, T form an exact chain
+(constant link lengths), so the node problem with the common field (and Proposition 4's forces,
+Remark 2 and held nodes when a link stays slack) gives the stretched chain, which decodes in
+closed form (8 branches; axis 7 carries the tip, so ``q7`` keeps its reference value). When no
+branch lies inside the limits, the chain turns about the line S-T (the self-motion that keeps
+every node on its sphere) until one does.
+
+*Full poses* leave one degree of redundancy, parametrised by ``q7``: each value has up to 8
+exact solutions (:meth:`~catenary_pin.decode.offset_srs.OffsetSRSDecoder.full_pose`). The field
+chooses among them as it chooses the elbow of an S-R-S arm: the solution inside the limits of
+least potential :math:`f\\cdot(E + W)` over a grid of ``q7`` (a cell of the grid refined once),
+or, with ``q_prev`` (tracking), the solution nearest it. Every answer is exact up to rounding,
+whatever the grid: the grid only decides which of the arm's solutions the field prefers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from catenary_pin.decode.angles import nearest_equivalent
+from catenary_pin.decode.offset_srs import OffsetSRSDecoder
+from catenary_pin.decode.stacked_subproblems import rotate
+from catenary_pin.geometry import unit
+from catenary_pin.ik import result as st
+from catenary_pin.ik.context import SolveContext, slots
+from catenary_pin.ik.result import IKResult
+from catenary_pin.nodes.shape import NodeSolution, ProblemShape
+
+#: Samples of q7 over its range (the full pose's search), and of the turn about S-T.
+Q7_SAMPLES = 64
+TURN_SAMPLES = 72
+
+
+class OffsetSRSStrategy:
+    field_dim = 3
+
+    def __init__(self, ctx: SolveContext):
+        self.ctx = ctx
+        self.dec = OffsetSRSDecoder(ctx.robot)
+        self.default_field = (ctx.option_field if ctx.option_field is not None
+                              else np.array((0.0, 0.0, -1.0)))
+        lo, hi = ctx.lo[6], ctx.hi[6]
+        lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
+        self.q7_grid = np.linspace(lo, hi, Q7_SAMPLES)
+        self.ref0 = np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
+
+    def held_points(self, position, rotation) -> dict[str, np.ndarray]:
+        return {"target": position}
+
+    # --- choosing among exact candidates -----------------------------------------------------
+    def _pick(self, cands, ok, field, ref, prev, hs):
+        """Index of the best candidate row of ``cands`` (k, 7), the rows shifted into the
+        limits, and the number inside; None when no row is inside the limits and half-spaces."""
+        ctx = self.ctx
+        a = nearest_equivalent(cands, ref, ctx.lo, ctx.hi, ctx.revolute)
+        inside = ok & np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=-1)
+        inside &= np.all(np.isfinite(a), axis=-1)
+        if hs and inside.any():
+            E, W = self.dec.elbow_wrist(a)
+            for h in hs:
+                inside &= (E @ h.normal <= h.offset + ctx.eps) & (W @ h.normal <= h.offset
+                                                                   + ctx.eps)
+        if not inside.any():
+            return None, a
+        if prev is not None:
+            score = np.max(np.abs(a - prev), axis=-1)
+        else:
+            E, W = self.dec.elbow_wrist(a)
+            f = field if np.ndim(field) == 1 else field[1]
+            g = field if np.ndim(field) == 1 else field[2]
+            score = E @ f + W @ g
+        score = np.where(inside, score, np.inf)
+        return int(np.argmin(score)), a
+
+    def _result(self, angles, position, rotation, prev, stage, solves=0, sol=None):
+        ctx = self.ctx
+        if sol is None:
+            sol = NodeSolution("optimal", None, np.zeros(3), 0.0, 0.0, 0.0, "closed_form")
+        sol.stage = stage
+        return ctx.finish(angles, prev, None, position, rotation, sol, 0.0, solves)
+
+    # --- the two target kinds ----------------------------------------------------------------
+    def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
+        ctx = self.ctx
+        if local is not None:
+            return ctx.fail(st.SOLVER_ERROR, "local obstacle constraints are not supported on "
+                            "offset 7-DOF arms yet; use obstacles= (the capsule search)", prev)
+        common = field if field is not None else self.default_field
+        if rotation is not None:
+            return self._full_pose(position, rotation, prev, common, hs)
+        return self._position(position, prev, common, hs)
+
+    def _full_pose(self, position, rotation, prev, field, hs) -> IKResult:
+        dec, ref = self.dec, (prev if prev is not None else self.ref0)
+        grid = self.q7_grid
+        cands, ok = dec.full_pose(position, rotation, grid)
+        best, a = self._pick(cands.reshape(-1, 7), ok.reshape(-1), field, ref, prev, hs)
+        if best is None:
+            if not ok.any():
+                return self.ctx.fail(st.INFEASIBLE, "no solution for any q7 sample: the pose "
+                                     "is out of reach", prev)
+            return self.ctx.fail(st.JOINT_LIMITS, f"none of the exact solutions at {len(grid)} "
+                                 "samples of q7 lies inside the joint limits", prev)
+        # One refinement of the best cell.
+        n = best // 8
+        step = grid[1] - grid[0]
+        fine = np.clip(grid[n] + np.linspace(-step, step, 17), grid[0], grid[-1])
+        c2, ok2 = dec.full_pose(position, rotation, fine)
+        b2, a2 = self._pick(c2.reshape(-1, 7), ok2.reshape(-1), field, ref, prev, hs)
+        angles = a2[b2] if b2 is not None else a[best]
+        res = self._result(angles, position, rotation, prev, "q7_search")
+        res.extras["q7"] = float(angles[6])
+        return res
+
+    def _position(self, position, prev, field, hs) -> IKResult:
+        ctx, dec = self.ctx, self.dec
+        o = ctx.options
+        prob = ctx.problem(ProblemShape(3, tuple(ctx.lengths), target=o.target_mode,
+                                        n_halfspaces=slots(len(hs))))
+        ctx.set_constraints(prob, None, hs)
+        sol, beta, solves = ctx.admissible(prob, field, dec.S, position,
+                                           soft_weight=o.soft_weight)
+        res = ctx.from_solution(sol, beta, solves, prev)
+        if res is not None:
+            return res
+        _, E, W, T = sol.nodes
+        ref = prev if prev is not None else self.ref0
+        q7 = float(ref[6])
+        cands, ok = dec.from_nodes(E, W, T, q7)
+        best, a = self._pick(cands, ok, None, ref, ref, ())
+        stage = sol.stage
+        if best is None:
+            # The self-motion of the chain: a turn about S-T keeps every link length.
+            axis = unit(T - dec.S)
+            for turn in _turn_order(TURN_SAMPLES):
+                Et = dec.S + rotate(axis, np.array(turn), E - dec.S)
+                Wt = dec.S + rotate(axis, np.array(turn), W - dec.S)
+                if hs and any(Et @ h.normal > h.offset + ctx.eps or Wt @ h.normal > h.offset
+                              + ctx.eps for h in hs):
+                    continue
+                cands, ok = dec.from_nodes(Et, Wt, T, q7)
+                best, a = self._pick(cands, ok, None, ref, ref, ())
+                if best is not None:
+                    stage = f"{stage}, turned {turn:.3f} rad about S-T"
+                    break
+        if best is None:
+            return ctx.fail(st.JOINT_LIMITS, "the node chain decodes inside the joint limits at "
+                            f"no turn about S-T ({TURN_SAMPLES} samples) and no branch", prev, sol,
+                            beta, solves)
+        sol.stage = stage
+        return ctx.finish(a[best], prev, None, position, None, sol, beta, solves)
+
+
+def _turn_order(n: int) -> list[float]:
+    """Turns about S-T, nearest the field's chain first: 0, +d, -d, +2d, ..."""
+    d = 2 * np.pi / n
+    out = [0.0]
+    for k in range(1, n // 2 + 1):
+        out += [k * d, -k * d]
+    return out[1:n]

@@ -170,3 +170,13 @@ def test_trig_equation():
     got2, ls2 = sp.trig(a, b, np.hypot(a, b) + 1.0)
     assert ls2.all()
     assert np.allclose(got2[:, 0], np.arctan2(b, a))
+
+
+def test_fk_jacobian_many_matches_single_calls():
+    model, joints, fid = arm_model("z1")
+    chain = ScrewChain.from_model(model, joints, fid)
+    angles = np.random.default_rng(9).uniform(-np.pi, np.pi, size=(5, 6))
+    ts, js = chain.fk_jacobian_many(angles)
+    for a, t, j in zip(angles, ts, js, strict=True):
+        assert np.max(np.abs(t - chain.fk(a))) < 1e-14
+        assert np.max(np.abs(j - chain.jacobian(a))) < 1e-14

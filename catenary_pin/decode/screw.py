@@ -179,6 +179,26 @@ class ScrewChain:
             t = t @ e[:, i]
         return t @ self.tip
 
+    def fk_jacobian_many(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Placements (m, 4, 4) and geometric Jacobians (m, 6, n) (see :meth:`jacobian`) of
+        (m, n) chain values, in one pass over the joints."""
+        a = np.asarray(angles, dtype=float)
+        if a.ndim != 2 or a.shape[1] != self.n:
+            raise InvalidArgumentError("angles", f"expected shape (m, {self.n}), got {a.shape}")
+        e = self.exponentials(a)
+        ws, rs = np.empty((len(a), self.n, 3)), np.empty((len(a), self.n, 3))
+        ws[:, 0], rs[:, 0] = self.axes[0], self.points[0]
+        g = e[:, 0]
+        for i in range(1, self.n):
+            ws[:, i] = g[:, :3, :3] @ self.axes[i]
+            rs[:, i] = g[:, :3, :3] @ self.points[i] + g[:, :3, 3]
+            g = g @ e[:, i]
+        t = g @ self.tip
+        rev = self.revolute[:, None]
+        lin = np.where(rev, np.cross(ws, t[:, None, :3, 3] - rs), ws)
+        ang = np.where(rev, ws, 0.0)
+        return t, np.concatenate([lin, ang], axis=2).transpose(0, 2, 1)
+
     def fk(self, angles: np.ndarray) -> np.ndarray:
         """End-effector placement (4, 4) of chain values ``angles`` (n,)."""
         a = np.asarray(angles, dtype=float)

@@ -59,7 +59,7 @@ def trig(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.nd
     rho = np.hypot(a, b)
     phi = np.arctan2(b, a)
     scale = np.maximum(rho, np.abs(c))
-    ratio = np.divide(c, rho, out=np.sign(c) * 2.0, where=rho > 0)
+    ratio = np.where(rho > 0, c / np.where(rho > 0, rho, 1.0), np.sign(c) * 2.0)
     ls = (np.abs(ratio) > 1.0 + EXACT_TOL) | (rho <= EXACT_TOL * np.maximum(scale, 1e-300))
     ls &= ~((rho == 0) & (c == 0))  # 0 = 0: every angle works; 0 is returned
     delta = np.arccos(np.clip(ratio, -1.0, 1.0))
@@ -156,7 +156,7 @@ def sp3(k: np.ndarray, p: np.ndarray, q: np.ndarray, d: np.ndarray
     den = 2.0 * npp * nqq
     num = npp * npp + nqq * nqq - d2
     scale = np.maximum(np.maximum(npp, nqq) ** 2, 1.0)
-    ratio = np.divide(num, den, out=np.sign(num) * 2.0, where=den > 0)
+    ratio = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.sign(num) * 2.0)
     ls = (np.abs(ratio) > 1.0) & (np.abs(np.abs(num) - den) > EXACT_TOL * scale)
     ls |= (den <= EXACT_TOL * scale) & (np.abs(num) > EXACT_TOL * scale)
     delta = np.arccos(np.clip(ratio, -1.0, 1.0))

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from catenary_pin.decode.subproblems import cross
 from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.robots.structure import axis_lines
 
@@ -195,7 +196,7 @@ class ScrewChain:
             g = g @ e[:, i]
         t = g @ self.tip
         rev = self.revolute[:, None]
-        lin = np.where(rev, np.cross(ws, t[:, None, :3, 3] - rs), ws)
+        lin = np.where(rev, cross(ws, t[:, None, :3, 3] - rs), ws)
         ang = np.where(rev, ws, 0.0)
         return t, np.concatenate([lin, ang], axis=2).transpose(0, 2, 1)
 

@@ -173,6 +173,7 @@ class SixRSolver:
         self._s3, self._s4 = float(np.sign(w[2] @ h)), float(np.sign(w[3] @ h))
         v = np.cross(h, np.eye(3)[np.argmin(np.abs(h))])
         self._hv = v / np.linalg.norm(v)
+        self._hu = np.cross(h, self._hv)
 
         def rhs(u, off):  # h . (R_5 u) + off = D cos t5 + E sin t5 + F
             uu = u - (k5 @ u) * k5
@@ -239,18 +240,18 @@ class SixRSolver:
             return np.zeros((0, 6))
         rg = g[:3, :3]
         r1, r5 = _rot(w[0], t1), _rot(w[4], t5)
-        t6, _ = sp.sp1(w[5], _mv(rg.T, _mv(r1, h)), np.einsum("kji,j->ki", r5, h))
+        t6, _ = sp.sp1(w[5], _mv(rg.T, _mv(r1, h)), h @ r5)
         r6 = _rot(w[5], t6)
         x = np.einsum("kji,jl,kml,knm->kin", r1, rg, r6, r5)  # R1^T Rg R6^T R5^T = rot(h, sum)
         v = self._hv
-        u = np.cross(h, v)
+        u = self._hu
         sigma = np.arctan2(_mv(x, v) @ u, _mv(x, v) @ v)
         # x_4 = E_1^-1 g E_6^-1 E_5^-1 r_4
         y = np.einsum("kji,kj->ki", r5, np.broadcast_to(r[3] - r[4], (len(t1), 3))) + r[4]
         y = np.einsum("kji,kj->ki", r6, y - r[5]) + r[5]
         y = y @ rg.T + g[:3, 3]
         x4 = np.einsum("kji,kj->ki", r1, y - r[0]) + r[0]
-        t3, _ = sp.sp3(h, r[3] - r[2], r[1] - r[2], np.linalg.norm(x4 - r[1], axis=-1))
+        t3, _ = sp.sp3(h, r[3] - r[2], r[1] - r[2], np.sqrt(sp._dot(x4 - r[1], x4 - r[1])))
         k = len(t1)
         t3 = t3.reshape(-1)  # about h
         x4 = np.repeat(x4, 2, axis=0)
@@ -303,13 +304,16 @@ class SixRSolver:
     # --- driver -----------------------------------------------------------------------------------
     def candidates(self, target: np.ndarray) -> np.ndarray:
         """Unverified closed-form candidates (k, 6) (least-squares branches included)."""
-        g = _check_target(target) @ self._tip_inv
+        return self._candidates(_check_target(target))
+
+    def _candidates(self, target: np.ndarray) -> np.ndarray:
+        g = target @ self._tip_inv
         return self._spherical(g) if self.kind == SPHERICAL_WRIST else self._parallel(g)
 
     def solve(self, target: np.ndarray) -> np.ndarray:
         """All solutions (m, 6), each reproducing ``target`` by ``fk`` to ``FK_TOL``."""
         target = _check_target(target)
-        q = wrap(self.candidates(target))
+        q = wrap(self._candidates(target))
         if len(q) == 0:
             return q
         ts, jac = self.chain.fk_jacobian_many(q)

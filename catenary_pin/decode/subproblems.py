@@ -24,12 +24,25 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", a, b)
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` over the last axis, broadcasting (``np.cross`` costs several times more on the
+    few-row arrays of a solve)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _norm(a: np.ndarray) -> np.ndarray:
+    return np.sqrt(_dot(a, a))
+
+
 def rotate(k: np.ndarray, t: np.ndarray, p: np.ndarray) -> np.ndarray:
     """``rot(k, t) p`` (Rodrigues), broadcasting ``k, p`` (..., 3) with ``t`` (...)."""
     t = np.asarray(t, dtype=float)[..., None]
     kp = _dot(k, p)[..., None]
     c, s = np.cos(t), np.sin(t)
-    return c * p + s * np.cross(k, p) + (1.0 - c) * kp * k
+    return c * p + s * cross(k, p) + (1.0 - c) * kp * k
 
 
 def rotation_matrix(k: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -83,12 +96,12 @@ def sp1(k: np.ndarray, p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.nda
     kp, kq = _dot(k, p), _dot(k, q)
     pp = p - kp[..., None] * k
     qq = q - kq[..., None] * k
-    t = np.arctan2(_dot(k, np.cross(pp, qq)), _dot(pp, qq))
-    npp, nqq = np.linalg.norm(pp, axis=-1), np.linalg.norm(qq, axis=-1)
-    scale = np.maximum(np.maximum(np.linalg.norm(p, axis=-1), np.linalg.norm(q, axis=-1)), 1.0)
+    t = np.arctan2(_dot(k, cross(pp, qq)), _dot(pp, qq))
+    npp, nqq = _norm(pp), _norm(qq)
+    scale = np.maximum(np.maximum(_norm(p), _norm(q)), 1.0)
     tol = EXACT_TOL * scale
     ls = (np.abs(kp - kq) > tol) | (np.abs(npp - nqq) > tol)
-    ls |= (np.minimum(npp, nqq) <= tol) & (np.linalg.norm(p - q, axis=-1) > tol)
+    ls |= (np.minimum(npp, nqq) <= tol) & (_norm(p - q) > tol)
     return t, ls
 
 
@@ -111,7 +124,7 @@ def sp2(k1: np.ndarray, k2: np.ndarray, p: np.ndarray, q: np.ndarray
         ``(t1, t2, ls)``: (..., 2), (..., 2) and the flag (...).
     """
     k1, k2, p, q = (np.asarray(x, dtype=float) for x in (k1, k2, p, q))
-    n = np.cross(k1, k2)
+    n = cross(k1, k2)
     nn = _dot(n, n)
     if np.any(nn < 1e-24):
         raise ValueError("sp2: the two axes are parallel")
@@ -150,9 +163,9 @@ def sp3(k: np.ndarray, p: np.ndarray, q: np.ndarray, d: np.ndarray
     kp, kq = _dot(k, p), _dot(k, q)
     pp = p - kp[..., None] * k
     qq = q - kq[..., None] * k
-    t0 = np.arctan2(_dot(k, np.cross(pp, qq)), _dot(pp, qq))
+    t0 = np.arctan2(_dot(k, cross(pp, qq)), _dot(pp, qq))
     d2 = d * d - (kp - kq) ** 2
-    npp, nqq = np.linalg.norm(pp, axis=-1), np.linalg.norm(qq, axis=-1)
+    npp, nqq = _norm(pp), _norm(qq)
     den = 2.0 * npp * nqq
     num = npp * npp + nqq * nqq - d2
     scale = np.maximum(np.maximum(npp, nqq) ** 2, 1.0)
@@ -177,4 +190,4 @@ def sp4(h: np.ndarray, k: np.ndarray, p: np.ndarray, d: np.ndarray
     h, k, p = (np.asarray(x, dtype=float) for x in (h, k, p))
     kp = _dot(k, p)
     pp = p - kp[..., None] * k
-    return trig(_dot(h, pp), _dot(h, np.cross(k, pp)), np.asarray(d) - kp * _dot(h, k))
+    return trig(_dot(h, pp), _dot(h, cross(k, pp)), np.asarray(d) - kp * _dot(h, k))

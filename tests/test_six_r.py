@@ -151,3 +151,20 @@ def test_bad_targets_raise_typed_errors():
     bad[:3, :3] *= 2.0
     with pytest.raises(InvalidArgumentError, match="rotation"):
         solver.solve(bad)
+
+
+@pytest.mark.parametrize("name", ["ur5", "kinova"])
+def test_from_robot_solves_through_the_robot(name):
+    import catenary_pin as cp
+
+    robot = cp.load_robot(name)
+    chain = ScrewChain.from_robot(robot)
+    solver = SixRSolver(chain)
+    rng = np.random.default_rng(16)
+    for _ in range(20):
+        a = rng.uniform(-np.pi, np.pi, 6)
+        target = robot.ee_pose(robot.configuration(a)).homogeneous
+        sols = solver.solve(target)
+        assert np.min(np.max(np.abs(wrap(sols - a)), axis=1)) < 1e-7
+        for s in sols:
+            assert pose_error(robot.ee_pose(robot.configuration(s)).homogeneous, target) <= FK_TOL

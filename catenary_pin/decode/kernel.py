@@ -918,7 +918,8 @@ class PoseKernel:
                        dec.R_ee0, field, dec.w_ee, dec.t0])
         L = np.vstack([lo, hi, ref])
         self.robot = robot
-        self.model, self.data, self.fid = robot.model, robot.data, robot.ee_frame_id
+        # one kernel per solver, with its own Pinocchio data (a Robot may be shared by threads)
+        self.model, self.data, self.fid = robot.model, robot.model.createData(), robot.ee_frame_id
         idx, two, q0 = robot._chain_slots()
         self.slots = np.concatenate([idx, two]).astype(np.int64)
         # The frame's placement in its parent joint (the FK checks apply it, as Pinocchio's

@@ -23,7 +23,7 @@ class ZeroGeometry:
 
 def zero_geometry(robot) -> ZeroGeometry:
     q0 = robot.neutral()
-    lines = axis_lines(robot.model, robot.data, q0, robot.structure.joints)
+    lines = axis_lines(robot.model, robot.model.createData(), q0, robot.structure.joints)
     return ZeroGeometry(
         axes=np.array([ln.direction for ln in lines]),
         points=np.array([ln.point for ln in lines]),

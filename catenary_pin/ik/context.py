@@ -75,6 +75,7 @@ class SolveContext:
     def __init__(self, robot: Robot, options: IKOptions):
         s = robot.structure
         self.robot = robot
+        self.data = robot.model.createData()  # this solver's own: see Robot.fk_data
         self.options = options
         self.backend = get_backend(options.backend)
         self.zero = zero_geometry(robot)

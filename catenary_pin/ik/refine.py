@@ -9,9 +9,10 @@ from catenary_pin.robots.model import Robot
 
 
 def _setup(robot: Robot, q, position, rotation):
-    """What both polishes read: the model, its data, the end-effector frame, a copy of ``q``, the
-    target placement (planar positions mapped to the world), the chain's velocity indices and
-    its limits (infinite ones as +-1e20, which the box solvers take)."""
+    """What both polishes read: the model, this thread's data (:meth:`Robot.fk_data`), the
+    end-effector frame, a copy of ``q``, the target placement (planar positions mapped to the
+    world), the chain's velocity indices and its limits (infinite ones as +-1e20, which the box
+    solvers take)."""
     model = robot.model
     if len(position) == 2:
         position = robot.structure.plane.to_world(position)
@@ -20,7 +21,7 @@ def _setup(robot: Robot, q, position, rotation):
     lo, hi = robot.chain_limits()
     lo = np.where(np.isfinite(lo), lo, -1e20)
     hi = np.where(np.isfinite(hi), hi, 1e20)
-    return model, robot.data, robot.ee_frame_id, q.copy(), target, vidx, lo, hi
+    return model, robot.fk_data(), robot.ee_frame_id, q.copy(), target, vidx, lo, hi
 
 
 def _error_and_jacobian(model, data, fid, q, target, full: bool, vidx):

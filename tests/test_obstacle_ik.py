@@ -147,12 +147,13 @@ def test_free_answer_kept_when_clear(iiwa, free_iiwa):
 
 
 def test_elbow_search_leaves_the_field_optimum_as_little_as_needed(iiwa, free_iiwa):
-    """The answer is the admissible arm angle nearest to the field's optimum: turning the elbow
-    back towards it by a little collides, or leaves the joint limits."""
+    """With ``clearance=0`` the answer is the admissible arm angle nearest to the field's
+    optimum: turning the elbow back towards it by a little collides, or leaves the joint
+    limits."""
     from catenary_pin.decode.angles import nearest_equivalent
 
     obstacles = held_out_scenes()["beam"]
-    solver = cp.IKSolver(iiwa, obstacles=obstacles, link_radius=RADIUS)
+    solver = cp.IKSolver(iiwa, obstacles=obstacles, link_radius=RADIUS, clearance=0.0)
     dec = solver.srs
     lo, hi = iiwa.chain_limits()
     checked = 0
@@ -363,7 +364,12 @@ def test_urdf_certification(iiwa, tmp_path):
     bare.write_text(re.sub(r"<collision>.*?</collision>", "", text, flags=re.S))
     robot = cp.load_robot(str(bare))
     with pytest.raises(InvalidArgumentError, match="certify"):
-        cp.IKSolver(robot, obstacles=obstacles, certify="urdf")
+        cp.IKSolver(robot, obstacles=obstacles, link_radius=0.06, certify="urdf")
+    # no collision geometry: a capsule radius is needed, and the URDF geometry cannot be used
+    with pytest.raises(InvalidArgumentError, match="link_radius"):
+        cp.IKSolver(robot, obstacles=obstacles)
+    with pytest.raises(InvalidArgumentError, match="geometry"):
+        cp.IKSolver(robot, obstacles=obstacles, geometry="urdf")
 
 
 def test_search_circle_on_known_functions():

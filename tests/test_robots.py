@@ -220,3 +220,21 @@ def test_bad_options():
         cp.load_robot("pa10", ee_frame="nope")
     with pytest.raises(cp.InvalidArgumentError, match="tolerance"):
         cp.load_robot("pa10", tolerance=-1.0)
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_bundled_collision_geometry_covers_the_links(name):
+    """Every bundled URDF has collision geometry (the default model among obstacles): the
+    table's cylinders around the links, so the capsules fitted around them have the table's
+    radius (or, for the cart's box, more) and every node segment is covered."""
+    from catenary_pin.ik.collision import collision_base, segment_names
+    from catenary_pin.obstacles.robot_geometry import RobotGeometry, fitted_radii
+
+    r = cp.load_robot(name)
+    table = load_table(ROOT / "robots" / f"{name}.dh.json")
+    rg = RobotGeometry(r, [])
+    assert rg.n_robot >= r.structure.n_nodes - 1
+    base = collision_base(r)
+    n = len(segment_names(r, base is not None))
+    radii = np.array(fitted_radii(r, rg, base, n))
+    assert np.all(radii >= table.radius * (1 - 1e-9)), radii

@@ -29,6 +29,19 @@ first: when its answer is clear it is the answer (the field's optimum). Otherwis
   first, and each wrist gets the exact elbow-circle search. ``collision`` then says which link
   was found blocking (not a certificate: the search is not exhaustive there).
 
+``geometry="urdf"`` (the default for a robot whose URDF has collision geometry) replaces the
+capsules by that geometry (:class:`~catenary_pin.obstacles.robot_geometry.RobotGeometry`: meshes
+as convex hulls, self-collision with adjacent and SRDF-disabled pairs skipped): the acceptance
+test is every geometry at least ``margin`` from every obstacle and no self pair in contact
+(status ``collision`` or ``self_collision`` naming the pair), and the elbow-circle search bounds
+the real links' motion (:mod:`~catenary_pin.obstacles.elbow_geometry`). The fields and the local
+constraints of position targets use capsules fitted around the real links (the smallest that
+hold each link's geometry over sampled configurations); their answers pass the real check.
+
+Among clear elbow angles the solver prefers clearance: from the edge of the clear arc nearest to
+the field's choice it moves the fraction ``clearance`` (default 1) of the way to the arc's
+middle, when that point passes the checks (else half as far, four times).
+
 ``certify="urdf"`` adds the URDF's own collision geometry
 (:class:`~catenary_pin.obstacles.certify.UrdfCertifier`) to the acceptance test (and to the elbow
 search's samples).
@@ -43,8 +56,9 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin.errors import InvalidArgumentError
-from catenary_pin.geometry import cross, rot, unit
+from catenary_pin.geometry import cross, unit
 from catenary_pin.ik import result as st
+from catenary_pin.ik.collision_position import PositionSearch
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.options import IKOptions
 from catenary_pin.ik.result import IKResult
@@ -54,8 +68,14 @@ from catenary_pin.nodes.elbow import elbow_closed_form
 from catenary_pin.nodes.shape import NodeSolution
 from catenary_pin.obstacles.capsules import CapsuleChain, Clearance
 from catenary_pin.obstacles.certify import UrdfCertifier, UrdfClearance
-from catenary_pin.obstacles.repair import separating_constraints
-from catenary_pin.obstacles.search import CircleSearch, search_circle
+from catenary_pin.obstacles.elbow_geometry import ElbowGeometry, arm_groups
+from catenary_pin.obstacles.robot_geometry import (
+    GeometryClearance,
+    RobotGeometry,
+    fitted_radii,
+    joint_axis,
+)
+from catenary_pin.obstacles.search import CircleSearch, centre_arc, search_circle
 from catenary_pin.robots.model import Robot
 
 __all__ = ["CollisionSolver", "collision_base", "segment_names"]
@@ -63,8 +83,7 @@ __all__ = ["CollisionSolver", "collision_base", "segment_names"]
 SRS_SEGMENTS = ("base column (base-shoulder)", "upper arm (shoulder-elbow)",
                 "forearm (elbow-wrist)", "hand (wrist-tip)")
 RESOLUTION = math.radians(1.0)  # sampling step of the joint limits on the elbow circle
-WRIST_DIRECTIONS = 48  # position targets of S-R-S arms: wrists held around the target
-ITERATIONS = 4  # convex iterations with the separating constraints, per starting point
+SELF_COLLISION = getattr(st, "SELF_COLLISION", "self_collision")  # two links in contact
 
 FreeSolve = Callable[..., IKResult]
 
@@ -95,16 +114,7 @@ def segment_names(robot: Robot, with_base: bool) -> list[str]:
     return [f"link {i} (node {i}-node {i + 1})" for i in range(n - 1)]
 
 
-def _fibonacci_sphere(n: int) -> np.ndarray:
-    """``n`` nearly uniform unit vectors (the golden-angle spiral)."""
-    k = np.arange(n) + 0.5
-    z = 1.0 - 2.0 * k / n
-    phi = math.pi * (3.0 - math.sqrt(5.0)) * k
-    s = np.sqrt(1.0 - z * z)
-    return np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=1)
-
-
-class CollisionSolver:
+class CollisionSolver(PositionSearch):
     """The obstacle layer of one :class:`~catenary_pin.IKSolver` (see the module docstring).
 
     ``free_solve(position, rotation, q_prev, field, local, halfspaces)`` is the solver's
@@ -118,27 +128,60 @@ class CollisionSolver:
         self.offset = 0 if self.base is None else 1  # segment index of the first node link
         self.names = segment_names(robot, self.base is not None)
         n = len(self.names)
+        self.reach = float(robot.structure.reach)
+        # above coal's GJK tolerance (1e-6), so that another frame's coal agrees it is clear
+        self.margin = max(float(options.margin), 1e-5 * max(1.0, self.reach))
+        self.weight = float(options.clearance)
+        self.mode = options.geometry or "capsules"
+        self.status = st.COLLISION  # of the last verdict that failed
+        self.rg = None
         radius = options.link_radius
+        if self.mode == "urdf":
+            self.rg = RobotGeometry(robot, self.obstacles, srdf=options.srdf)
+            radius = fitted_radii(robot, self.rg, self.base, n)
+            self._groups: dict[bool, dict] = {}
         if isinstance(radius, tuple) and len(radius) != n:
             raise InvalidArgumentError("link_radius", f"expected one radius per segment ({n}: "
                                        f"{', '.join(self.names)}), got {len(radius)}")
         self.chain = CapsuleChain(radius, self.obstacles, n)
         self.radii = self.chain.radii
-        self.reach = float(robot.structure.reach)
-        # above coal's GJK tolerance (1e-6), so that another frame's coal agrees it is clear
-        self.margin = 1e-5 * max(1.0, self.reach)
         self.push = 2e-3 * self.reach  # extra clearance a separating plane asks for
         self.certifier = (UrdfCertifier(robot.model, robot.urdf, self.obstacles)
                           if options.certify == "urdf" else None)
         self.blocked = ""  # a base column that collides blocks every configuration
-        if self.base is not None:
+        if self.rg is not None:
+            self.blocked = self._blocked_base()
+        elif self.base is not None:
             S = robot.nodes(robot.neutral())[0]
             d, k = self.chain.segment_distance(0, self.base, S)
             if d <= self.margin:
                 self.blocked = (f"the {self.names[0]} collides with {self.label(k)} (signed "
                                 f"distance {d:.3g}): no configuration is collision-free")
 
+    def _blocked_base(self) -> str:
+        """geometry="urdf": a geometry above the chain (the base) that is not clear."""
+        rg, model = self.rg, self.robot.model
+        first = self.robot.structure.joints[0]
+        above = set()
+        j = model.parents[first]
+        while j > 0:
+            above.add(j)
+            j = model.parents[j]
+        rg.place(self.robot.neutral())
+        for g in range(rg.n_robot):
+            if int(rg.joints[g]) == 0 or int(rg.joints[g]) in above:
+                d, k = rg.distance(g, rg.placement(g))
+                if d <= self.margin:
+                    return (f"the geometry {rg.names[g]!r} of link {rg.links[g]!r} (fixed) is "
+                            f"within the margin of {self.label(k)} (signed distance {d:.3g}): "
+                            "no configuration is collision-free")
+        return ""
+
     # --- checks -------------------------------------------------------------------------------
+    def near(self, d: float) -> str:
+        """'collides with' (d <= 0) or 'is within the margin ... of' (0 < d <= margin)."""
+        return "collides with" if d <= 0 else f"is within the margin {self.margin:.3g} of"
+
     def label(self, k: int) -> str:
         o = self.obstacles[k]
         return f"obstacle {k} ({type(o).__name__.lower()})"
@@ -148,27 +191,51 @@ class CollisionSolver:
         nodes = np.asarray(nodes, dtype=float)
         return nodes if self.base is None else np.vstack([self.base, nodes])
 
-    def check(self, q: np.ndarray) -> tuple[Clearance, UrdfClearance | None]:
-        """Capsule clearance of ``q`` (nodes by Pinocchio FK) and, with ``certify="urdf"``, the
-        URDF geometry's."""
-        cl = self.chain.clearance(self.points(self.robot.nodes(q)))
+    def check(self, q: np.ndarray) -> tuple[Clearance | GeometryClearance, UrdfClearance | None]:
+        """Clearance of ``q`` in the solver's model (capsules around the FK nodes, or the URDF
+        geometry) and, with ``certify="urdf"``, the URDF geometry's."""
+        if self.rg is not None:
+            cl = self.rg.check(q)
+        else:
+            cl = self.chain.clearance(self.points(self.robot.nodes(q)))
         cert = self.certifier.check(q) if self.certifier is not None else None
         return cl, cert
 
     def verdict(self, res: IKResult) -> str:
-        """'' when ``res.q`` is collision-free, else what collides; sets ``res.min_distance``."""
+        """'' when ``res.q`` is collision-free, else what collides (``self.status`` says
+        whether with an obstacle or itself); sets ``res.min_distance``."""
         cl, cert = self.check(res.q)
         res.min_distance = cl.distance
         if cert is not None:
             res.extras["urdf_min_distance"] = cert.distance
-        if cl.distance <= self.margin:
-            return (f"the {self.names[cl.segment]} collides with {self.label(cl.obstacle)} "
-                    f"(signed distance {cl.distance:.3g})")
+        self.status = st.COLLISION
+        if self.rg is not None:
+            res.extras["self_distance"] = cl.self_distance
+            if cl.distance <= self.margin:
+                return (f"the collision geometry {cl.geometry!r} of link {cl.link!r} "
+                        f"{self.near(cl.distance)} {self.label(cl.obstacle)} (signed "
+                        f"distance {cl.distance:.3g})")
+            if cl.self_distance <= 0.0:
+                self.status = SELF_COLLISION
+                return (f"self-collision: link {cl.self_pair[0]!r} meets link "
+                        f"{cl.self_pair[1]!r} (signed distance {cl.self_distance:.3g})")
+        elif cl.distance <= self.margin:
+            return (f"the {self.names[cl.segment]} {self.near(cl.distance)} "
+                    f"{self.label(cl.obstacle)} (signed distance {cl.distance:.3g})")
         if cert is not None and cert.distance <= self.margin:
             return (f"the URDF collision geometry {cert.geometry!r} of link {cert.link!r} "
                     f"collides with {self.label(cert.obstacle)} (signed distance "
                     f"{cert.distance:.3g}) while the capsules are clear: raise link_radius")
         return ""
+
+    def clear(self, q: np.ndarray) -> bool:
+        """The solver's acceptance test of ``q`` alone (the search's samples)."""
+        if self.rg is not None:
+            if not self.rg.check(q).clear(self.margin):
+                return False
+        if self.certifier is not None:
+            return self.certifier.check(q).distance > self.margin
+        return True
 
     # --- the entry point ----------------------------------------------------------------------
     def solve(self, position, rotation, q_prev, field, local, halfspaces) -> IKResult:
@@ -180,10 +247,11 @@ class CollisionSolver:
         why = self.verdict(res)
         if not why:
             return res
+        status = self.status
         if local is not None or self.ctx.options.target_mode != "equal":
             # the caller's own constraints, or a soft target (not reached exactly): the check
             # only, no search of ours on top
-            return self._fail(res, q_prev, why, res)
+            return self._fail(res, q_prev, why, res, status)
         r, ctx = self.robot, self.ctx
         p = np.asarray(position, dtype=float)
         if self.robot.kind == "planar" and p.shape == (2,):
@@ -198,11 +266,12 @@ class CollisionSolver:
         else:
             out, msg = self._position(position, R, q_prev, prev, field, (halfspaces, hs), res,
                                       why)
-        return out if out is not None else self._fail(res, q_prev, msg, res)
+        return out if out is not None else self._fail(res, q_prev, msg, res, status)
 
-    def _fail(self, attempt: IKResult, q_prev, message: str, src: IKResult) -> IKResult:
+    def _fail(self, attempt: IKResult, q_prev, message: str, src: IKResult,
+              status: str = st.COLLISION) -> IKResult:
         q = np.asarray(q_prev if q_prev is not None else attempt.q, dtype=float)
-        out = IKResult(q=q.copy(), nodes=self.robot.nodes(q), success=False, status=st.COLLISION,
+        out = IKResult(q=q.copy(), nodes=self.robot.nodes(q), success=False, status=status,
                        message=message, position_error=src.position_error,
                        orientation_error=src.orientation_error, link_slack=src.link_slack,
                        beta=src.beta, solves=src.solves, backend=src.backend,
@@ -214,7 +283,8 @@ class CollisionSolver:
     def _pose(self, p, R, q_prev, prev, field, hs) -> tuple[IKResult | None, str]:
         dec, o = self.strategy.dec, self.off_names()
         S, W = dec.S, dec.wrist_point(p, R)
-        d, k = self.chain.segment_distance(self.offset + 2, W, p)
+        d, k = (self.chain.segment_distance(self.offset + 2, W, p) if self.rg is None
+                else (math.inf, -1))
         if d <= self.margin:
             return None, (f"no collision-free configuration: the {o[2]} collides with "
                           f"{self.label(k)} at this pose (signed distance {d:.3g}), whatever "
@@ -225,6 +295,8 @@ class CollisionSolver:
         if sol.status != "optimal":
             return None, f"no collision-free configuration: {sol.message}"
         out, found, rho = self._elbow(S, W, p, R, sol, prev, prev_elbow, hs)
+        if isinstance(found, str):  # a held geometry collides: the reason
+            return None, found
         if out is not None and out.success:
             return out, ""
         if out is not None:  # found, but the final check disagrees (FK, limits, clearance)
@@ -247,7 +319,7 @@ class CollisionSolver:
                ) -> tuple[IKResult | None, CircleSearch | None, float]:
         """The elbow-circle search for held S, W, tip (and attitude ``R``, or None: the last
         link points at ``tip``, joint 7 at its reference)."""
-        ctx, dec, chain, m = self.ctx, self.strategy.dec, self.chain, self.margin
+        ctx, dec = self.ctx, self.strategy.dec
         E0 = dec.project_elbow(sol.nodes[1], W)
         z = unit(W - S)
         rel = E0 - S
@@ -255,20 +327,20 @@ class CollisionSolver:
         perp = rel - par
         rho = float(np.linalg.norm(perp))
         zx = cross(z, perp)
-        iu, ifo = self.offset, self.offset + 1
-        up = chain.near(S, float(ctx.lengths[0] + self.radii[iu]) + 2 * m)
-        fo = chain.near(W, float(ctx.lengths[1] + self.radii[ifo]) + 2 * m)
 
         def elbow(psi: float) -> np.ndarray:
             return S + par + math.cos(psi) * perp + math.sin(psi) * zx
 
-        def clearance(psi: float) -> tuple[float, int, int]:
-            E = elbow(psi)
-            d1, k1 = chain.segment_distance(iu, S, E, up) if up else (math.inf, -1)
-            d2, k2 = chain.segment_distance(ifo, E, W, fo) if fo else (math.inf, -1)
-            return (d1 - m, iu, k1) if d1 <= d2 else (d2 - m, ifo, k2)
-
         ref = prev if prev is not None else np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
+        lip = rho
+        if self.rg is None:
+            clearance = self._capsule_clearance(S, W, elbow)
+        else:
+            eg = self._elbow_geometry(S, W, E0, tip, R, ref)
+            if isinstance(eg, str):
+                return None, eg, rho
+            clearance, lip = eg.clearance, eg.rho
+
         kernel = self.strategy.kernel
         L = None if kernel is None else (kernel.L if prev is None else kernel.with_reference(ref))
         normals, offsets = stack_halfspaces(hs)
@@ -278,8 +350,8 @@ class CollisionSolver:
             if hs and np.max(normals @ E - offsets) > ctx.pos_tol:
                 return None
             a = self._decode(E, W, tip, R, ref, L, z)
-            if a is not None and self.certifier is not None:
-                if self.certifier.check(self.robot.configuration(a)).distance <= m:
+            if a is not None and (self.rg is not None or self.certifier is not None):
+                if not self.clear(self.robot.configuration(a)):
                     return None
             return a
 
@@ -293,20 +365,68 @@ class CollisionSolver:
             if a is not None and clearance(0.0)[0] > 0:
                 found.psi, found.value = 0.0, a
         else:
-            found = search_circle(clearance, admissible, rho, RESOLUTION, tolerance=1e-7,
+            found = search_circle(clearance, admissible, lip, RESOLUTION, tolerance=1e-7,
                                   anchor=anchor, clearance_tolerance=1e-4 * self.reach)
         if not found.found:
             return None, found, rho
-        nodes = np.array([S, elbow(found.psi), W, tip])
-        out = ctx.finish(found.value, prev, nodes, tip, R, sol, 0.0, 0)
-        out.elbow_rotation = float(found.psi)
-        out.extras["elbow_search"] = {"psi": float(found.psi), "evaluations": found.evaluations,
-                                      "checks": found.checks, "anchored": found.anchored}
+        edge = float(found.psi)
+        psi, value = centre_arc(edge, found.value, clearance, admissible, lip, self.weight,
+                                RESOLUTION) if rho > 1e-9 * self.reach else (edge, found.value)
+        nodes = np.array([S, elbow(psi), W, tip])
+        out = ctx.finish(value, prev, nodes, tip, R, sol, 0.0, 0)
+        out.elbow_rotation = float(psi)
+        out.extras["elbow_search"] = {"psi": float(psi), "edge": edge,
+                                      "evaluations": found.evaluations, "checks": found.checks,
+                                      "anchored": found.anchored, "lipschitz": lip}
+        if self.rg is not None:
+            out.extras["elbow_search"]["certified"] = eg.certified
         why = self.verdict(out) if out.success else out.message
         if why:
             out.success, out.message = False, why
-            out.status = st.COLLISION if out.status == st.SUCCESS else out.status
+            out.status = self.status if out.status == st.SUCCESS else out.status
         return out, found, rho
+
+    def _capsule_clearance(self, S, W, elbow):
+        """The capsule chain's clearance on the elbow circle (upper arm and forearm)."""
+        ctx, chain, m = self.ctx, self.chain, self.margin
+        iu, ifo = self.offset, self.offset + 1
+        up = chain.near(S, float(ctx.lengths[0] + self.radii[iu]) + 2 * m)
+        fo = chain.near(W, float(ctx.lengths[1] + self.radii[ifo]) + 2 * m)
+
+        def clearance(psi: float) -> tuple[float, int, int]:
+            E = elbow(psi)
+            d1, k1 = chain.segment_distance(iu, S, E, up) if up else (math.inf, -1)
+            d2, k2 = chain.segment_distance(ifo, E, W, fo) if fo else (math.inf, -1)
+            return (d1 - m, iu, k1) if d1 <= d2 else (d2 - m, ifo, k2)
+
+        return clearance
+
+    def _elbow_geometry(self, S, W, E0, tip, R, ref) -> ElbowGeometry | str:
+        """The URDF geometry on the elbow circle of S, W (or why no elbow angle can help)."""
+        full = R is not None
+        groups = self._groups.get(full)
+        if groups is None:
+            q0 = self.robot.configuration(np.clip(self.ctx.zero.q0, self.ctx.lo, self.ctx.hi))
+            groups = self._groups[full] = arm_groups(self.rg, self.robot.structure.joints,
+                                                     q0, full)
+        cands = self.strategy.dec.candidates(E0, W, tip=tip, rotation=R, prev=ref)
+        if not cands:
+            return "no configuration puts the elbow on its circle"
+        a = min(cands, key=lambda c: float(np.abs(c - ref).sum()))
+        q_ref = self.robot.configuration(a)
+        model, data = self.robot.model, self.rg.data
+        j1 = self.robot.structure.joints[0]
+        pin.forwardKinematics(model, data, q_ref)
+        M1 = data.oMi[j1]
+        axis = (M1.translation.copy(), M1.rotation @ joint_axis(model, j1))
+        eg = ElbowGeometry(self.rg, groups, q_ref, S, W, axis, self.margin)
+        d, g, k = eg.fixed
+        if d <= self.margin:
+            rg = self.rg
+            return (f"no collision-free configuration: the geometry {rg.names[g]!r} of link "
+                    f"{rg.links[g]!r} is within the margin of {self.label(k)} at this pose "
+                    f"(signed distance {d:.3g}), whatever the elbow")
+        return eg
 
     def _decode(self, E, W, tip, R, ref, L, z):
         """Joint angles inside the limits for the nodes (S, E, W, tip/attitude), or None."""
@@ -327,8 +447,10 @@ class CollisionSolver:
         blocker = found.main_blocker()
         who = ""
         if blocker is not None:
-            who = (f"; blocked mostly by the {self.names[blocker[0]]} against "
-                   f"{self.label(blocker[1])}")
+            part = (self.names[blocker[0]] if self.rg is None else
+                    f"collision geometry {self.rg.names[blocker[0]]!r} of link "
+                    f"{self.rg.links[blocker[0]]!r}")
+            who = f"; blocked mostly by the {part} against {self.label(blocker[1])}"
         total = found.certified + found.stepped + found.inadmissible
         scale = 2 * math.pi / total if total > 2 * math.pi else 1.0
         lim = (f", {scale * found.inadmissible:.3g} rad clear but outside the joint limits "
@@ -341,164 +463,3 @@ class CollisionSolver:
                 f"rho |dpsi|, {scale * found.stepped:.3g} rad colliding at "
                 f"{math.degrees(found.resolution):.3g} deg resolution near tangencies{lim})"
                 f"{who}")
-
-    # --- position targets, planar chains, the cart --------------------------------------------
-    def _position(self, position, R, q_prev, prev, field, hs_pair, free: IKResult, why: str
-                  ) -> tuple[IKResult | None, str]:
-        hs_arg, hs = hs_pair
-        attempts: list[tuple[IKResult, np.ndarray | None]] = [(free, field)]
-        fields = self._fields(free, field)
-        for f in fields:
-            res = self.free_solve(position, R, q_prev, f, None, hs_arg)
-            if not res.success:
-                continue
-            if not self.verdict(res):
-                res.extras["field"] = np.asarray(f, dtype=float).tolist()
-                return res, ""
-            attempts.append((res, f))
-        attempts.sort(key=lambda a: -a[0].min_distance)
-        for start, f in attempts[:2]:
-            res = self._iterate(position, R, start, f, hs_arg)
-            if res is not None:
-                return res, ""
-        if self.robot.kind == "srs":
-            res = self._wrists(np.asarray(position, dtype=float), prev, q_prev, field, hs, free)
-            if res is not None:
-                return res, ""
-        tried = (f"{len(fields) + 1} fields, {ITERATIONS} local-constraint iterations from the "
-                 f"{min(2, len(attempts))} least colliding")
-        if self.robot.kind == "srs":
-            tried += f", the elbow circle of {WRIST_DIRECTIONS} wrist directions"
-        return None, (f"no collision-free configuration found ({tried}); in the field's "
-                      f"configuration {why}")
-
-    def _fields(self, free: IKResult, field) -> list[np.ndarray]:
-        """Fields that pull the arm away from what it hits (Figure 8 of the paper): orthogonal
-        to the chord base-target, away from the blocking obstacle; then the default field turned
-        about the chord. In the strategy's field coordinates (the motion plane for planar)."""
-        r = self.robot
-        nodes = np.asarray(free.nodes, dtype=float)
-        cl = self.chain.clearance(self.points(nodes))
-        base, tip = nodes[0], nodes[-1]
-        u = unit(tip - base)
-        o = self.obstacles[cl.obstacle]
-        v = np.asarray(o.center, dtype=float) - base
-        away = v - (v @ u) * u  # nodes are pulled along minus the field: +away pushes them off
-        if r.kind == "planar":
-            plane = r.structure.plane
-            c0 = self.strategy.field(field)
-            to2 = np.array([plane.ex, plane.ey])
-            a2 = to2 @ away
-            out = [np.linalg.norm(c0) * unit(a2)] if np.linalg.norm(a2) > 1e-12 else []
-            ang0 = math.atan2(c0[1], c0[0])
-            for k in (1, -1, 2, -2, 3, -3, 4, 5, -5, 6, -6, 7, -7, 8):
-                t = ang0 + k * math.pi / 8
-                out.append(np.linalg.norm(c0) * np.array([math.cos(t), math.sin(t)]))
-            return out
-        if r.kind == "cart":
-            d = away
-            c0 = (np.asarray(field, dtype=float) if field is not None else
-                  self.strategy.cart_field(unit(np.array([u[0], u[1], 0.0]))))
-        else:
-            c0 = self._common(field)
-            d = away
-        out = []
-        mag = float(np.linalg.norm(c0)) or 1.0
-        if np.linalg.norm(d) > 1e-12:
-            out.append(mag * unit(d))
-        for ang in (math.pi / 2, -math.pi / 2, math.pi, math.pi / 4, -math.pi / 4,
-                    3 * math.pi / 4, -3 * math.pi / 4):
-            out.append(rot(u, ang) @ c0)
-        return out
-
-    def _fixed_nodes(self, R) -> tuple[int, ...]:
-        m = self.robot.structure.n_nodes
-        held = {0, m - 1}
-        if R is not None and self.robot.kind == "planar":
-            held.add(m - 2)
-        return tuple(sorted(held))
-
-    def _iterate(self, position, R, start: IKResult, field, hs_arg) -> IKResult | None:
-        """Convex solves with the separating constraints of the last configuration. The field
-        pulls the nodes across the separating planes (along their normals, weighted by the
-        penetration): a chain pushed against a plane by the field stays slack, one pulled away
-        from it hangs stretched."""
-        q = start.q
-        node_radii = self.radii[self.offset:]
-        act = 0.1 * self.reach
-        plane = getattr(self.robot.structure, "plane", None)
-        # A planar chain in z = 0 (the obstacles' convention): its separating directions are
-        # looked for in that plane.
-        flat = (self.robot.kind == "planar" and abs(abs(plane.normal[2]) - 1.0) < 1e-12
-                and abs(plane.origin[2]) < 1e-12)
-        base_field = self._field_vector(field)
-        for it in range(ITERATIONS):
-            nodes = self.robot.nodes(q)
-            lc = separating_constraints(nodes[:, :2] if flat else nodes, node_radii,
-                                        self.obstacles, act, fixed=self._fixed_nodes(R),
-                                        margin=0.05, push=self.push)
-            pull = sum((-rec["distance"] * np.asarray(rec["witness_normal"])
-                        for rec in lc.records if rec["kind"] == "separating"), np.zeros(3))
-            tries = [field]
-            if np.linalg.norm(pull) > 0:
-                tries.insert(0, self._field_from(-np.linalg.norm(base_field) * unit(pull)))
-            res = None
-            for f in tries:
-                res = self.free_solve(position, R, q, f, lc, hs_arg)
-                if res.success:
-                    break
-            if res is None or not res.success:
-                return None
-            if not self.verdict(res):
-                res.extras["local_iterations"] = it + 1
-                return res
-            q = res.q
-        return None
-
-    def _field_vector(self, field) -> np.ndarray:
-        """The field of a solve as a world vector (the default one when None)."""
-        r = self.robot
-        if r.kind == "planar":
-            c = self.strategy.field(field)
-            plane = r.structure.plane
-            return c[0] * plane.ex + c[1] * plane.ey
-        if r.kind == "cart":
-            return (np.asarray(field, dtype=float) if field is not None
-                    else self.strategy.cart_field(r.structure.plane.ex))
-        return self._common(field)
-
-    def _field_from(self, v: np.ndarray) -> np.ndarray:
-        """A world vector as the strategy's field argument (plane coordinates when planar)."""
-        if self.robot.kind == "planar":
-            plane = self.robot.structure.plane
-            return np.array([v @ plane.ex, v @ plane.ey])
-        return v
-
-    def _wrists(self, p, prev, q_prev, field, hs, free: IKResult) -> IKResult | None:
-        """S-R-S position target: the wrist held on directions around the target (nearest to
-        the field's wrist first), each with the exact elbow-circle search."""
-        ctx, dec = self.ctx, self.strategy.dec
-        S, r3 = dec.S, float(ctx.lengths[2])
-        common = self._common(field)
-        W0 = np.asarray(free.nodes, dtype=float)[2]
-        dirs = _fibonacci_sphere(WRIST_DIRECTIONS)
-        dirs = dirs[np.argsort(-(dirs @ unit(W0 - p)))]
-        lo, hi = self.strategy.sw_range
-        normals, offsets = stack_halfspaces(hs)
-        prev_elbow = self.robot.nodes(q_prev)[1] if q_prev is not None else None
-        for u in dirs:
-            W = p + r3 * u
-            if not lo <= float(np.linalg.norm(W - S)) <= hi:
-                continue
-            if hs and np.max(normals @ W - offsets) > ctx.pos_tol:
-                continue
-            if self.chain.segment_distance(self.offset + 2, W, p)[0] <= self.margin:
-                continue
-            sol = elbow_closed_form(S, W, ctx.lengths[:2], common)
-            if sol.status != "optimal":
-                continue
-            out, _, _ = self._elbow(S, W, p, None, sol, prev, prev_elbow, hs)
-            if out is not None and out.success:
-                out.extras["wrist_fixed"] = True
-                return out
-        return None

@@ -7,6 +7,7 @@ and a solver refuses a knob its robot kind does not read.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -62,9 +63,22 @@ class IKOptions:
             ``ConvexMesh``, or a :class:`~catenary_pin.obstacles.scene.Scene`): a solve then
             succeeds only when every link capsule is clear of them
             (:mod:`catenary_pin.ik.collision`).
+        geometry: the robot's collision model among ``obstacles``: ``"urdf"`` (its URDF's
+            collision geometry, meshes as convex hulls, with self-collision:
+            :mod:`catenary_pin.obstacles.robot_geometry`), ``"capsules"`` (capsules of
+            ``link_radius`` around the node segments) or ``"segments"`` (the paper's bare
+            segments, radius 0, only when asked for). None (default): ``"capsules"`` when
+            ``link_radius`` is given, else ``"urdf"`` when the URDF has collision geometry; a
+            robot without any needs an explicit ``link_radius``.
         link_radius: radius of the capsules around the segments between consecutive nodes (for
             an S-R-S arm the base column, upper arm, forearm and hand), one number or one per
-            segment (0: the paper's segments).
+            segment; 0 is refused unless ``geometry="segments"``.
+        margin: clearance asked for (model units): a success keeps every link at least this far
+            from every obstacle, in every geometry mode.
+        srdf: an SRDF whose ``<disable_collisions>`` pairs the self-collision check skips
+            (``geometry="urdf"``; by default the SRDF shipped beside the URDF, if any).
+        clearance: in [0, 1]: when the field's answer collides, how far the elbow goes from the
+            edge of the clear arc nearest to the field's choice (0) towards the arc's middle (1).
         certify: ``"urdf"`` checks the final configuration also with the URDF's own collision
             geometry (Pinocchio ``GeometryModel`` and coal) against the obstacles; None: no.
     """
@@ -88,8 +102,12 @@ class IKOptions:
     horizontal_weight: float = 0.5
     centring: float = 0.1
     obstacles: tuple = ()
-    link_radius: float | tuple = 0.0
+    link_radius: float | tuple | None = None
     certify: str | None = None
+    geometry: str | None = None
+    margin: float = 0.0
+    srdf: str | None = None
+    clearance: float = 1.0
     node_constraints: tuple = ()
     limit_boundary: bool = True
 
@@ -152,9 +170,61 @@ def check_options(robot: Robot, o: IKOptions) -> IKOptions:
     if o.certify not in (None, "urdf"):
         raise InvalidArgumentError("certify", f"must be None or 'urdf', got {o.certify!r}")
     obstacles = getattr(o.obstacles, "obstacles", o.obstacles)  # a Scene gives its shapes
-    return replace(o, halfspaces=tuple(as_halfspaces(o.halfspaces)),
-                   obstacles=tuple(_obstacle_list(obstacles)),
-                   link_radius=_radius_option(o.link_radius))
+    o = replace(o, halfspaces=tuple(as_halfspaces(o.halfspaces)),
+                obstacles=tuple(_obstacle_list(obstacles)))
+    return _geometry_options(robot, o)
+
+
+def _geometry_options(robot: Robot, o: IKOptions) -> IKOptions:
+    """``geometry``, ``link_radius``, ``margin``, ``srdf``, ``clearance``: checked and resolved
+    (``geometry`` None becomes the mode the obstacles are checked in)."""
+    from catenary_pin.obstacles.robot_geometry import has_collision_geometry
+
+    m = finite_real(o.margin)
+    if m is None or m < 0:
+        raise InvalidArgumentError("margin", f"must be a number >= 0, got {o.margin!r}")
+    w = finite_real(o.clearance)
+    if w is None or not 0.0 <= w <= 1.0:
+        raise InvalidArgumentError("clearance", f"must be a number in [0, 1], got "
+                                   f"{o.clearance!r}")
+    if o.srdf is not None and not isinstance(o.srdf, (str, os.PathLike)):
+        raise InvalidArgumentError("srdf", f"expected a path, got {type(o.srdf).__name__}")
+    if o.srdf is not None and not os.path.isfile(o.srdf):
+        raise InvalidArgumentError("srdf", f"no such file: {o.srdf}")
+    if o.geometry not in (None, "urdf", "capsules", "segments"):
+        raise InvalidArgumentError("geometry", f"must be 'urdf', 'capsules', 'segments' or "
+                                   f"None, got {o.geometry!r}")
+    radius = None if o.link_radius is None else _radius_option(o.link_radius)
+    geometry = o.geometry
+    if not o.obstacles and geometry is None:
+        return replace(o, link_radius=0.0 if radius is None else radius, margin=m,
+                       clearance=w)
+    zero = radius is not None and max(np.atleast_1d(radius)) == 0.0  # no capsule at all
+    if geometry is None:
+        if radius is not None:
+            geometry = "capsules"
+        elif has_collision_geometry(robot.urdf):
+            geometry = "urdf"
+        else:
+            raise InvalidArgumentError(
+                "link_radius", f"{robot.urdf.name} has no collision geometry: give the capsules "
+                "around the links a radius (link_radius=R), or geometry='segments' for bare "
+                "segments")
+    if geometry == "capsules" and (radius is None or zero):
+        raise InvalidArgumentError(
+            "link_radius", "capsules need a radius > 0 (a zero radius only checks the axis "
+            "segments: ask for it with geometry='segments')")
+    if geometry == "segments":
+        if radius is not None and not zero:
+            raise InvalidArgumentError("link_radius", "geometry='segments' has radius 0; use "
+                                       "geometry='capsules' for a radius")
+        radius = 0.0
+    if geometry == "urdf":
+        if radius is not None:
+            raise InvalidArgumentError("link_radius", "geometry='urdf' uses the URDF's collision "
+                                       "geometry, not capsules: leave link_radius out")
+        radius = 0.0
+    return replace(o, geometry=geometry, link_radius=radius, margin=m, clearance=w)
 
 
 def _radius_option(value) -> float | tuple:

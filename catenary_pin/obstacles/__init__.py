@@ -13,6 +13,10 @@
 * :mod:`~catenary_pin.obstacles.search`: the exact elbow-circle search (:func:`search_circle`).
 * :mod:`~catenary_pin.obstacles.certify`: the URDF's collision geometry as a second check
   (:class:`UrdfCertifier`).
+* :mod:`~catenary_pin.obstacles.robot_geometry`: the URDF's collision geometry (meshes as convex
+  hulls) against obstacles and itself (:class:`RobotGeometry`), the model of
+  ``IKSolver(obstacles=..., geometry="urdf")``; :mod:`~catenary_pin.obstacles.elbow_geometry`:
+  that geometry along the S-R-S elbow circle, with its Lipschitz bound.
 * :mod:`~catenary_pin.obstacles.scene`: scenes as JSON files (:func:`load_scene`).
 
 Workspace half-spaces are node constraints, not obstacles: :class:`HalfSpace` lives in
@@ -32,6 +36,7 @@ from catenary_pin.obstacles.certify import UrdfCertifier, UrdfClearance
 from catenary_pin.obstacles.distance import Witness, link_distance, min_distance
 from catenary_pin.obstacles.local import LocalConstraints, local_constraints
 from catenary_pin.obstacles.repair import separating_constraints
+from catenary_pin.obstacles.robot_geometry import GeometryClearance, RobotGeometry
 from catenary_pin.obstacles.scene import Pose, Scene, load_path, load_scene, save_scene
 from catenary_pin.obstacles.search import CircleSearch, search_circle
 from catenary_pin.obstacles.shapes import (
@@ -53,10 +58,12 @@ __all__ = [
     "CircleSearch",
     "Clearance",
     "ConvexMesh",
+    "GeometryClearance",
     "HalfSpace",
     "LocalConstraints",
     "Obstacle",
     "Pose",
+    "RobotGeometry",
     "Scene",
     "Sphere",
     "UrdfCertifier",

@@ -34,7 +34,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["CircleSearch", "search_circle"]
+__all__ = ["CircleSearch", "centre_arc", "search_circle"]
 
 Clearance = Callable[[float], tuple[float, int, int]]
 """``psi -> (signed distance minus margin, segment, obstacle)``."""
@@ -256,3 +256,35 @@ def _outwards(w: _Walker, h: float, tol: float) -> None:
         out.inadmissible += h
         bad[s] = (ts, None)
         t[s] = ts + h
+
+
+def centre_arc(edge: float, value, clearance, admissible, lip: float, weight: float,
+               step: float):
+    """Move from ``edge`` (an admissible angle at the edge of its clear arc) the fraction
+    ``weight`` of the way to the middle of that arc (found by the bound: jumps of
+    ``d / lip``, at least ``step``, both ways, 2 pi at most in all); the point must be
+    admissible, else half as far (four times), else ``edge``. Returns (angle, value)."""
+    if weight <= 0.0:
+        return edge, value
+    ends = []
+    for s in (1.0, -1.0):
+        t = 0.0
+        while t < 2 * math.pi:
+            d = clearance(edge + s * t)[0]
+            if d <= 0.0:
+                break
+            t += max(d / max(lip, 1e-300), step)
+        ends.append(min(t, 2 * math.pi))
+    hi, lo = ends
+    if hi + lo > 2 * math.pi:  # the whole circle (but the edge): no middle to go to
+        return edge, value
+    middle = 0.5 * (hi - lo)
+    for k in range(5):
+        psi = edge + weight * middle / 2**k
+        if abs(psi - edge) < step:
+            break
+        if clearance(psi)[0] > 0.0:
+            v = admissible(psi)
+            if v is not None:
+                return psi, v
+    return edge, value

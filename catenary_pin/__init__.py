@@ -5,6 +5,7 @@ small second-order cone program whose optimum, with suitable fields, has every l
 Importing the package does not import meshcat: the viewer loads only when asked for.
 """
 
+from catenary_pin import _interrupt  # noqa: F401 - first: Ctrl-C while a command line imports
 from catenary_pin.errors import (
     CatenaryError,
     ConcurrentUseError,

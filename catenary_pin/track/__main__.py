@@ -21,6 +21,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from catenary_pin._interrupt import release
 from catenary_pin.errors import CatenaryError
 from catenary_pin.track.output import format_summary, write_csv, write_json
 from catenary_pin.track.registry import available_scenarios, run_scenario
@@ -112,7 +113,11 @@ def show_viz(result: TrackResult, args: argparse.Namespace) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; Ctrl-C ends it with status 130 and one line, SIGTERM with 143
     (temporary output files are removed on the way out)."""
-    previous = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
+    previous = sigint = None
+    if _main_thread():
+        release()  # the import-time guard of catenary_pin._interrupt: from here, ours
+        sigint = signal.signal(signal.SIGINT, signal.default_int_handler)
+        previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return _main(argv)
     except KeyboardInterrupt:
@@ -124,6 +129,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGINT, sigint)
 
 
 PROG = "python -m catenary_pin.track"

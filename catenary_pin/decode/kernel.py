@@ -2,8 +2,9 @@
 compiled S-R-S kernels it calls.
 
 For a full pose the node problem has one free node, the elbow ``E``, and its optimum is closed
-form (:func:`catenary_pin.ik.elbow_closed_form`): the minimiser of :math:`c^\\top E` over the circle
-where :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet. Decoding is closed form too
+form (:func:`catenary_pin.nodes.elbow.elbow_closed_form`): the minimiser of :math:`c^\\top E`
+over the circle where :math:`|E - S| = r_1` and :math:`|W - E| = r_2` meet. Decoding is
+closed form too
 (:mod:`catenary_pin.decode.srs`, product-of-exponentials about the neutral axes): joint 4 from
 :math:`|W - S|` (two values), the shoulder rotation from the triangle S, E, W and the wrist
 rotation from the attitude, each split into three Davenport angles (two values): 8 branches. Each

@@ -4,8 +4,8 @@
 (constant link lengths), so the node problem with the common field (and Proposition 4's forces,
 Remark 2 and held nodes when a link stays slack) gives the stretched chain, which decodes in
 closed form (8 branches; axis 7 carries the tip, so ``q7`` keeps its reference value). When no
-branch lies inside the limits, the chain turns about the line S-T (the self-motion that keeps
-every node on its sphere) until one does.
+branch lies inside the limits, the chain turns about the line S-T and its wrist node about E-T
+(the self-motion that keeps every link length) until one does.
 
 *Full poses* leave one degree of redundancy, parametrised by ``q7``: each value has up to 8
 exact solutions (:meth:`~catenary_pin.decode.offset_srs.OffsetSRSDecoder.full_pose`). The field
@@ -22,7 +22,7 @@ import numpy as np
 from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.decode.offset_srs import OffsetSRSDecoder
 from catenary_pin.decode.stacked_subproblems import rotate
-from catenary_pin.geometry import unit
+from catenary_pin.geometry import point_on_circle, sphere_circle, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
@@ -30,7 +30,7 @@ from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 #: Samples of q7 over its range (the full pose's search), and of the turn about S-T.
 Q7_SAMPLES = 64
-TURN_SAMPLES = 72
+TURN_SAMPLES, WRIST_SAMPLES, DIST_SAMPLES = 24, 8, 6
 
 
 class OffsetSRSStrategy:
@@ -45,6 +45,43 @@ class OffsetSRSStrategy:
         lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
         self.q7_grid = np.linspace(lo, hi, Q7_SAMPLES)
         self.ref0 = np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
+        # The shoulder-wrist distances joint 4's limits allow, kept 2 % inside the range.
+        d = self.dec
+        g = np.linspace(max(ctx.lo[3], -np.pi), min(ctx.hi[3], np.pi), 721)
+        sw = np.linalg.norm(d.E0 - d.S + rotate(d.h[3], g, d.W0 - d.E0), axis=-1)
+        span = sw.max() - sw.min()
+        self.sw_range = (sw.min() + 0.02 * span, sw.max() - 0.02 * span)
+
+    def _reshaped(self, E, W, T, d):
+        """The chain with ``|W - S| = d``, ``|W - T|`` and the elbow's lengths kept: the wrist
+        on the circle of its two spheres nearest ``W``, the elbow likewise nearest ``E``."""
+        S, L = self.dec.S, self.ctx.lengths
+        c = sphere_circle(S, T, d, float(L[2]), clamp=True)
+        W2 = None if c is None else point_on_circle(*c, W - c[0])
+        if W2 is None:
+            return None
+        c = sphere_circle(S, W2, float(L[0]), float(L[1]), clamp=True)
+        E2 = None if c is None else point_on_circle(*c, E - c[0])
+        return None if E2 is None else (E2, W2)
+
+    def _turned(self, E, W, T, q7, ref, hs):
+        """The first chain of turns about S-T and E-T (nearest zero first) that decodes inside
+        the limits and half-spaces: ``(angles, best row, description)``, or None."""
+        ctx, dec = self.ctx, self.dec
+        axis = unit(T - dec.S)
+        for wrist in _turn_order(WRIST_SAMPLES, include_zero=True):
+            for turn in _turn_order(TURN_SAMPLES, include_zero=True):
+                Et = dec.S + rotate(axis, np.array(turn), E - dec.S)
+                Wt = dec.S + rotate(axis, np.array(turn), W - dec.S)
+                Wt = Et + rotate(unit(T - Et), np.array(wrist), Wt - Et)
+                if hs and any(Et @ h.normal > h.offset + ctx.eps or Wt @ h.normal
+                              > h.offset + ctx.eps for h in hs):
+                    continue
+                cands, ok = dec.from_nodes(Et, Wt, T, q7)
+                best, a = self._pick(cands, ok, None, ref, ref, ())
+                if best is not None:
+                    return a, best, f"turned {turn:.3f} rad about S-T, {wrist:.3f} about E-T"
+        return None
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         return {"target": position}
@@ -132,31 +169,36 @@ class OffsetSRSStrategy:
         best, a = self._pick(cands, ok, None, ref, ref, ())
         stage = sol.stage
         if best is None:
-            # The self-motion of the chain: a turn about S-T keeps every link length.
-            axis = unit(T - dec.S)
-            for turn in _turn_order(TURN_SAMPLES):
-                Et = dec.S + rotate(axis, np.array(turn), E - dec.S)
-                Wt = dec.S + rotate(axis, np.array(turn), W - dec.S)
-                if hs and any(Et @ h.normal > h.offset + ctx.eps or Wt @ h.normal > h.offset
-                              + ctx.eps for h in hs):
+            # The chain's self-motion, nearest the field's chain first: the wrist moved along
+            # its sphere about the tip to other shoulder distances |W - S| inside joint 4's
+            # range (the elbow to the point of its circle nearest the field's), then each such
+            # chain turned about S-T and its wrist node about E-T. Every link length is kept.
+            d0 = float(np.linalg.norm(W - dec.S))
+            lo_d, hi_d = self.sw_range
+            dists = sorted(np.linspace(lo_d, hi_d, DIST_SAMPLES), key=lambda x: abs(x - d0))
+            for d in [d0, *dists]:
+                chain = (E, W) if d == d0 else self._reshaped(E, W, T, d)
+                if chain is None:
                     continue
-                cands, ok = dec.from_nodes(Et, Wt, T, q7)
-                best, a = self._pick(cands, ok, None, ref, ref, ())
-                if best is not None:
-                    stage = f"{stage}, turned {turn:.3f} rad about S-T"
+                found = self._turned(*chain, T, q7, ref, hs)
+                if found is not None:
+                    a, best, how = found
+                    stage = f"{stage}, wrist at |W - S| = {d:.4g}, {how}"
                     break
         if best is None:
             return ctx.fail(st.JOINT_LIMITS, "the node chain decodes inside the joint limits at "
-                            f"no turn about S-T ({TURN_SAMPLES} samples) and no branch", prev, sol,
-                            beta, solves)
+                            f"no turn about S-T and E-T ({TURN_SAMPLES} x {WRIST_SAMPLES} "
+                            f"samples) at {DIST_SAMPLES + 1} shoulder-wrist distances and no "
+                            "branch (a sampled search: not a certificate)", prev, sol, beta,
+                            solves)
         sol.stage = stage
         return ctx.finish(a[best], prev, None, position, None, sol, beta, solves)
 
 
-def _turn_order(n: int) -> list[float]:
-    """Turns about S-T, nearest the field's chain first: 0, +d, -d, +2d, ..."""
+def _turn_order(n: int, include_zero: bool = False) -> list[float]:
+    """``n`` turns over a full circle, nearest zero first: (0,) +d, -d, +2d, ..."""
     d = 2 * np.pi / n
     out = [0.0]
     for k in range(1, n // 2 + 1):
         out += [k * d, -k * d]
-    return out[1:n]
+    return out[:n] if include_zero else out[1:n]

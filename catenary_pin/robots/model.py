@@ -21,6 +21,9 @@ from catenary_pin.errors import (
 from catenary_pin.robots.structure import NodeStructure, analyse, axis_lines
 from catenary_pin.validate import finite_real, real_array
 
+#: Structure defect accepted without a tolerance (relative to the joint placements' scale).
+ROUNDING = 1e-6
+
 #: Largest accepted joint value: beyond it a float cannot resolve a fraction of a turn.
 Q_BOUND = 1e6
 
@@ -64,6 +67,7 @@ _ERD_ALIASES = {
 
 # Joints of a hand, not of the arm: the default tip stops before them (a finger or a jaw is
 # never the arm's flange).
+_TIP_WORDS = ("tcp", "tool", "end_effector", "endpoint", "flange", "gripper_base", "hand")
 _HAND_WORDS = ("finger", "gripper", "jaw", "thumb", "knuckle", "palm", "hand_")
 
 
@@ -331,10 +335,14 @@ def _hand_joints(model: pin.Model, mimic: set[str]) -> set[int]:
 
 
 def _body_frame(model: pin.Model, joint: int) -> int | None:
-    """The last body frame (URDF order) the joint carries: its link or a fixed child of it (a
-    flange, a tool frame)."""
+    """The body frame the joint carries that names a tool (TCP, tool, end effector, flange,
+    hand), else the last one in URDF order: its link or a fixed child of it."""
     ids = [fid for fid, f in enumerate(model.frames)
            if f.type == pin.FrameType.BODY and f.parentJoint == joint]
+    for word in _TIP_WORDS:  # a tool frame if the URDF names one, not a sensor's link
+        named = [fid for fid in ids if word in model.frames[fid].name.lower()]
+        if named:
+            return named[-1]
     return ids[-1] if ids else None
 
 
@@ -400,8 +408,9 @@ def load_robot(
             the path of a URDF file.
         ee_frame: end-effector frame name; by default the tip frame of the deepest chain.
         tolerance: largest accepted geometric defect (axis miss distance, link length change), in
-            model units. The default, ``1e-9`` times ``max(1, reach)``, accepts only exact
-            structures; a larger value accepts near-structures and marks the robot approximate.
+            model units. The default, ``1e-6`` times the chain's scale, accepts exact structures
+            and the defects of URDF rounding; a defect above ``1e-9`` times the scale marks the
+            robot approximate (its solutions are polished, then confirmed by FK).
         tip_offset: a point in the end-effector frame to use as the tip (adds a frame
             ``catenary_tip``). Without it, a planar chain whose end-effector frame sits on the last
             joint axis (a pendulum described without a tip frame) is given a tip at the last
@@ -453,8 +462,11 @@ def load_robot(
     # A scale from the joint placements, so that unit-free robots get a proportionate tolerance.
     scale = max(1.0, sum(np.linalg.norm(model.jointPlacements[j].translation) for j in chain))
     default_tol = 1e-9 * scale
+    # Without a tolerance, defects of URDF rounding (rpy written to 4 or 5 digits: xArm7's
+    # shoulder axes miss by 0.5 um) are accepted as approximate; the FK check is 1e-6.
+    tolerance = tolerance or ROUNDING * scale
     try:
-        structure = analyse(model, fid, chain, tolerance or default_tol, default_tol)
+        structure = analyse(model, fid, chain, tolerance, default_tol)
     except UnsupportedStructureError as e:
         # The default tip of a chain whose last frame lies on its last axis (a pendulum without
         # a tip frame): the last body's centre of mass, which notes report. A requested frame is
@@ -467,7 +479,7 @@ def load_robot(
                 "tip_offset=(x, y, z) for a point off the last axis, or tolerance= above the "
                 "offset to accept a near-structure") from None
         fid = tip
-        structure = analyse(model, fid, chain, tolerance or default_tol, default_tol)
+        structure = analyse(model, fid, chain, tolerance, default_tol)
     _refuse_mimic(path, model, chain)  # after the structure: its report names more joints
     return Robot(
         name=name, urdf=path, model=model, data=model.createData(),

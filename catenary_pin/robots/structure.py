@@ -16,6 +16,11 @@ joint frames, so any description of the same mechanism gives the same nodes:
   axis 4 offset from axes 3 and 5, the tip on axis 7 (Franka Panda, xArm7). The nodes are S, the
   point E of axis 4 nearest axis 3, W and T: each pair is fixed in one link, so the distances
   are constant (:mod:`catenary_pin.decode.offset_srs`).
+* **six_r** -- six revolute joints with a spherical wrist (axes 4, 5, 6 meet; Kinova j2s6s200)
+  or three parallel axes 2, 3, 4 (UR3/5/10, Unitree z1): finitely many solutions, all in closed
+  form (:mod:`catenary_pin.decode.six_r`). The nodes are points of consecutive axes (the feet of
+  their common perpendiculars) and the tip: constant distances, for the field's choice among
+  the solutions, the capsules and the pictures.
 
 Each test is run at several configurations; a residual (a miss distance between axes that should
 meet, a change of a link length) above ``tolerance`` rejects the structure with an error naming the
@@ -32,7 +37,7 @@ import pinocchio as pin
 from catenary_pin.errors import UnsupportedStructureError
 from catenary_pin.geometry import perpendicular
 
-KINDS = ("planar", "cart", "srs", "offset_srs")
+KINDS = ("planar", "cart", "srs", "offset_srs", "six_r")
 _ANGLE_TOL = 1e-7
 
 
@@ -370,6 +375,43 @@ class _Analysis:
         return self._finish("offset_srs", frames, nodes_per_q, residual, defects,
                             groups=((0, 1, 2), (3,), (4, 5)))
 
+    def six_r(self) -> NodeStructure:
+        defects: dict[str, float] = {}
+        n = self.names
+        for lines in self.lines:
+            _, res = concurrent_point(lines[3:6])
+            defects["spherical wrist"] = max(defects.get("spherical wrist", 0.0), res)
+            par = max(np.linalg.norm(np.cross(lines[1].direction, ln.direction))
+                      for ln in lines[2:4])
+            defects["parallel 2-4"] = max(defects.get("parallel 2-4", 0.0), float(par))
+        family = min(defects, key=defects.get)
+        if defects[family] > self.tol:
+            raise UnsupportedStructureError(
+                f"6R chain with neither a spherical wrist ({n[3]}, {n[4]}, {n[5]} meeting: miss "
+                f"{defects['spherical wrist']:.4g}) nor parallel axes {n[1]}, {n[2]}, {n[3]} "
+                f"(sine {defects['parallel 2-4']:.4g}); tolerance {self.tol:.3g}")
+        nodes_per_q = []
+        for lines, ee in zip(self.lines, self.ee_points, strict=True):
+            pts = []
+            for i, ln in enumerate(lines):
+                other = lines[1] if i == 0 else lines[i - 1]
+                pa, pb, d = closest_points(ln, other)
+                if np.isfinite(d):
+                    pts.append(pa)
+                else:  # parallel: the previous node's foot on this axis
+                    prev = pts[-1] if pts else ln.point
+                    pts.append(ln.point + ((prev - ln.point) @ ln.direction) * ln.direction)
+            pts.append(ee)
+            nodes_per_q.append(np.array(pts))
+        # Coincident consecutive nodes (axes that meet) are one node.
+        first = nodes_per_q[0]
+        keep = [0] + [i for i in range(1, len(first))
+                      if np.linalg.norm(first[i] - first[i - 1]) > max(self.tol, 1e-9)]
+        frames = [self.chain[i] if i < len(self.chain) else None for i in keep]
+        nodes_per_q = [p[keep] for p in nodes_per_q]
+        return self._finish("six_r", frames, nodes_per_q, defects[family], defects,
+                            groups=((3, 4, 5),) if family == "spherical wrist" else ((1, 2, 3),))
+
     def offsets_report(self) -> str:
         """Consecutive axis pairs that neither meet nor coincide, for error messages."""
         bad = []
@@ -436,6 +478,8 @@ def analyse(
                 except UnsupportedStructureError as e:
                     errors.append(str(e))
         raise UnsupportedStructureError("; ".join(errors[-2:]))
+    if n == 6 and all(revolute):
+        return an.six_r()
     kinds = "".join("R" if r else "P" for r in revolute)
     raise UnsupportedStructureError(
         f"unsupported structure: chain {kinds} ({', '.join(an.names)}) is neither a planar chain, "

@@ -1,0 +1,134 @@
+"""Serial arms beyond S-R-S: example-robot-data's arms load by name with the frame asked for, and
+their FK targets are solved exactly on that frame (the FK/IK consistency test of test_ik.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import robot
+
+import catenary_pin as cp
+from catenary_pin.robots.model import example_robot_data_dir, resolve_urdf
+
+pytestmark = pytest.mark.skipif(example_robot_data_dir() is None,
+                                reason="example-robot-data's robots are not installed")
+
+#: (name, frame, kind): arms of example-robot-data and the structure each is solved as.
+ARMS = [
+    ("panda", "panda_hand_tcp", "offset_srs"),
+    ("xarm7", "link_eef", "offset_srs"),
+    ("ur5", "tool0", "six_r"),
+    ("kinova", "j2s6s200_end_effector", "six_r"),
+    ("z1", "link06", "six_r"),
+]
+
+
+def _consistency(r, mode, count, seed):
+    """Success count, and the worst FK errors of the successes on the robot's own frame."""
+    s = cp.IKSolver(r)
+    rng = np.random.default_rng(seed)
+    lo, hi = r.chain_limits()
+    ok, worst_p, worst_r = 0, 0.0, 0.0
+    for _ in range(count):
+        M = r.ee_pose(r.random_configuration(rng))
+        res = s.solve(M.translation, M.rotation if mode == "pose" else None)
+        if not res.success:
+            continue
+        ok += 1
+        F = r.ee_pose(res.q)
+        worst_p = max(worst_p, float(np.linalg.norm(F.translation - M.translation)))
+        if mode == "pose":
+            worst_r = max(worst_r, float(np.linalg.norm(F.rotation - M.rotation)))
+        a = r.chain_angles(res.q)
+        assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
+    return ok, worst_p, worst_r
+
+
+@pytest.mark.parametrize("name, frame, kind", ARMS)
+def test_arms_load_with_their_structure(name, frame, kind):
+    r = cp.load_robot(name, ee_frame=frame)
+    assert r.kind == kind and r.ee_frame == frame
+
+
+@pytest.mark.parametrize("name, frame, kind", ARMS)
+def test_full_pose_fk_targets_are_solved_on_the_requested_frame(name, frame, kind):
+    r = cp.load_robot(name, ee_frame=frame)
+    ok, ep, er = _consistency(r, "pose", 25, 7)
+    print(f"{name} full pose: {ok}/25, worst {ep:.2g} m, {er:.2g}")
+    assert ok == 25 and ep <= 1e-6 and er <= 1e-6
+
+
+@pytest.mark.parametrize("name, frame", [("panda", "panda_hand_tcp"), ("xarm7", "link_eef"),
+                                         ("ur5", "tool0")])
+def test_position_fk_targets_are_solved(name, frame):
+    r = cp.load_robot(name, ee_frame=frame)
+    ok, ep, _ = _consistency(r, "position", 15, 8)
+    print(f"{name} position: {ok}/15, worst {ep:.2g} m")
+    assert ok == 15 and ep <= 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["pose", "position"])
+def test_panda_tcp_thousand_targets(mode):
+    """The issue's target: at least 99.5 % of 1,000 random in-limit FK targets, every success
+    confirmed on ``panda_hand_tcp`` by Pinocchio FK (1e-6 m, 1e-6 rad)."""
+    r = cp.load_robot("panda", ee_frame="panda_hand_tcp")
+    ok, ep, er = _consistency(r, mode, 1000, 11)
+    print(f"panda {mode}: {ok}/1000, worst {ep:.2g} m, {er:.2g}")
+    assert ok >= 995 and ep <= 1e-6 and er <= 1e-6
+
+
+def test_a_frame_on_the_last_axis_is_the_frame_solved():
+    """The TCP lies on axis 7: it used to be swapped for the last body's centre of mass, and
+    successes were up to 111 mm off the TCP target."""
+    r = cp.load_robot("panda", ee_frame="panda_hand_tcp")
+    assert r.ee_frame == "panda_hand_tcp" and not r.notes
+    assert r.model.frames[r.ee_frame_id].name == "panda_hand_tcp"
+
+
+def test_default_tip_is_the_arm_not_a_finger_or_jaw():
+    z1 = cp.load_robot("z1")
+    assert "jointGripper" not in z1.chain_names and len(z1.chain_names) == 6
+    panda = cp.load_robot("panda")
+    assert "finger" not in panda.ee_frame and len(panda.chain_names) == 7
+
+
+def test_several_arms_are_refused_with_their_frames():
+    with pytest.raises(cp.InvalidArgumentError) as e:
+        cp.load_robot("baxter")
+    assert "left_gripper_base_link" in str(e.value) and "right_gripper_base_link" in str(e.value)
+
+
+def test_shipped_robots_resolve_by_name():
+    for name in ("kinova", "tiago", "talos_left_arm", "baxter", "z1", "so101", "tiago_pro"):
+        _, path = resolve_urdf(name)
+        assert path.is_file()
+
+
+def test_frame_name_shared_by_a_joint_and_its_link():
+    """z1's ``gripperStator`` names a fixed joint and its child link (one place): served,
+    not a raw ValueError."""
+    r = cp.load_robot("z1", ee_frame="gripperStator")
+    assert r.ee_frame == "gripperStator"
+
+
+def test_refusals_say_what_to_try():
+    with pytest.raises(cp.UnsupportedStructureError) as e:
+        robot("lbr_iiwa_14_r820_rosi.urdf")
+    assert "tolerance" in str(e.value) and "ee_frame" in str(e.value)
+
+
+def test_unreachable_full_pose_of_a_six_r_arm_is_infeasible():
+    r = cp.load_robot("ur5")
+    res = cp.IKSolver(r).solve([5.0, 0.0, 0.0], np.eye(3))
+    assert not res.success and res.status == "infeasible"
+
+
+def test_q_prev_picks_the_nearest_solution():
+    r = cp.load_robot("ur5")
+    s = cp.IKSolver(r)
+    q = r.random_configuration(np.random.default_rng(2))
+    M = r.ee_pose(q)
+    res = s.solve(M.translation, M.rotation, q_prev=q)
+    assert res.success
+    np.testing.assert_allclose(r.chain_angles(res.q), r.chain_angles(q), atol=1e-7)

@@ -34,8 +34,10 @@ import numpy as np
 {patch}
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
-    from catenary_pin.decode.kernel import rotation_defects
+    import catenary_pin.ik.batch  # noqa: F401 - registers the batch's kernels
 from catenary_pin import _numba_cache
+(rotation_defects,) = [k for k in _numba_cache.KERNELS
+                       if k.py_func.__name__ == "rotation_defects"]
 dev, det, _ = rotation_defects(np.eye(3)[None])
 print(json.dumps({{"dev": dev, "det": det, "fallback": sorted(set(_numba_cache._FALLBACK.values())),
                    "temp": str(_numba_cache.temp_cache_dir()),
@@ -58,11 +60,13 @@ def _run(code: str, env: dict, cwd: Path) -> dict:
     proc = subprocess.run([sys.executable, "-c", code], env=env, cwd=cwd, capture_output=True,
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    out["stderr"] = proc.stderr
+    return out
 
 
 def _kernel(out: dict, name: str) -> dict:
-    (k,) = [k for k in out["kernels"] if k["kernel"].endswith(name)]
+    (k,) = [k for k in out["kernels"] if k["kernel"].rsplit(".", 1)[-1] == name]
     return k
 
 
@@ -71,7 +75,7 @@ def test_a_fresh_process_loads_the_kernels_another_compiled(tmp_path):
     env = _env(NUMBA_CACHE_DIR=str(cache))
     first = _run(SOLVE, env, tmp_path)
     assert first["status"] == "success"
-    solve = _kernel(first, "kernel.solve_pose_w")
+    solve = _kernel(first, "solve_pose_w")
     assert solve["misses"] >= 1 and solve["hits"] == 0  # compiled into the empty cache
     assert str(cache) in solve["cache_path"]
     assert list(cache.rglob("*.nbi")) and list(cache.rglob("*.nbc"))
@@ -79,7 +83,13 @@ def test_a_fresh_process_loads_the_kernels_another_compiled(tmp_path):
     assert second["status"] == "success"
     for k in second["kernels"]:  # everything the solve needed came from the cache
         assert k["misses"] == 0 and k["hits"] >= 1, k
-    assert _kernel(second, "kernel.solve_pose_w")["hits"] >= 1
+    assert _kernel(second, "solve_pose_w")["hits"] >= 1
+    # the compile is announced once, with progress; a cached run says nothing
+    assert first["stderr"].count("compiling kernels for this machine (once, about") == 1
+    assert "catenary_pin:   compiled " in first["stderr"]
+    assert "compil" not in second["stderr"]
+    # only what the run used: a full pose compiles none of the chain kernels
+    assert not any(".nodes." in k["kernel"] for k in first["kernels"]), first["kernels"]
 
 
 def test_no_cache_location_falls_back_to_the_temporary_folder(tmp_path):

@@ -1,10 +1,10 @@
 """The compiled paths of the obstacle, half-space and cart solves against the convex problem.
 
-* :func:`catenary_pin.nodes.equilibrium.constrained_stage` (the chain's dual when its optimum
-  meets the constraints, else the structured interior-point solve) against
+* :func:`catenary_pin.nodes.chain_stage.constrained_stage` (the chain's dual when its optimum
+  meets the constraints, else the certified active-set dual) against
   :class:`~catenary_pin.nodes.clarabel_problem.DirectNodeProblem` on random planar problems with
   half-spaces, balls and planes, infeasible ones included (where it must decline);
-* :func:`catenary_pin.nodes.equilibrium.track_equilibrium` (the sliding cart's dual) against the
+* :func:`catenary_pin.nodes.chain_track.track_equilibrium` (the sliding cart's dual) against the
   track problem, with bounds that bind and a floor where the closed form must hand over;
 * whole solves of ``planar7`` and ``cart9`` (backend ``auto``, compiled paths) against the same
   solves with ``clarabel_direct`` (the convex problem only): same status, same configuration.
@@ -18,6 +18,9 @@ import pytest
 import catenary_pin as cp
 import catenary_pin.obstacles as col
 from catenary_pin.decode.angles import nearest_equivalent
+from catenary_pin.nodes import chain_active as ca
+from catenary_pin.nodes import chain_angles, chain_stage
+from catenary_pin.nodes import chain_track as ct
 from catenary_pin.nodes import equilibrium as eq
 from catenary_pin.nodes.clarabel_problem import DirectNodeProblem
 from catenary_pin.nodes.shape import ProblemShape
@@ -81,7 +84,7 @@ def _stage(field, target, hs_n, hs_o, lc, lr, ln, lo, local=True, try_chain=True
     nodes, slack = np.empty((m, 2)), np.empty(m - 1)
     loc = (lc, lr, ln, lo) if local else (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2, 2)),
                                           np.zeros((0, 2)))
-    code = eq.constrained_stage(field, held, P, np.array(L7), hs_n, hs_o,
+    code = chain_stage.constrained_stage(field, held, P, np.array(L7), hs_n, hs_o,
                                 np.eye(3)[:, :2].copy(), np.zeros(3), *loc, try_chain, nodes,
                                 slack)
     return code, nodes, slack
@@ -95,23 +98,24 @@ def test_constrained_stage_matches_clarabel(seed):
         args = _random_planar(rng)
         field, ref, target, hs_n, hs_o, lc, lr, ln, lo = args
         prob, sol = _clarabel(field, target, hs_n, hs_o, lc, lr, ln, lo)
-        for try_chain in (True, False):
-            code, nodes, slack = _stage(field, target, hs_n, hs_o, lc, lr, ln, lo,
-                                        try_chain=try_chain)
-            if sol.status != "optimal":
-                assert code != eq.TAUT
-                continue
-            if code != eq.TAUT:  # declined: allowed, the convex solver answers
-                continue
-            compared += 1
-            # feasible to the convex solver's own accuracy, no worse objective, same optimum
-            assert prob.violation(nodes) <= 1e-7
-            assert np.all(slack >= -1e-7)
-            f_ipm, f_cl = _objective(field, nodes), _objective(field, sol.nodes)
-            assert f_ipm <= f_cl + 1e-6 * max(1.0, abs(f_cl))
-            assert np.max(np.abs(nodes - sol.nodes)) < 2e-3
-            assert np.allclose(slack, L7 - np.linalg.norm(np.diff(nodes, axis=0), axis=1))
-    assert compared >= 25  # the interior-point solve certifies the common case
+        # held intermediate nodes (try_chain False): no compiled solve, Clarabel decides
+        assert _stage(field, target, hs_n, hs_o, lc, lr, ln, lo, try_chain=False)[0] != eq.TAUT
+        code, nodes, slack = _stage(field, target, hs_n, hs_o, lc, lr, ln, lo)
+        if sol.status != "optimal":
+            assert code != eq.TAUT
+            continue
+        if code != eq.TAUT:  # declined: allowed, the convex solver answers
+            continue
+        compared += 1
+        # feasible to the convex solver's own accuracy, no worse objective, same optimum
+        assert prob.violation(nodes) <= 1e-7
+        assert np.all(slack >= -1e-7)
+        f_fast, f_cl = _objective(field, nodes), _objective(field, sol.nodes)
+        assert f_fast <= f_cl + 1e-6 * max(1.0, abs(f_cl))
+        assert np.max(np.abs(nodes - sol.nodes)) < 2e-3
+        assert np.allclose(slack, L7 - np.linalg.norm(np.diff(nodes, axis=0), axis=1))
+    # the chain's dual or the active set certifies some; a binding ball goes to Clarabel
+    assert compared >= 1
 
 
 def test_constrained_stage_declines_infeasible():
@@ -134,20 +138,21 @@ def test_constrained_stage_declines_violated_inactive_slot():
     ln[2, 1] = 0.0
     lo[2, 1] = -1.0
     code, _, _ = _stage(field, target, hs_n, hs_o, lc, lr, ln, lo)
-    assert code == eq.DECLINED
+    assert code == chain_stage.DECLINED
 
 
 
 def _active_set(field, target, hs_n, hs_o, lc, lr, ln, lo, dup=False):
-    """:func:`eq.active_set_chain` on a problem's rows (those of :func:`eq.constrained_stage`),
-    from the chain's optimum; ``dup``: every row twice (a singular active set)."""
+    """:func:`ca.active_set_chain` on a problem's rows (those of
+    :func:`chain_stage.constrained_stage`), from the chain's optimum; ``dup``: every row
+    twice (a singular active set)."""
     m = len(field)
     held = np.zeros(m, dtype=bool)
     held[0] = held[-1] = True
     P = np.zeros((m, 2))
     P[-1] = target
     L = np.array(L7)
-    ok, _, ln_, la, lo_, bn, bc, br = eq.stage_rows(held, P, L, hs_n, hs_o,
+    ok, _, ln_, la, lo_, bn, bc, br = chain_stage.stage_rows(held, P, L, hs_n, hs_o,
                                                     np.eye(3)[:, :2].copy(), np.zeros(3), lc,
                                                     lr, ln, lo, 2)
     assert ok
@@ -157,14 +162,14 @@ def _active_set(field, target, hs_n, hs_o, lc, lr, ln, lo, dup=False):
     if eq.equilibrium_tau(field, P[0], P[-1], L, start, tau)[0] != eq.TAUT:
         return None, None
     nodes = np.empty((m, 2))
-    return eq.active_set_chain(field, P, L, ln_, la, lo_, bn, bc, br, tau, start, nodes), nodes
+    return ca.active_set_chain(field, P, L, ln_, la, lo_, bn, bc, br, tau, start, nodes), nodes
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_active_set_chain_matches_clarabel_and_ipm(seed):
+def test_active_set_chain_matches_clarabel(seed):
     """The certified active-set dual (tried when the chain's optimum violates a row): where it
-    certifies, Clarabel's optimum and the interior-point one (objective to 1e-8 relative);
-    wherever it does not, it says so (the interior-point solve then runs). Planes only (the
+    certifies, Clarabel's optimum (objective to 1e-7 relative);
+    wherever it does not, it says so (Clarabel then runs). Planes only (the
     planar tracker's local constraints), balls, and every row twice (a singular active set)."""
     rng = np.random.default_rng(100 + seed)
     certified = declined = 0
@@ -176,7 +181,7 @@ def test_active_set_chain_matches_clarabel_and_ipm(seed):
         if code is None:
             continue
         prob, sol = _clarabel(field, target, hs_n, hs_o, lc, lr, ln, lo)
-        if code != eq.AS_CERTIFIED:
+        if code != ca.AS_CERTIFIED:
             declined += 1
             continue
         certified += 1
@@ -186,9 +191,6 @@ def test_active_set_chain_matches_clarabel_and_ipm(seed):
         f, f_cl = _objective(field, nodes), _objective(field, sol.nodes)
         assert f <= f_cl + 1e-8 * max(1.0, abs(f_cl))
         assert abs(f - f_cl) <= 1e-7 * max(1.0, abs(f_cl))
-        c_ipm, n_ipm, _ = _stage(field, target, hs_n, hs_o, lc, lr, ln, lo, try_chain=False)
-        if c_ipm == eq.TAUT:
-            assert abs(f - _objective(field, n_ipm)) <= 1e-8 * max(1.0, abs(f))
     assert certified >= 10
 
 
@@ -199,13 +201,13 @@ def test_active_set_chain_declines_what_it_cannot_certify():
     for _ in range(20):
         args = _random_planar(rng, infeasible=True)
         code, _ = _active_set(*args[:1], *args[2:])
-        assert code != eq.AS_CERTIFIED
+        assert code != ca.AS_CERTIFIED
     # nothing violated: no row to start from
     field, ref, target = _random_planar(rng)[:3]
     none = (np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2, 2)),
             np.zeros((0, 2)))
     code, _ = _active_set(field, target, *none)
-    assert code == eq.AS_UNCERTIFIED
+    assert code == ca.AS_UNCERTIFIED
     # a floor under node 2 and a wall at node 3: the link between them goes slack
     th = 5 * np.pi / 8
     field = np.tile([np.cos(th), np.sin(th)], (8, 1))
@@ -216,19 +218,25 @@ def test_active_set_chain_declines_what_it_cannot_certify():
     _, sol = _clarabel(field, target, hs_n, hs_o, *none[2:], local=False)
     assert sol.status == "optimal"
     assert np.max(10.0 - np.linalg.norm(np.diff(sol.nodes, axis=0), axis=1)) > 1.0
-    assert code == eq.AS_STALLED
+    assert code == ca.AS_STALLED
 
 
 def test_redundant_rows_left_out_keep_the_optimum():
     """Half-planes far out of reach change nothing (they are left out of the solve)."""
     rng = np.random.default_rng(11)
-    field, ref, target, hs_n, hs_o, lc, lr, ln, lo = _random_planar(rng)
-    far_n = np.vstack([hs_n, [[0.0, 1.0, 0.0]]])
-    far_o = np.concatenate([hs_o, [1e3]])
-    a = _stage(field, target, hs_n, hs_o, lc, lr, ln, lo, try_chain=False)
-    b = _stage(field, target, far_n, far_o, lc, lr, ln, lo, try_chain=False)
-    assert a[0] == b[0] == eq.TAUT
-    assert np.max(np.abs(a[1] - b[1])) < 1e-6
+    compared = 0
+    for _ in range(20):
+        field, ref, target, hs_n, hs_o, lc, lr, ln, lo = _random_planar(rng)
+        lr = np.full(len(field), 1e6)  # planes only: the compiled path certifies most
+        far_n = np.vstack([hs_n, [[0.0, 1.0, 0.0]]])
+        far_o = np.concatenate([hs_o, [1e3]])
+        a = _stage(field, target, hs_n, hs_o, lc, lr, ln, lo)
+        b = _stage(field, target, far_n, far_o, lc, lr, ln, lo)
+        assert a[0] == b[0]
+        if a[0] == eq.TAUT:
+            compared += 1
+            assert np.max(np.abs(a[1] - b[1])) < 1e-6
+    assert compared >= 3
 
 
 def _track_case(rng, floor=False):
@@ -257,7 +265,7 @@ def test_track_equilibrium_matches_clarabel(seed):
         field, base0, v, target, gamma, bounds = _track_case(rng)
         sol = prob.solve(field, base0, target, track_direction=v, centring=gamma,
                          track_bounds=bounds)
-        fast = eq.solve_track_chain(field, base0, v, target, np.array(L7), gamma, bounds)
+        fast = ct.solve_track_chain(field, base0, v, target, np.array(L7), gamma, bounds)
         if sol.status != "optimal":
             assert fast is None or np.max(fast.link_slack) >= -1e-9  # never a false answer
             assert sol.status != "infeasible" or fast is None
@@ -283,7 +291,7 @@ def test_track_equilibrium_out_of_reach_declines():
     rng = np.random.default_rng(5)
     field, base0, v, target, gamma, _ = _track_case(rng)
     far = base0 + np.array([0.0, 0.0, 500.0])
-    assert eq.solve_track_chain(field, base0, v, far, np.array(L7), gamma, (-5, 5)) is None
+    assert ct.solve_track_chain(field, base0, v, far, np.array(L7), gamma, (-5, 5)) is None
 
 
 def test_nearest_angles_matches_nearest_equivalent():
@@ -297,7 +305,7 @@ def test_nearest_angles_matches_nearest_equivalent():
         ref = rng.uniform(-4, 4, n)
         ref[0] = a[0] + np.pi  # a tie of the rounding
         want = nearest_equivalent(a, ref, lo, hi, rev)
-        got = eq.nearest_angles(a, ref, lo, hi, rev, 0.0)
+        got = chain_angles.nearest_angles(a, ref, lo, hi, rev, 0.0)
         assert np.allclose(got, want, atol=1e-12)
 
 
@@ -343,7 +351,7 @@ def test_planar_tracker_steps_match_clarabel():
     for a, k, res in calls:
         _same(res, slow.solve(*a, **k), robot)
         backends.add(res.backend)
-    assert eq.IPM_BACKEND in backends  # the constrained steps took the compiled path
+    assert chain_stage.STAGE_BACKEND in backends  # the constrained steps took the compiled path
 
 
 @pytest.mark.parametrize("concavity", ["down", "up"])

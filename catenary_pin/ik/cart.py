@@ -32,12 +32,10 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.planar import fast_admissible, fast_finish, plane_reference, same_field
 from catenary_pin.ik.result import IKResult
-from catenary_pin.nodes.equilibrium import (
-    planar_arm_angles,
-    slack_and_objective,
-    track_equilibrium,
-    warm_kernels,
-)
+from catenary_pin.nodes import chain_stage, chain_track
+from catenary_pin.nodes.chain_angles import planar_arm_angles
+from catenary_pin.nodes.chain_track import track_equilibrium
+from catenary_pin.nodes.equilibrium import slack_and_objective
 from catenary_pin.nodes.fields import common_field
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 from catenary_pin.robots.structure import Plane
@@ -76,7 +74,8 @@ class CartStrategy:
         self.phi0 = np.ascontiguousarray(self.phi0, dtype=float)
         self.signs = np.ascontiguousarray(self.signs, dtype=float)
         if self._fast_ok(None):
-            warm_kernels(track=True)
+            chain_stage.warm_kernels(2)
+            chain_track.warm_kernels()
 
     def _fast_ok(self, local) -> bool:
         """Whether the compiled paths may answer (closed forms allowed, exact target, no node
@@ -87,7 +86,7 @@ class CartStrategy:
 
     def _track_fast(self, common, base0, position, bounds, hs, shape, hint):
         """Stage 1's loop without the convex solver when the track's closed form
-        (:func:`~catenary_pin.nodes.equilibrium.track_equilibrium`) has every link taut and
+        (:func:`~catenary_pin.nodes.chain_track.track_equilibrium`) has every link taut and
         every free node inside the half-spaces: the optimum of the track problem, which the
         admissibility loop returns as is; with a slack link, the loop's next step (the cart held
         there, :meth:`SolveContext._hold_cart`). Returns ``(solution, beta, solves)`` or None

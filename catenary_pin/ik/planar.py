@@ -15,14 +15,9 @@ from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
-from catenary_pin.nodes.equilibrium import (
-    IPM_BACKEND,
-    TAUT,
-    constrained_stage,
-    nearest_angles,
-    planar_arm_angles,
-    warm_kernels,
-)
+from catenary_pin.nodes.chain_angles import nearest_angles, planar_arm_angles
+from catenary_pin.nodes.chain_stage import STAGE_BACKEND, constrained_stage, warm_kernels
+from catenary_pin.nodes.equilibrium import TAUT
 from catenary_pin.nodes.fields import (
     auxiliary_forces,
     common_field,
@@ -37,7 +32,7 @@ _F64 = np.dtype(np.float64)
 
 def stage_arrays(hs, local):
     """The half-spaces (stacked world normals, padded to 3-D, and offsets) and the local
-    constraints' arrays, as :func:`~catenary_pin.nodes.equilibrium.constrained_stage` takes
+    constraints' arrays, as :func:`~catenary_pin.nodes.chain_stage.constrained_stage` takes
     them."""
     hs_n = np.zeros((len(hs), 3))
     hs_o = np.empty(len(hs))
@@ -118,7 +113,7 @@ def _consts(cache: dict, ctx, lengths, common, fixed) -> _Consts:
 
 
 def _local_arrays(local):
-    """The local constraints' arrays as :func:`~catenary_pin.nodes.equilibrium.constrained_stage`
+    """The local constraints' arrays as :func:`~catenary_pin.nodes.chain_stage.constrained_stage`
     takes them (float64, C-contiguous; no copy when they are already)."""
     out = []
     for a in (local.ball_center, local.ball_radius, local.plane_normal, local.plane_offset):
@@ -147,8 +142,8 @@ def fast_admissible(ctx: SolveContext, lengths, common, base, target, fixed, fra
                     cache=None):
     """The admissibility loop of :meth:`SolveContext.admissible` for a fixed base and an exact
     target without the convex solver: each solve is the chain's dual when its optimum meets the
-    constraints (no held intermediate node), else the structured interior-point solve, both in
-    one compiled call (:func:`~catenary_pin.nodes.equilibrium.constrained_stage`). ``frame``:
+    constraints (no held intermediate node), else the certified active-set dual, both in
+    one compiled call (:func:`~catenary_pin.nodes.chain_stage.constrained_stage`). ``frame``:
     ``(T, origin)``, world -> problem coordinates; ``cache``: a dict the caller keeps (what
     does not change between its solves). Returns ``(solution, beta, solves)`` when it settles
     the loop with an admissible solution; None for everything else (an uncertified solve, a link
@@ -198,7 +193,7 @@ def fast_admissible(ctx: SolveContext, lengths, common, base, target, fixed, fra
             if slack.max() <= ctx.eps:
                 objective = float((field[1:-1] * nodes[1:-1]).sum())
                 sol = NodeSolution("optimal", nodes, slack, 0.0, objective,
-                                   time.perf_counter() - t0, IPM_BACKEND,
+                                   time.perf_counter() - t0, STAGE_BACKEND,
                                    stage="common" if beta == 0.0 else name)
                 return sol, beta, solves
             beta = o.beta_step if beta == 0.0 else 2 * beta

@@ -132,6 +132,9 @@ class OffsetSRSStrategy:
     def _full_pose(self, position, rotation, prev, field, hs) -> IKResult:
         dec, ref = self.dec, (prev if prev is not None else self.ref0)
         grid = self.q7_grid
+        if prev is not None:  # tracking: q7 near its previous value first (continuity)
+            near = np.clip(prev[6] + np.linspace(-0.1, 0.1, 21), grid[0], grid[-1])
+            grid = np.concatenate([near, grid])
         cands, ok = dec.full_pose(position, rotation, grid)
         best, a = self._pick(cands.reshape(-1, 7), ok.reshape(-1), field, ref, prev, hs)
         if best is None:
@@ -142,7 +145,7 @@ class OffsetSRSStrategy:
                                  "samples of q7 lies inside the joint limits", prev)
         # One refinement of the best cell.
         n = best // 8
-        step = grid[1] - grid[0]
+        step = self.q7_grid[1] - self.q7_grid[0] if prev is None else 0.01
         fine = np.clip(grid[n] + np.linspace(-step, step, 17), grid[0], grid[-1])
         c2, ok2 = dec.full_pose(position, rotation, fine)
         b2, a2 = self._pick(c2.reshape(-1, 7), ok2.reshape(-1), field, ref, prev, hs)

@@ -64,7 +64,8 @@ def run_ellipse(robot="pa10", samples: int = 240, scale: float = 1.0, distance: 
     """Section 4.2.2's closed ellipse with constant attitude (see the module docstring).
 
     Args:
-        robot: an S-R-S arm: bundled name, example-robot-data name, URDF path or a Robot.
+        robot: an S-R-S, offset 7-DOF or 6-DOF arm: bundled name, example-robot-data name,
+            URDF path or a Robot.
         samples: samples per turn (>= 3); the run has ``samples + 1`` steps.
         scale: ellipse size relative to the default (semi-axes 0.20 and 0.15 of the reach).
         distance: centre distance in front of the shoulder, as a fraction of the reach.
@@ -75,10 +76,10 @@ def run_ellipse(robot="pa10", samples: int = 240, scale: float = 1.0, distance: 
     scale = as_float("scale", scale)
     distance = as_float("distance", distance, allow_zero=True)
     r = load(robot, tolerance)
-    if r.kind != "srs":
+    if r.kind not in ("srs", "offset_srs", "six_r"):
         raise UnsupportedStructureError(
-            f"the ellipse scenario needs a spherical-revolute-spherical (S-R-S) arm to hold the "
-            f"end-effector attitude; robot {r.name!r} is a {r.kind} chain")
+            f"the ellipse scenario needs an arm that holds the end-effector attitude (S-R-S, "
+            f"offset 7-DOF or 6-DOF); robot {r.name!r} is a {r.kind} chain")
     pts, info = ellipse_path(r, samples, scale, distance)
     R = np.array(info["rotation"])
     solver = IKSolver(r)

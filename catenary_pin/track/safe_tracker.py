@@ -15,6 +15,20 @@ and when none is safe the arm holds :math:`q'` (``reached_fraction = 0``).
 obstacle, every node inside the workspace half-spaces, and the joint-space motion from
 :math:`q'` (sub-sampled) clear as well. The constraints use the link radius plus ``safety`` so
 that the arcs the nodes travel between the two configurations keep a positive clearance.
+
+With ``geometry`` (a :class:`~catenary_pin.obstacles.robot_geometry.RobotGeometry`, the robot's
+URDF collision geometry) *safe* means that geometry ``margin`` clear of the obstacles and free of
+self-collision, at the step and along its sub-sampled motion; the capsules of ``link_radius``
+then only shape the local constraints.
+
+*Re-solving the elbow.* When every try presses into an obstacle (no fraction
+:math:`\\delta` is safe), the step is not blocked at once: the collision-free solver ``resolver``
+(an :class:`~catenary_pin.IKSolver` with the obstacles; by default one built from the tracker's
+own model) solves the target from :math:`q'` with its elbow-circle search, which keeps the arc
+of the previous elbow, and the answer is taken when its motion from :math:`q'` is safe (status
+``success``, ``res.extras["resolved"]``). Only then does the arm hold :math:`q'`. By default
+this is done for S-R-S arms (their elbow); ``resolver=`` a solver does it for any robot,
+``resolver=False`` never.
 """
 
 from __future__ import annotations
@@ -61,7 +75,8 @@ class SafeTracker:
     def __init__(self, solver: IKSolver, obstacles, halfspaces=(), link_radius: float = 0.05,
                  activation_distance: float | None = None, safety: float | None = None,
                  halfspace_safety: float = 0.0, halvings: int = 6, substeps: int = 10,
-                 mode: str = "planes"):
+                 mode: str = "planes", geometry=None, margin: float = 0.0,
+                 resolver: IKSolver | None | bool = None):
         self.solver = solver
         self.robot = solver.robot
         self.obstacles = list(obstacles)
@@ -78,6 +93,33 @@ class SafeTracker:
         self.substeps = substeps
         self.mode = mode
         self.dim = 2 if self.robot.kind == "planar" else 3
+        self.geometry = geometry
+        self.margin = float(margin)
+        self._resolver = resolver  # None: built on first need; False: never re-solve
+
+    @property
+    def resolver(self) -> IKSolver | None:
+        """The collision-free solver that re-solves a blocked step (built on first use)."""
+        if self._resolver is None and self.robot.kind != "srs":
+            return None
+        if self._resolver is None:
+            if self.geometry is not None:
+                opts = {"geometry": "urdf"}
+            elif self.link_radius > 0:
+                opts = {"link_radius": self.link_radius}
+            else:
+                opts = {"geometry": "segments"}
+            self._resolver = IKSolver(self.robot, obstacles=self.obstacles, margin=self.margin,
+                                      halfspaces=self.solver_halfspaces, **opts)
+        return self._resolver or None
+
+    def clearance(self, q) -> float:
+        """The tracker's clearance of ``q`` (a self-collision of ``geometry`` reads as -inf); a
+        safe step keeps it above ``margin``."""
+        if self.geometry is not None:
+            c = self.geometry.check(q)
+            return c.distance if c.self_distance > 0 else -math.inf
+        return col.min_distance(self.robot.nodes(q), self.link_radius, self.obstacles)[0]
 
     # --- held nodes -----------------------------------------------------------------------------
     def held_nodes(self, position, rotation) -> dict[int, np.ndarray]:
@@ -102,9 +144,7 @@ class SafeTracker:
         best = math.inf
         model = self.robot.model
         for t in np.linspace(0.0, 1.0, self.substeps + 1)[1:-1]:
-            q = pin.interpolate(model, q0, q1, t)
-            best = min(best, col.min_distance(self.robot.nodes(q), self.link_radius,
-                                              self.obstacles)[0])
+            best = min(best, self.clearance(pin.interpolate(model, q0, q1, t)))
         return best
 
     # --- one step -------------------------------------------------------------------------------
@@ -127,6 +167,8 @@ class SafeTracker:
         M = r.ee_pose(q)
         x0 = M.translation
         d0, link = col.min_distance(nodes, self.link_radius, self.obstacles)[:2]
+        if self.geometry is not None:
+            d0, link = self.clearance(q), "of the URDF geometry"
         if d0 <= 0:
             # Proposition 5 steps from a collision-free configuration; this one is not.
             return StepOutcome(q, None, COLLISION, 0.0, x0, M.rotation if rotation is not None
@@ -157,14 +199,38 @@ class SafeTracker:
             solves += 1
             if not res.success:
                 continue
-            dmin = col.min_distance(res.nodes, self.link_radius, self.obstacles)[0]
+            dmin = self.clearance(res.q)
             viol = col.halfspace_violation(res.nodes, self.halfspaces)
             dint = self._interpolated(q, res.q)
-            if dmin > 0 and dint > 0 and viol <= 1e-9:
+            if dmin > self.margin and dint > self.margin and viol <= 1e-9:
                 return StepOutcome(res.q, res, st.SUCCESS if delta == 1.0 else st.PARTIAL,
                                    delta, target, R, dmin, dint, viol, times, solves, records)
+        out = self._resolve(q, goal, rotation, times, solves, records)
+        if out is not None:
+            return out
         # No safe motion towards the target (Proposition 5 with delta -> 0): hold q.
-        dmin = col.min_distance(nodes, self.link_radius, self.obstacles)[0]
+        dmin = self.clearance(q)
         viol = col.halfspace_violation(nodes, self.halfspaces)
         return StepOutcome(q, None, st.PARTIAL, 0.0, x0, M.rotation if rotation is not None
                            else None, dmin, math.inf, viol, times, solves, records)
+
+    def _resolve(self, q, goal, rotation, times, solves, records) -> StepOutcome | None:
+        """The blocked step re-solved by the collision-free solver (see the module docstring):
+        its answer when the motion from ``q`` is safe, else None."""
+        solver = self.resolver if self.obstacles else None
+        if solver is None:
+            return None
+        target = goal if self.dim == 3 else goal[:2]
+        res = solver.solve(target, rotation, q_prev=q)
+        times += res.solve_time
+        solves += 1
+        if not res.success:
+            return None
+        dmin = self.clearance(res.q)
+        viol = col.halfspace_violation(res.nodes, self.halfspaces)
+        dint = self._interpolated(q, res.q)
+        if dmin > self.margin and dint > self.margin and viol <= 1e-9:
+            res.extras["resolved"] = True
+            return StepOutcome(res.q, res, st.SUCCESS, 1.0, goal, rotation, dmin, dint, viol,
+                               times, solves, records)
+        return None

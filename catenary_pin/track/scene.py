@@ -66,7 +66,8 @@ def densify(poses: list[Pose], step: float, max_turn: float = MAX_TURN
 
 def track_scene(robot: Robot, scene: Scene, poses: list[Pose], link_radius: float,
                 step: float = 0.02, tries: int = 12, name: str = "scene",
-                progress: bool = False, options: dict | None = None) -> TrackResult:
+                progress: bool = False, options: dict | None = None,
+                geometry: str | None = None, margin: float = 0.0) -> TrackResult:
     """Track ``poses`` among ``scene``'s obstacles (see the module docstring); the run's
     :class:`~catenary_pin.track.TrackResult`, with the obstacles in ``extra`` for the viewers."""
     if robot.kind == "planar":
@@ -78,14 +79,19 @@ def track_scene(robot: Robot, scene: Scene, poses: list[Pose], link_radius: floa
     if robot.kind == "cart" and any(p.rotation is not None for p in poses):
         raise InvalidArgumentError("path", "the arm on a cart takes position targets only")
     samples, leg = densify(poses, step)
-    single = IKSolver(robot, obstacles=scene.obstacles, link_radius=link_radius)
+    # geometry "urdf": the robot's collision geometry (single solves and the tracker's check)
+    model = ({"geometry": "urdf"} if geometry == "urdf" else {"link_radius": link_radius})
+    single = IKSolver(robot, obstacles=scene.obstacles, margin=margin, **model)
     t0 = time.perf_counter()
     first = single.solve(poses[0].position, poses[0].rotation)
     if not first.success:
         raise InvalidArgumentError("path", f"pose 0 has no collision-free configuration: "
                                    f"{first.status}: {first.message}")
     solver = IKSolver(robot)
-    tracker = SafeTracker(solver, scene.obstacles, link_radius=link_radius)
+    rg = single.collision.rg
+    tracker = SafeTracker(solver, scene.obstacles, margin=margin, geometry=rg, resolver=single,
+                          link_radius=link_radius if rg is None
+                          else float(max(single.collision.radii)))
     def clearance(q) -> float:  # every capsule, the base column of an S-R-S arm included
         return single.collision.check(q)[0].distance
 
@@ -140,6 +146,8 @@ def track_scene(robot: Robot, scene: Scene, poses: list[Pose], link_radius: floa
                           "source": str(scene.source) if scene.source else None}
     out.extra["obstacles"] = [o.to_dict() for o in scene.obstacles]
     out.extra["link_radius"] = link_radius
+    out.extra["geometry"] = single.options.geometry
+    out.extra["margin"] = margin
     out.extra["waypoints"] = [p.to_dict() for p in poses]
     return out
 
@@ -160,7 +168,8 @@ def _step(robot, i, waypoint, target: Pose, q, status, ok, message, solve_time, 
 
 
 def run_scene(robot="iiwa14", scene=None, path=None, link_radius: float | None = None,
-              step: float = 0.02, tries: int = 12, progress: bool = False) -> TrackResult:
+              step: float = 0.02, tries: int = 12, progress: bool = False,
+              geometry: str | None = None, margin: float = 0.0) -> TrackResult:
     """Track a pose path through a scene file (see the module docstring).
 
     Args:
@@ -171,6 +180,8 @@ def run_scene(robot="iiwa14", scene=None, path=None, link_radius: float | None =
             radius, the largest when the scene gives one per segment.
         step: largest end-effector move between samples (m).
         tries: Proposition 5 steps allowed per sample.
+        geometry: ``"urdf"``: the robot's URDF collision geometry instead of capsules.
+        margin: clearance asked for (m).
     """
     if scene is None:
         raise InvalidArgumentError("scene", "a scene file is needed (--scene FILE)")
@@ -187,8 +198,9 @@ def run_scene(robot="iiwa14", scene=None, path=None, link_radius: float | None =
     opts = {"robot": str(robot) if not isinstance(robot, Robot) else r.name,
             "scene": str(scene) if not isinstance(scene, Scene) else sc.name,
             "path": None if path is None else str(Path(path)), "link_radius": radius,
-            "step": step, "tries": tries}
-    return track_scene(r, sc, poses, radius, step, tries, "scene", progress, opts)
+            "step": step, "tries": tries, "geometry": geometry, "margin": margin}
+    return track_scene(r, sc, poses, radius, step, tries, "scene", progress, opts,
+                       geometry, as_float("margin", margin, allow_zero=True))
 
 
 def _scene_args(p) -> None:
@@ -205,6 +217,16 @@ def _scene_args(p) -> None:
                    help="largest end-effector move between samples, metres")
     p.add_argument("--tries", type=int, default=12,
                    help="Proposition 5 steps allowed per sample")
+    geometry_args(p)
+
+
+def geometry_args(p) -> None:
+    """``--geometry urdf`` and ``--margin M`` (the scene and shelf scenarios)."""
+    p.add_argument("--geometry", choices=("urdf", "capsules"), default="capsules",
+                   help="collision model: the robot's URDF collision geometry, or capsules of "
+                        "--link-radius (default)")
+    p.add_argument("--margin", type=float, default=0.0, metavar="M",
+                   help="clearance asked for, metres (default 0)")
 
 
 SCENARIO = Scenario("scene", run_scene,

@@ -32,7 +32,7 @@ from catenary_pin.robots.model import Robot
 from catenary_pin.track.common import load
 from catenary_pin.track.result import TrackResult
 from catenary_pin.track.scenario import Scenario
-from catenary_pin.track.scene import track_scene
+from catenary_pin.track.scene import geometry_args, track_scene
 from catenary_pin.validate import as_float, as_int
 
 __all__ = ["run_shelf", "scene", "waypoints"]
@@ -68,7 +68,8 @@ def waypoints(depth: float = 0.78, y: float = -0.20, out: float = 0.51) -> list[
 
 
 def run_shelf(robot="iiwa14", link_radius: float = 0.06, step: float = 0.02, tries: int = 12,
-              straight_samples: int = 40, progress: bool = False) -> TrackResult:
+              straight_samples: int = 40, progress: bool = False,
+              geometry: str | None = None, margin: float = 0.0) -> TrackResult:
     """The shelf scenario (see the module docstring).
 
     Args:
@@ -77,11 +78,15 @@ def run_shelf(robot="iiwa14", link_radius: float = 0.06, step: float = 0.02, tri
         step: largest end-effector move between samples (m).
         tries: Proposition 5 steps allowed per sample.
         straight_samples: samples of the straight line and of the joint interpolation checks.
+        geometry: ``"urdf"``: the robot's URDF collision geometry instead of capsules.
+        margin: clearance asked for (m).
     """
     link_radius = as_float("link_radius", link_radius, allow_zero=True)
     step = as_float("step", step)
     tries = as_int("tries", tries, 1)
     straight_samples = as_int("straight_samples", straight_samples, 2)
+    margin = as_float("margin", margin, allow_zero=True)
+    urdf = geometry == "urdf"
     r = load(robot)
     if r.kind != "srs":
         raise UnsupportedStructureError(f"the shelf scenario holds the tool attitude: it needs "
@@ -89,20 +94,23 @@ def run_shelf(robot="iiwa14", link_radius: float = 0.06, step: float = 0.02, tri
     sc = scene()
     poses = waypoints()
     opts = {"robot": str(robot) if not isinstance(robot, Robot) else r.name,
-            "link_radius": link_radius, "step": step, "tries": tries}
-    out = track_scene(r, sc, poses, link_radius, step, tries, "shelf", progress, opts)
-    line, joint = _straight_checks(r, sc, poses[0], poses[-1], link_radius, straight_samples)
+            "link_radius": link_radius, "step": step, "tries": tries,
+            "geometry": "urdf" if urdf else "capsules", "margin": margin}
+    out = track_scene(r, sc, poses, link_radius, step, tries, "shelf", progress, opts,
+                      "urdf" if urdf else None, margin)
+    model = {"geometry": "urdf"} if urdf else {"link_radius": link_radius}
+    line, joint = _straight_checks(r, sc, poses[0], poses[-1], model, straight_samples)
     out.summary.update(straight_line_min_distance=line, joint_interpolation_min_distance=joint)
     return out
 
 
-def _straight_checks(robot: Robot, sc: Scene, a: Pose, b: Pose, radius: float, n: int
+def _straight_checks(robot: Robot, sc: Scene, a: Pose, b: Pose, model: dict, n: int
                      ) -> tuple[float, float]:
     """The straight line's clearance (the tool point from ``a`` to ``b``, as a segment) and the
-    capsule chain's smallest clearance along the joint-space interpolation between the
-    collision-free configurations of ``a`` and ``b``."""
+    collision model's (``model``: the solver's options) smallest clearance along the joint-space
+    interpolation between the collision-free configurations of ``a`` and ``b``."""
     line = CapsuleChain(0.0, sc.obstacles, 1).segment_distance(0, a.position, b.position)[0]
-    solver = IKSolver(robot, obstacles=sc.obstacles, link_radius=radius)
+    solver = IKSolver(robot, obstacles=sc.obstacles, **model)
     qa = solver.solve(a.position, a.rotation)
     qb = solver.solve(b.position, b.rotation, q_prev=qa.q)
     if not (qa.success and qb.success):
@@ -123,6 +131,7 @@ def _shelf_args(p) -> None:
                    help="largest end-effector move between samples, metres")
     p.add_argument("--tries", type=int, default=12,
                    help="Proposition 5 steps allowed per sample")
+    geometry_args(p)
 
 
 SCENARIO = Scenario("shelf", run_shelf,

@@ -3,7 +3,9 @@
 A subset of the poses is drawn as polylines through the nodes: the first pose black, the last
 blue, the others light grey; the target path in red (dashed), failed targets as red crosses,
 and, where the attitude is set, the end-effector z axis as a short arrow at each drawn pose.
-3-D axes for 3-D robots, 2-D axes (in the motion plane) for planar chains.
+3-D axes for 3-D robots, 2-D axes (in the motion plane) for planar chains. A run whose
+``extra["obstacles"]`` holds a scene (``track scene``, ``track shelf``) has its obstacles drawn as
+translucent convex solids (the hull of each shape's surface points).
 """
 
 from __future__ import annotations
@@ -59,6 +61,50 @@ def _ee_axes(result: TrackResult, idx) -> list[tuple[np.ndarray, np.ndarray]]:
             out.append((np.asarray(M.translation), np.asarray(M.rotation)[:, 2]))
         else:
             out.append((np.asarray(s["ee_position"]), np.asarray(s["target_rotation"])[:, 2]))
+    return out
+
+
+OBSTACLE = "tab:brown"
+
+
+def _obstacle_points(o) -> np.ndarray:
+    """Surface points of an obstacle (corners of a box, points of spheres and capsules, a
+    mesh's hull vertices), world frame."""
+    from catenary_pin.obstacles.shapes import Box, Capsule, Sphere
+
+    k = np.arange(96) + 0.5
+    z = 1.0 - 2.0 * k / 96
+    phi = np.pi * (3.0 - np.sqrt(5.0)) * k
+    ball = np.stack([np.sqrt(1 - z * z) * np.cos(phi), np.sqrt(1 - z * z) * np.sin(phi), z], 1)
+    if isinstance(o, Box):
+        signs = np.array([[x, y, w] for x in (-1, 1) for y in (-1, 1) for w in (-1, 1)])
+        return (signs * o.half_extents) @ np.asarray(o.rotation).T + o.center
+    if isinstance(o, Sphere):
+        return o.center + o.radius * ball
+    if isinstance(o, Capsule):
+        ends = np.vstack([o.radius * ball + [0, 0, o.half_length],
+                          o.radius * ball - [0, 0, o.half_length]])
+        return ends @ np.asarray(o.rotation).T + o.center
+    return np.asarray(o.hull_vertices, dtype=float)
+
+
+def _draw_obstacles(ax, result: TrackResult) -> list[np.ndarray]:
+    """The scene's obstacles on 3-D axes; their points (for the axis limits)."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    from scipy.spatial import ConvexHull, QhullError
+
+    from catenary_pin.obstacles.shapes import obstacle_from_dict
+
+    out = []
+    for d in result.extra.get("obstacles") or []:
+        P = _obstacle_points(obstacle_from_dict(d))
+        try:
+            tris = P[ConvexHull(P).simplices]
+        except QhullError:  # a flat shape: nothing to shade
+            continue
+        ax.add_collection3d(Poly3DCollection(tris, facecolor=OBSTACLE, edgecolor="none",
+                                             alpha=0.25, zorder=0))
+        out.append(P)
     return out
 
 
@@ -136,6 +182,8 @@ def plot_result(result: TrackResult, poses: int = 16, title: str | None = None):
                 track = np.array([n0 + lo[0] * v, n0 + hi[0] * v])
                 line(track, color="0.2", lw=4, zorder=0, solid_capstyle="butt")
                 seen.append(track)
+    obstacles = [] if planar else _draw_obstacles(ax, result)
+    seen.extend(obstacles)
     if len(targets):
         if delta:  # a grid of platform positions: points, not a path
             line(targets, color=PATH, ls="", marker=".", ms=3, zorder=5)
@@ -185,6 +233,8 @@ def plot_result(result: TrackResult, poses: int = 16, title: str | None = None):
         handles.append(Line2D([], [], color=PATH, marker="x", ls="", label="failed target"))
     if arrows:
         handles.append(Line2D([], [], color=ARROW, lw=1.2, label="end-effector z axis"))
+    if obstacles:
+        handles.append(Line2D([], [], color=OBSTACLE, lw=6, alpha=0.4, label="obstacles"))
     ax.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.85)
     sm = result.summary
     ttl = title or (f"{result.scenario}: {result.robot.get('name')}, {sm.get('succeeded', '?')}/"

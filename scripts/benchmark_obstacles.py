@@ -31,6 +31,15 @@ Peers:
 * ``drake-restarts``: the same, and while SNOPT reports failure, again from up to 4 random
   in-limit seeds (a seeded generator): what users do. Its time includes every attempt.
 
+``--urdf`` runs the URDF-geometry study instead: for iiwa14 and pa10 (full poses, the scenes
+above) and planar7 (position targets, boxes in its plane), targets whose free answer's URDF
+collision geometry collides (or comes within the margin) while a random configuration reaching
+them is clear by the margin; each collision model is judged by an independent Pinocchio
+``GeometryModel`` + coal check of the URDF's original collision shapes: the share of reported
+successes that collide, the smallest clearance of the successes, success and time. Models: the
+bare segments (the former default), capsules of 0.03 and 0.05 (x10 for planar7), and
+``geometry="urdf"`` with margin 0 and ``--margin`` (0.01; x10 for planar7).
+
 Every answer is judged by the same function: Pinocchio FK within 1e-6 m (and 1e-6 rad for a full
 pose), every joint inside the limits, and an independent coal check of the capsule chain (fresh
 coal capsules around the FK nodes): ``success`` needs a clearance above 0; ``collisions`` counts
@@ -60,6 +69,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import catenary_pin as cp  # noqa: E402
+from catenary_pin.obstacles import box_2d  # noqa: E402
 from catenary_pin.obstacles.scene import rpy_matrix  # noqa: E402
 from catenary_pin.track import shelf as shelf_scenario  # noqa: E402
 
@@ -274,6 +284,123 @@ def run_case(robot, obstacles, radius, tset, pose, peer, drake, rng) -> dict:
             "median_ms": 1e3 * float(np.median(t)), "p95_ms": 1e3 * float(np.percentile(t, 95))}
 
 
+# --- the URDF-geometry study ---------------------------------------------------------------------
+class UrdfJudge:
+    """The URDF's original collision shapes (no hulls, fresh coal objects) against obstacles."""
+
+    def __init__(self, robot, obstacles):
+        self.model = pin.buildModelFromUrdf(str(robot.urdf))
+        self.data = self.model.createData()
+        self.geom = pin.buildGeomFromUrdf(self.model, str(robot.urdf),
+                                          pin.GeometryType.COLLISION)
+        self.gdata = pin.GeometryData(self.geom)
+        self.obstacles = obstacles
+        self.req = coal.DistanceRequest()
+        self.req.enable_signed_distance = True
+
+    def distance(self, q) -> float:
+        pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata,
+                                     np.asarray(q, dtype=float)[: self.model.nq])
+        best = math.inf
+        for g, go in enumerate(self.geom.geometryObjects):
+            M = self.gdata.oMg[g]
+            T = coal.Transform3s(M.rotation, M.translation)
+            for o in self.obstacles:
+                best = min(best, coal.distance(go.geometry, T, o.geometry, o.transform, self.req,
+                                               coal.DistanceResult()))
+        return best
+
+
+def planar_scenes() -> dict[str, list]:
+    return {"boxes": [box_2d([25.0, 25.0], [4.0, 4.0]), box_2d([-20.0, 30.0], [5.0, 3.0])],
+            "posts": [box_2d([15.0, -20.0], [3.0, 3.0]), box_2d([30.0, 10.0], [2.0, 6.0]),
+                      box_2d([-25.0, -15.0], [4.0, 4.0])]}
+
+
+def urdf_targets(robot, obstacles, judge, margin, n, pose, seed, max_draws=6000):
+    free = cp.IKSolver(robot)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(max_draws):
+        if len(out) >= n:
+            break
+        q = robot.random_configuration(rng)
+        if judge.distance(q) <= margin:
+            continue
+        M = robot.ee_pose(q)
+        t = (M.translation.copy(), M.rotation.copy() if pose else None)
+        f = free.solve(*t)
+        if f.success and judge.distance(f.q) <= margin:
+            out.append(t)
+    return out
+
+
+def urdf_study(names, n, seed, margin) -> list[dict]:
+    rows = []
+    for name in names:
+        robot = cp.load_robot(name)
+        unit = 10.0 if robot.kind == "planar" else 1.0
+        pose = robot.kind == "srs"
+        sc = planar_scenes() if robot.kind == "planar" else scenes()
+        models = [("segments", {"geometry": "segments"}),
+                  (f"capsules {0.03 * unit:g}", {"link_radius": 0.03 * unit}),
+                  (f"capsules {0.05 * unit:g}", {"link_radius": 0.05 * unit}),
+                  ("urdf", {"geometry": "urdf"}),
+                  (f"urdf, margin {margin * unit:g}",
+                   {"geometry": "urdf", "margin": margin * unit})]
+        for k, (sname, obstacles) in enumerate(sc.items()):
+            judge = UrdfJudge(robot, obstacles)
+            tset = urdf_targets(robot, obstacles, judge, margin * unit, n, pose, seed + k)
+            for label, opts in models:
+                solver = cp.IKSolver(robot, obstacles=obstacles, **opts)
+                times, ok, collide, clear = [], 0, 0, []
+                want = opts.get("margin", 0.0)
+                for p, R in tset:
+                    t0 = time.perf_counter()
+                    res = solver.solve(p, R)
+                    times.append(time.perf_counter() - t0)
+                    if not res.success:
+                        continue
+                    d = judge.distance(res.q)
+                    ok += 1
+                    collide += d <= 0
+                    clear.append(d)
+                t = np.array(times) if times else np.array([np.nan])
+                rows.append({"robot": name, "scene": sname, "model": label,
+                             "targets": len(tset), "success": ok, "colliding": collide,
+                             "colliding_share": collide / max(1, ok),
+                             "min_clearance": min(clear) if clear else None,
+                             "below_margin": sum(c < want - 1e-9 for c in clear),
+                             "median_ms": 1e3 * float(np.median(t)),
+                             "p95_ms": 1e3 * float(np.percentile(t, 95))})
+                r = rows[-1]
+                print(f"{name:8s} {sname:8s} {label:18s} {ok:3d}/{len(tset):<3d} colliding "
+                      f"{collide:3d} ({100 * r['colliding_share']:5.1f} %)  min clearance "
+                      f"{r['min_clearance'] if clear else float('nan'):+.4f}  median "
+                      f"{r['median_ms']:7.2f} ms  p95 {r['p95_ms']:7.2f} ms", flush=True)
+    return rows
+
+
+def urdf_table(rows) -> str:
+    lines = ["| robot | model | targets | success | colliding successes | smallest clearance | "
+             "median / p95 ms |", "|---|---|---|---|---|---|---|"]
+    seen = []
+    for r in rows:
+        if (r["robot"], r["model"]) not in seen:
+            seen.append((r["robot"], r["model"]))
+    for robot, model in seen:
+        rs = [r for r in rows if r["robot"] == robot and r["model"] == model]
+        tot, ok = sum(r["targets"] for r in rs), sum(r["success"] for r in rs)
+        col = sum(r["colliding"] for r in rs)
+        mc = [r["min_clearance"] for r in rs if r["min_clearance"] is not None]
+        lines.append(f"| {robot} | {model} | {tot} | {100 * ok / max(1, tot):.1f} % | "
+                     f"{col} ({100 * col / max(1, ok):.0f} %) | "
+                     f"{min(mc) if mc else float('nan'):.4g} | "
+                     f"{np.median([r['median_ms'] for r in rs]):.3g} / "
+                     f"{max(r['p95_ms'] for r in rs):.3g} |")
+    return "\n".join(lines)
+
+
 def machine() -> dict:
     import importlib.metadata as md
 
@@ -298,7 +425,23 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", nargs="+", default=None, help="scenes to run (default all)")
     ap.add_argument("--no-drake", action="store_true", help="the catenary side only")
     ap.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    ap.add_argument("--urdf", action="store_true",
+                    help="the URDF-geometry study (see the module docstring) instead")
+    ap.add_argument("--margin", type=float, default=0.01, help="margin of the --urdf study (m)")
+    ap.add_argument("--robots", nargs="+", default=["iiwa14", "pa10", "planar7"],
+                    help="robots of the --urdf study")
     args = ap.parse_args(argv)
+    if args.urdf:
+        rows = urdf_study(args.robots, args.targets or (4 if args.short else 20), args.seed,
+                          args.margin)
+        print()
+        print(urdf_table(rows))
+        print("peers: Drake and pyroboplan are not run by --urdf (Drake: the capsule "
+              "comparison above; pyroboplan is not installed here)")
+        if args.json:
+            Path(args.json).write_text(json.dumps({"rows": rows, "machine": machine(),
+                                                   "margin": args.margin}, indent=1))
+        return 0
     n = args.targets or (8 if args.short else 60)
     robot = cp.load_robot("iiwa14")
     all_scenes = scenes()

@@ -14,9 +14,10 @@ SOLVER_ERROR = "solver_error"  # every backend failed numerically
 FK_MISMATCH = "fk_mismatch"  # decoding did not reproduce the target under Pinocchio FK
 PARTIAL = "partial"  # obstacles: moved only part of the way towards the target (Proposition 5)
 COLLISION = "collision"  # obstacles: no collision-free configuration found (or certified none)
+SELF_COLLISION = "self_collision"  # obstacles, URDF geometry: two links of the robot collide
 NOT_FOUND = "not_found"  # a sampled search (6-DOF position targets) found nothing: no certificate
 STATUSES = (SUCCESS, INFEASIBLE, INADMISSIBLE, JOINT_LIMITS, SOLVER_ERROR, FK_MISMATCH, PARTIAL,
-            COLLISION, NOT_FOUND)
+            COLLISION, SELF_COLLISION, NOT_FOUND)
 
 
 @dataclass

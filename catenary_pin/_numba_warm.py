@@ -47,6 +47,13 @@ def warm() -> float:
         solve_srs_batch(robot, P, R)
         # The threaded batch (its chunk flags): enough rows for two kernel threads.
         solve_srs_batch(robot, np.repeat(P, 1000, axis=0), np.repeat(R, 1000, axis=0), threads=2)
+    # An offset 7-DOF arm's q7 scan (decode.offset_kernel), with and without q_prev.
+    robot = cp.load_robot("panda")
+    solver = cp.IKSolver(robot)
+    q = robot.random_configuration(rng)
+    M = robot.ee_pose(q)
+    solver.solve(M.translation, M.rotation)
+    solver.solve(M.translation, M.rotation, q_prev=q)
     for name in ("planar7", "cart9"):
         robot = cp.load_robot(name)
         solver = cp.IKSolver(robot)

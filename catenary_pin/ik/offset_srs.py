@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from catenary_pin.decode.angles import nearest_equivalent
+from catenary_pin.decode.offset_kernel import offset_scan
 from catenary_pin.decode.offset_srs import OffsetSRSDecoder
 from catenary_pin.decode.stacked_subproblems import rotate
 from catenary_pin.geometry import point_on_circle, sphere_circle, unit
@@ -45,6 +46,10 @@ class OffsetSRSStrategy:
         lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
         self.q7_grid = np.linspace(lo, hi, Q7_SAMPLES)
         self.ref0 = np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
+        d = self.dec
+        self._C = np.ascontiguousarray(np.vstack([d.h, d.S, d.E0, d.W0, d.tip0, d.P[6], d.y3,
+                                                  d.y6, d.M_R]))
+        self._out = np.zeros(7)
         # The shoulder-wrist distances joint 4's limits allow, kept 2 % inside the range.
         d = self.dec
         g = np.linspace(max(ctx.lo[3], -np.pi), min(ctx.hi[3], np.pi), 721)
@@ -129,7 +134,45 @@ class OffsetSRSStrategy:
             return self._full_pose(position, rotation, prev, common, hs)
         return self._position(position, prev, common, hs)
 
+    def _full_pose_compiled(self, position, rotation, prev, field):
+        """The q7 scan in compiled code (no half-spaces): the chosen angles, or a failure."""
+        ctx = self.ctx
+        ref = prev if prev is not None else self.ref0
+        f = np.asarray(field, dtype=float)
+        fe, fw = (tuple(f), tuple(f)) if f.ndim == 1 else (tuple(f[1]), tuple(f[2]))
+        p = np.ascontiguousarray(position, dtype=float)
+        R = np.ascontiguousarray(rotation, dtype=float)
+        grid = self.q7_grid
+        if prev is not None:
+            grid = np.concatenate([np.clip(prev[6] + np.linspace(-0.1, 0.1, 21), grid[0],
+                                           grid[-1]), grid])
+        out = self._out
+        code, _ = offset_scan(self._C, p, R, grid, ctx.lo, ctx.hi, ref, fe, fw,
+                              prev is not None, out)
+        if code != 0:
+            return code
+        step = (self.q7_grid[1] - self.q7_grid[0]) if prev is None else 0.01
+        fine = np.clip(out[6] + np.linspace(-step, step, 17), self.q7_grid[0], self.q7_grid[-1])
+        keep = out.copy()
+        code, _ = offset_scan(self._C, p, R, fine, ctx.lo, ctx.hi, ref, fe, fw,
+                              prev is not None, out)
+        return out.copy() if code == 0 else keep
+
     def _full_pose(self, position, rotation, prev, field, hs) -> IKResult:
+        if not hs:
+            got = self._full_pose_compiled(position, rotation, prev, field)
+            if isinstance(got, np.ndarray):
+                res = self._result(got, position, rotation, prev, "q7_search")
+                res.extras["q7"] = float(got[6])
+                return res
+            if got == 1:
+                return self.ctx.fail(st.NOT_FOUND, f"no solution at any of {Q7_SAMPLES} "
+                                     "samples of q7: the pose is out of reach, or reached only "
+                                     "between samples (a sampled search: not a certificate)",
+                                     prev)
+            return self.ctx.fail(st.JOINT_LIMITS, f"none of the exact solutions at {Q7_SAMPLES} "
+                                 "samples of q7 lies inside the joint limits (a sampled "
+                                 "search: not a certificate)", prev)
         dec, ref = self.dec, (prev if prev is not None else self.ref0)
         grid = self.q7_grid
         if prev is not None:  # tracking: q7 near its previous value first (continuity)

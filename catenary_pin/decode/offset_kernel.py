@@ -1,0 +1,172 @@
+"""The compiled twin of :meth:`catenary_pin.decode.offset_srs.OffsetSRSDecoder.full_pose` with the
+field's choice: one call scans samples of q7, solves each in closed form (up to 8 branches:
+subproblems 3, 4, 2 and 1, as the module :mod:`~catenary_pin.decode.offset_srs` derives them),
+shifts each solution into the joint limits and keeps the best one inside them.
+
+The numpy decoder stays the reference (the tests hold the two to the same solutions); this one
+exists because the search evaluates some 600 branches per full pose, where numpy's per-call cost
+made a solve 10-20 ms.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from catenary_pin.decode.compiled import jit
+from catenary_pin.decode.vec import (
+    _add,
+    _cross,
+    _dot,
+    _m,
+    _mm,
+    _mv,
+    _norm,
+    _rodrigues,
+    _scale,
+    _sub,
+    _t,
+    _v,
+)
+
+TWO_PI = 2.0 * math.pi
+
+
+@jit
+def _sincos(A, B, C):
+    """Both roots of ``A cos t + B sin t = C`` and whether they exist (tangency kept)."""
+    rho = math.hypot(A, B)
+    if rho < 1e-12:
+        return 0.0, 0.0, False
+    r = C / rho
+    if abs(r) > 1.0 + 1e-9:
+        return 0.0, 0.0, False
+    r = min(1.0, max(-1.0, r))
+    base, delta = math.atan2(B, A), math.acos(r)
+    return base + delta, base - delta, True
+
+
+@jit
+def _sp1(k, p, q):
+    pp = _sub(p, _scale(_dot(k, p), k))
+    qq = _sub(q, _scale(_dot(k, q), k))
+    return math.atan2(_dot(k, _cross(pp, qq)), _dot(pp, qq))
+
+
+@jit
+def _min_rot(a, b):
+    """The rotation about ``a x b`` taking unit ``a`` onto unit ``b``."""
+    n = _cross(a, b)
+    s = _norm(n)
+    if s < 1e-12:
+        return (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), s
+    return _rodrigues(_scale(1.0 / s, n), math.atan2(s, _dot(a, b))), s
+
+
+@jit
+def _shift(a, ref, lo, hi):
+    """``a`` moved by whole turns: inside ``[lo, hi]`` nearest ``ref`` if possible."""
+    k = np.round((ref - a) / TWO_PI)
+    best, key = a, np.inf
+    for j in (-1.0, 0.0, 1.0):
+        c = a + (k + j) * TWO_PI
+        kk = abs(c - ref) + (0.0 if lo - 1e-9 <= c <= hi + 1e-9 else 1e9)
+        if kk < key:
+            best, key = c, kk
+    return best
+
+
+@jit
+def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out):
+    """Scan ``grid`` (q7 samples) for the full pose ``(p, Rt)``; write the best solution inside
+    the limits to ``out[:7]`` and return ``(code, score)``: code 0 found, 1 no branch exists at
+    any sample (out of reach), 2 branches exist but none inside the limits.
+
+    ``C`` rows: h1..h7 (0-6), S (7), E0 (8), W0 (9), tip0 (10), P7 (11), y3 (12), y6 (13),
+    M_R (14-16, rows). The score is ``fe . E + fw . W`` (the field's potential), or with
+    ``use_prev`` the largest joint motion from ``ref``."""
+    h = [_v(C[i]) for i in range(7)]
+    S, E0, W0, T0, P7, y3, y6 = _v(C[7]), _v(C[8]), _v(C[9]), _v(C[10]), _v(C[11]), \
+        _v(C[12]), _v(C[13])
+    MR = (C[14, 0], C[14, 1], C[14, 2], C[15, 0], C[15, 1], C[15, 2], C[16, 0], C[16, 1], C[16, 2])
+    c56 = _dot(h[4], h[5])
+    GR = _mm(_m(Rt), _t(MR))
+    Gp = _sub(_v(p), _mv(GR, T0))
+    a = np.empty(7)
+    any_branch, best_score = False, np.inf
+    for q7 in grid:
+        R7 = _rodrigues(h[6], -q7)
+        W = _add(_mv(GR, _add(P7, _mv(R7, _sub(W0, P7)))), Gp)
+        R16 = _mm(GR, R7)
+        u = _mv(R16, h[5])
+        v = _sub(W, S)
+        d = _norm(v)
+        if d < 1e-12:
+            continue
+        vh = _scale(1.0 / d, v)
+        # q4: |S - E0 - R4 (W0 - E0)| = d (subproblem 3 about axis 4 through E0)
+        k4, pw, cs = h[3], _sub(W0, E0), _sub(S, E0)
+        pk, ck = _dot(k4, pw), _dot(k4, cs)
+        pp, cp = _sub(pw, _scale(pk, k4)), _sub(cs, _scale(ck, k4))
+        rhs = 0.5 * ((ck - pk) ** 2 + _dot(cp, cp) + _dot(pp, pp) - d * d)
+        t4a, t4b, ok4 = _sincos(_dot(cp, pp), _dot(cp, _cross(k4, pp)), rhs)
+        if not ok4:
+            continue
+        for q4 in (t4a, t4b):
+            R4 = _rodrigues(k4, q4)
+            v0 = _add(_sub(E0, S), _mv(R4, pw))
+            n0 = _norm(v0)
+            Rmin, _ = _min_rot(_scale(1.0 / n0, v0), vh)
+            x = _mv(Rmin, _mv(R4, h[4]))
+            # psi: u . rot(vh, psi) x = c56 (subproblem 4)
+            xk = _dot(vh, x)
+            xp = _sub(x, _scale(xk, vh))
+            ta, tb, okp = _sincos(_dot(u, xp), _dot(u, _cross(vh, xp)), c56 - _dot(u, vh) * xk)
+            if not okp:
+                continue
+            for psi in (ta, tb):
+                R123 = _mm(_rodrigues(vh, psi), Rmin)
+                X = _mm(_t(_mm(R123, R4)), R16)
+                q5 = _sp1(h[4], h[5], _mv(X, h[5]))
+                R5 = _rodrigues(h[4], q5)
+                q6 = _sp1(h[5], y6, _mv(_mm(_t(R5), X), y6))
+                E = _add(S, _mv(R123, _sub(E0, S)))
+                # (q1, q2): rot(h1, q1) rot(h2, q2) h3 = R123 h3 (subproblem 2)
+                k1, k2, pv, qv = h[0], h[1], h[2], _mv(R123, h[2])
+                c12 = _dot(k1, k2)
+                den = 1.0 - c12 * c12
+                a1, a2 = _dot(k1, qv), _dot(k2, pv)
+                al, be = (a1 - c12 * a2) / den, (a2 - c12 * a1) / den
+                g2 = (_dot(pv, pv) - al * al - be * be - 2 * al * be * c12) / den
+                if g2 < -1e-9:
+                    continue
+                n12 = _cross(k1, k2)
+                for sg in (1.0, -1.0):
+                    any_branch = True
+                    z = _add(_add(_scale(al, k1), _scale(be, k2)),
+                             _scale(sg * math.sqrt(max(g2, 0.0)), n12))
+                    q2 = _sp1(k2, pv, z)
+                    q1 = _sp1(k1, z, qv)
+                    R12 = _mm(_rodrigues(k1, q1), _rodrigues(k2, q2))
+                    q3 = _sp1(h[2], y3, _mv(_mm(_t(R12), R123), y3))
+                    a[0], a[1], a[2], a[3], a[4], a[5], a[6] = q1, q2, q3, q4, q5, q6, q7
+                    inside = True
+                    for i in range(7):
+                        a[i] = _shift(a[i], ref[i], lo[i], hi[i])
+                        if a[i] < lo[i] - 1e-9 or a[i] > hi[i] + 1e-9:
+                            inside = False
+                    if not inside:
+                        continue
+                    if use_prev:
+                        score = 0.0
+                        for i in range(7):
+                            score = max(score, abs(a[i] - ref[i]))
+                    else:
+                        score = _dot(fe, E) + _dot(fw, W)
+                    if score < best_score:
+                        best_score = score
+                        out[:7] = a
+    if best_score < np.inf:
+        return 0, best_score
+    return (2 if any_branch else 1), best_score

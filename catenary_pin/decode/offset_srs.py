@@ -133,23 +133,25 @@ class OffsetSRSDecoder:
 
     # --- position targets: from the node chain ------------------------------------------------
     def from_nodes(self, E, W, T, q7: float):
-        """Joint values (8, 7) and a mask (8,) of the chain S-E-W-T (``q7`` is free: axis 7
-        carries the tip)."""
+        """Joint values (..., 8, 7) and a mask (..., 8) of chains S-E-W-T (``E``, ``W`` of shape
+        (..., 3): one chain or a stack; ``q7`` is free: axis 7 carries the tip)."""
         h, S = self.h, self.S
+        E, W = np.asarray(E, dtype=float), np.asarray(W, dtype=float)
+        lead = E.shape[:-1]
         v = W - S
-        q4, ok4 = self._q4(np.linalg.norm(v))  # (2,)
-        R4 = rotation(h[3], q4)
-        v0 = self.E0 - S + R4 @ (self.W0 - self.E0)  # (2, 3)
+        q4, ok4 = self._q4(np.linalg.norm(v, axis=-1))  # (..., 2)
+        R4 = rotation(h[3], q4)  # (..., 2, 3, 3)
+        v0 = self.E0 - S + R4 @ (self.W0 - self.E0)  # (..., 2, 3)
         F0 = _frame(np.broadcast_to(self.E0 - S, v0.shape), v0)
-        F = _frame(E - S, v)
-        R123 = F @ np.swapaxes(F0, -1, -2)  # (2, 3, 3)
-        q1, q2, q3, ok12 = self._shoulder(R123)  # (2, 2)
-        y = (np.swapaxes(R123 @ R4, -1, -2) @ (T - W))  # (2, 3)
+        F = _frame(E - S, v)[..., None, :, :]
+        R123 = F @ np.swapaxes(F0, -1, -2)  # (..., 2, 3, 3)
+        q1, q2, q3, ok12 = self._shoulder(R123)  # (..., 2, 2)
+        y = (np.swapaxes(R123 @ R4, -1, -2) @ (T - W)[..., None, :, None])[..., 0]  # (..., 2, 3)
         q5, q6, ok56 = sp2(h[4], h[5], np.broadcast_to(self.T0 - self.W0, y.shape), y)
-        out = np.empty((2, 2, 2, 7))
+        out = np.empty(lead + (2, 2, 2, 7))
         out[..., 0], out[..., 1], out[..., 2] = q1[..., None], q2[..., None], q3[..., None]
-        out[..., 3] = q4[:, None, None]
-        out[..., 4], out[..., 5] = q5[:, None, :], q6[:, None, :]
+        out[..., 3] = q4[..., :, None, None]
+        out[..., 4], out[..., 5] = q5[..., :, None, :], q6[..., :, None, :]
         out[..., 6] = q7
-        ok = ok4[:, None, None] & ok12[..., None] & ok56[:, None, :]
-        return out.reshape(8, 7), ok.reshape(8)
+        ok = ok4[..., :, None, None] & ok12[..., None] & ok56[..., :, None, :]
+        return out.reshape(lead + (8, 7)), ok.reshape(lead + (8,))

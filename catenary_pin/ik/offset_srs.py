@@ -71,22 +71,31 @@ class OffsetSRSStrategy:
 
     def _turned(self, E, W, T, q7, ref, hs):
         """The first chain of turns about S-T and E-T (nearest zero first) that decodes inside
-        the limits and half-spaces: ``(angles, best row, description)``, or None."""
+        the limits and half-spaces: ``(angles, best row, description)``, or None. Every turned
+        chain is decoded in one stacked call."""
         ctx, dec = self.ctx, self.dec
         axis = unit(T - dec.S)
-        for wrist in _turn_order(WRIST_SAMPLES, include_zero=True):
-            for turn in _turn_order(TURN_SAMPLES, include_zero=True):
-                Et = dec.S + rotate(axis, np.array(turn), E - dec.S)
-                Wt = dec.S + rotate(axis, np.array(turn), W - dec.S)
-                Wt = Et + rotate(unit(T - Et), np.array(wrist), Wt - Et)
-                if hs and any(Et @ h.normal > h.offset + ctx.eps or Wt @ h.normal
-                              > h.offset + ctx.eps for h in hs):
-                    continue
-                cands, ok = dec.from_nodes(Et, Wt, T, q7)
-                best, a = self._pick(cands, ok, None, ref, ref, ())
-                if best is not None:
-                    return a, best, f"turned {turn:.3f} rad about S-T, {wrist:.3f} about E-T"
-        return None
+        pairs = [(w, t) for w in _turn_order(WRIST_SAMPLES, include_zero=True)
+                 for t in _turn_order(TURN_SAMPLES, include_zero=True)]
+        wr, tu = np.array(pairs).T
+        Et = dec.S + rotate(axis, tu, E - dec.S)
+        Wt = dec.S + rotate(axis, tu, W - dec.S)
+        Wt = Et + rotate(_units(T - Et), wr, Wt - Et)
+        keep = np.ones(len(pairs), dtype=bool)
+        for h in hs:
+            keep &= (Et @ h.normal <= h.offset + ctx.eps) & (Wt @ h.normal <= h.offset + ctx.eps)
+        cands, ok = dec.from_nodes(Et, Wt, T, q7)
+        ok &= keep[:, None]
+        a = nearest_equivalent(cands, ref, ctx.lo, ctx.hi, ctx.revolute)
+        inside = ok & np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=-1)
+        inside &= np.all(np.isfinite(a), axis=-1)
+        rows = np.flatnonzero(inside.any(axis=1))
+        if not len(rows):
+            return None
+        k = rows[0]
+        dist = np.where(inside[k], np.max(np.abs(a[k] - ref), axis=-1), np.inf)
+        b = int(np.argmin(dist))
+        return a[k], b, f"turned {tu[k]:.3f} rad about S-T, {wr[k]:.3f} about E-T"
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         return {"target": position}
@@ -239,6 +248,10 @@ class OffsetSRSStrategy:
                             solves)
         sol.stage = stage
         return ctx.finish(a[best], prev, None, position, None, sol, beta, solves)
+
+
+def _units(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
 def _turn_order(n: int, include_zero: bool = False) -> list[float]:

@@ -132,3 +132,24 @@ def test_q_prev_picks_the_nearest_solution():
     res = s.solve(M.translation, M.rotation, q_prev=q)
     assert res.success
     np.testing.assert_allclose(r.chain_angles(res.q), r.chain_angles(q), atol=1e-7)
+
+
+def test_compiled_q7_scan_agrees_with_the_numpy_decoder():
+    """The kernel's answer is one of the numpy decoder's solutions at its q7, and its potential
+    is no worse than the numpy search's best over the same grid (the kernel refines a cell)."""
+    r = cp.load_robot("panda")
+    st = cp.IKSolver(r).strategy
+    f = st.default_field
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        M = r.ee_pose(r.random_configuration(rng))
+        got = st._full_pose_compiled(M.translation, M.rotation, None, f)
+        assert isinstance(got, np.ndarray)
+        cands, ok = st.dec.full_pose(M.translation, M.rotation, np.array([got[6]]))
+        gap = np.angle(np.exp(1j * (cands[0][ok[0]] - got)))
+        assert np.min(np.max(np.abs(gap), axis=1)) < 1e-8
+        c, k = st.dec.full_pose(M.translation, M.rotation, st.q7_grid)
+        best, a = st._pick(c.reshape(-1, 7), k.reshape(-1), f, st.ref0, None, ())
+        E, W = st.dec.elbow_wrist(np.array([got, a[best]]))
+        pot = E @ f + W @ f
+        assert pot[0] <= pot[1] + 1e-9

@@ -226,22 +226,130 @@ def test_cli_viz_without_server_exits_2_with_one_line(tmp_path):
     assert "Traceback" not in proc.stderr
 
 
-def test_floor_grid_is_under_the_robot():
-    """The grid goes where the robot stands: at its root, under every node of every step (it
-    once stood at the lowest path point, above a PA-10's base, so the arm hung from it)."""
+def _three_decompose_compose(M: np.ndarray) -> np.ndarray:
+    """What three.js makes of a matrix sent by ``set_transform``: ``Matrix4.decompose`` into
+    position, quaternion and scale (a negative determinant flips the x scale), then the object's
+    matrix composed back from them."""
+    from scipy.spatial.transform import Rotation
+
+    s = np.linalg.norm(M[:3, :3], axis=0)
+    if np.linalg.det(M[:3, :3]) < 0:
+        s[0] = -s[0]
+    R = Rotation.from_matrix(M[:3, :3] / s).as_matrix()  # the quaternion's rotation
+    out = np.eye(4)
+    out[:3, :3] = R @ np.diag(s)
+    out[:3, 3] = M[:3, 3]
+    return out
+
+
+def _grid_helper_vertices(size: float = 20.0, divisions: int = 40) -> np.ndarray:
+    """The line end points of three.js ``GridHelper(size, divisions)`` (meshcat's grid): the
+    local x-z plane, y = 0."""
+    h = size / 2
+    k = np.linspace(-h, h, divisions + 1)
+    ends = [(a, 0.0, c) for c in k for a in (-h, h)] + [(c, 0.0, a) for c in k for a in (-h, h)]
+    return np.array(ends)
+
+
+def _drawn_grid(tree) -> np.ndarray:
+    """The grid's line end points where the page draws them, in the robot's world coordinates
+    (the scene under /meshcat/catenary is shifted to the origin; the grid is not under it)."""
     import umsgpack
 
+    node = tree["Grid"]
+    if node.transform is None:  # meshcat's own: GridHelper turned a quarter turn about x
+        M = np.eye(4)
+        M[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]
+    else:
+        sent = np.array(umsgpack.unpackb(node.transform)["matrix"]).reshape(4, 4).T
+        M = _three_decompose_compose(sent)
+    scene = np.array(umsgpack.unpackb(tree["meshcat"]["catenary"].transform)["matrix"]
+                     ).reshape(4, 4).T
+    V = _grid_helper_vertices()
+    page = V @ M[:3, :3].T + M[:3, 3]
+    return page - scene[:3, 3]  # the scene's shift undone
+
+
+@pytest.mark.parametrize("robot_name", ["pa10", "cart9"])
+def test_floor_grid_is_under_the_robot(robot_name):
+    """The grid lies on the floor where the robot stands, as meshcat draws it: three.js's
+    GridHelper (lines in its local x-z plane) under the transform sent to /Grid, which replaces
+    meshcat's own quarter turn (a transform without the turn once drew the grid as a vertical
+    wall through the arm). Every line end point is on the plane z = root height, the grid spans
+    the robot's footprint around its root, and every node of every step is above it."""
+    import catenary_pin as cp
     from catenary_pin.track import run_scenario
     from catenary_pin.viz.viewer import Viewer
 
-    result = run_scenario("ellipse", samples=12)
+    # a tracking run's scene (show_result) and a robot drawn on its own (show)
+    result = run_scenario("ellipse", samples=12) if robot_name == "pa10" else None
+    if result is None:
+        robot = cp.load_robot(robot_name)
+        v = Viewer(record=True)
+        q = robot.neutral()
+        v.show(robot, q)
+        nodes = [robot.nodes(q)]
+    else:
+        v = Viewer(record=True)
+        v.show_result(result)
+        nodes = [np.asarray(s["nodes"]) for s in result.steps]
+    pts = _drawn_grid(v.vis.window.tree)
+    root_z = 0.0  # both robots' root links stand on the world's z = 0
+    np.testing.assert_allclose(pts[:, 2], root_z, atol=1e-9)
+    span = pts[:, :2].max(axis=0) - pts[:, :2].min(axis=0)
+    every = np.vstack(nodes)
+    footprint = every[:, :2].max(axis=0) - every[:, :2].min(axis=0)
+    assert np.all(span >= footprint), (span, footprint)
+    centre = (pts[:, :2].max(axis=0) + pts[:, :2].min(axis=0)) / 2
+    np.testing.assert_allclose(centre, [0.0, 0.0], atol=1e-9)  # the root's x, y
+    assert every[:, 2].min() >= root_z - 1e-9
+
+
+def test_floor_grid_test_reads_what_meshcat_draws():
+    """The drawn-grid reading above fails on the transform this project once sent (a
+    translation and a scale, no quarter turn): the page drew the grid standing up."""
+    from catenary_pin.viz.viewer import Viewer
+
     v = Viewer(record=True)
-    v.show_result(result)
+    v.vis["/Grid"].set_transform(np.diag([1.0, 1.0, 1.0, 1.0]))
+    v.vis["catenary"].set_transform(np.eye(4))
+    pts = _drawn_grid(v.vis.window.tree)
+    assert np.ptp(pts[:, 2]) == pytest.approx(20.0)  # a vertical plane, 20 m tall
+
+
+def test_urdf_meshes_are_drawn():
+    """A URDF with visual meshes (example-robot-data's Panda: package:// URIs under its share
+    folder) is drawn with them: one mesh object per visual geometry, none skipped with a
+    warning (issue 24)."""
+    import warnings
+
+    import pinocchio as pin
+    import umsgpack
+
+    import catenary_pin as cp
+    from catenary_pin.robots.model import example_robot_data_dir
+    from catenary_pin.viz.viewer import Viewer
+
+    if example_robot_data_dir() is None:
+        pytest.skip("example-robot-data is not installed (its wheel holds the Panda's meshes)")
+    robot = cp.load_robot("panda")
+    v = Viewer(record=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # "URDF visuals not loaded" would fail the test
+        v.show(robot, robot.neutral())
+    pv = v._pin_viz["robot"]
+    assert pv is not None and pv.visual_model.ngeoms >= 8
     tree = v.vis.window.tree
-    grid = np.array(umsgpack.unpackb(tree["Grid"].transform)["matrix"]).reshape(4, 4).T
-    scene = np.array(umsgpack.unpackb(tree["meshcat"]["catenary"].transform)["matrix"]
-                     ).reshape(4, 4).T
-    floor = grid[2, 3] - scene[2, 3]  # the grid's height in world coordinates
-    assert floor == pytest.approx(0.0, abs=1e-12)  # the PA-10's base link stands on z = 0
-    lowest = min(float(np.min(np.asarray(s["nodes"])[:, 2])) for s in result.steps)
-    assert floor < lowest
+    meshes = 0
+    for go in pv.visual_model.geometryObjects:
+        node = tree["meshcat"]["catenary"]  # node names are robot/urdf/visuals/...
+        for part in pv.getViewerNodeName(go, pin.GeometryType.VISUAL).split("/"):
+            node = node[part]
+        assert node.object is not None, go.name
+        obj = umsgpack.unpackb(node.object)["object"]  # the set_object command's object
+        if obj["object"]["type"] == "_meshfile_object":  # a .dae or .obj file, sent whole
+            meshes += len(obj["object"]["data"]) > 1000
+        else:
+            kinds = {g["type"] for g in obj["geometries"]}
+            meshes += bool(kinds & {"_meshfile_geometry", "BufferGeometry"})
+    assert meshes == pv.visual_model.ngeoms

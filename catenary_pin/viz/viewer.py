@@ -102,6 +102,31 @@ def _matrix(R: np.ndarray | None = None, t=None, scale=None) -> np.ndarray:
     return M
 
 
+#: meshcat draws its floor grid as a three.js ``GridHelper`` (lines in its local x-z plane, normal
+#: +y) turned a quarter turn about x, so that it lies in the world's x-y plane. ``set_transform``
+#: replaces the object's whole rotation (``Matrix4.decompose`` into position, quaternion, scale),
+#: that turn included: every transform sent to ``/Grid`` must carry it.
+GRID_TURN = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def grid_matrix(origin, spacing: float) -> np.ndarray:
+    """The ``/Grid`` transform that puts meshcat's grid flat (normal +z) at ``origin``, with
+    cells of ``spacing`` (the helper's own are 0.5)."""
+    return _matrix(GRID_TURN, origin, scale=[spacing] * 3)
+
+
+def robot_root(model) -> np.ndarray | None:
+    """Where a robot stands: the world placement of its root link (Pinocchio's universe frame,
+    which the URDF's root link is fixed to), None without a Pinocchio model."""
+    if model is None or not hasattr(model, "model"):
+        return None
+    import pinocchio as pin
+
+    data = model.model.createData()
+    pin.forwardKinematics(model.model, data, pin.neutral(model.model))
+    return np.array(data.oMi[0].translation, dtype=float)
+
+
 def _segment(a, b) -> tuple[np.ndarray, np.ndarray, float]:
     """(midpoint, rotation, length) placing a unit cylinder (along y) from ``a`` to ``b``."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
@@ -165,8 +190,8 @@ def _result_points(result) -> np.ndarray:
     pts = []
     model = getattr(result, "model", None)
     if model is not None and hasattr(model, "model"):
-        # The robot's root (its base link stands on it): the floor grid goes there, not at the
-        # lowest node (an S-R-S arm's first node is its shoulder, above the base).
+        # The robot's root (its base link stands on it, and the floor grid with it) is in the
+        # picture, not only the nodes (an S-R-S arm's first node is its shoulder, above it).
         import pinocchio as pin
 
         data = model.model.createData()
@@ -298,7 +323,8 @@ class _ResultViews:
             raise ValueError("the result has no steps to show")
         pts = _result_points(result)
         planar = result.model is not None and result.model.kind == "planar"
-        self.frame(pts, direction=(0.0, -0.35, 1.0) if planar else (1.0, 0.75, 0.55))
+        self.frame(pts, direction=(0.0, -0.35, 1.0) if planar else (1.0, 0.75, 0.55),
+                   floor=robot_root(result.model))
         extra = result.extra or {}
         if extra.get("obstacles"):
             self.show_obstacles(extra["obstacles"])
@@ -361,7 +387,7 @@ class _ResultViews:
         if not result.steps:
             raise ValueError("the result has no steps to animate")
         if self.camera is None:
-            self.frame(_result_points(result))
+            self.frame(_result_points(result), floor=robot_root(result.model))
         self._show_step(result, 0, name, field)  # creates the animated objects
         r = self.size * 0.035
         anim = Animation(default_framerate=fps)
@@ -485,8 +511,10 @@ class Viewer(_ResultViews):
         return self.vis["catenary"][path]
 
     # --- camera -------------------------------------------------------------------------------
-    def frame(self, points, direction=(1.0, 0.75, 0.55), margin: float = 1.15) -> dict:
-        """Point the camera at ``points`` (their bounding ball) from ``direction``.
+    def frame(self, points, direction=(1.0, 0.75, 0.55), margin: float = 1.15,
+              floor=None) -> dict:
+        """Point the camera at ``points`` (their bounding ball) from ``direction``; lay the floor
+        grid flat at ``floor`` (a point: the robot's root), else under the lowest point.
 
         Also sets :attr:`size` (the scene's length scale: radii and arrows follow it). Returns
         ``{"eye", "target", "up", "fov"}`` (world frame; ``fov`` vertical, degrees), kept in
@@ -514,8 +542,9 @@ class Viewer(_ResultViews):
         cam.set_property("near", float(dist / 1000.0))
         cam.set_property("far", float(dist * 20.0))
         grid = max(1.0, 10 ** math.floor(math.log10(max(radius, 1e-9))))
-        self.vis["/Grid"].set_transform(_matrix(t=[0.0, 0.0, lo[2] - center[2]],
-                                                scale=[grid, grid, grid]))
+        at = (np.array([center[0], center[1], lo[2]]) if floor is None
+              else np.asarray(floor, dtype=float))
+        self.vis["/Grid"].set_transform(grid_matrix(at - center, grid))  # the scene's shift too
         self.size = radius
         self._center = center
         self.camera = {"eye": center + offset, "target": center, "up": np.array([0, 0, 1.0]),
@@ -575,7 +604,7 @@ class Viewer(_ResultViews):
             reach = float(getattr(robot, "reach", 0.0) or 0.0)
             base = nodes[0]
             pts = np.vstack([nodes, base + reach * np.eye(3) * 0.8, base - reach * np.eye(3) * 0.8])
-            self.frame(pts)
+            self.frame(pts, floor=robot_root(robot))
         if urdf_visuals:
             pv = self._urdf_visualizer(robot, name, urdf_opacity)
             if pv is not None:
@@ -597,10 +626,14 @@ class Viewer(_ResultViews):
 
             from catenary_pin.robots.model import example_robot_data_dir
 
-            dirs = [str(Path(urdf).resolve().parent), str(Path(urdf).resolve().parent.parent)]
+            # package://NAME/... resolves under a folder holding NAME: the URDF's folder and
+            # its parents, example-robot-data's robots, its own folder and share/ (its meshes
+            # are package://example-robot-data/robots/...)
+            here = Path(urdf).resolve().parent
+            dirs = [str(here), *(str(p) for p in list(here.parents)[:3])]
             erd = example_robot_data_dir()
             if erd is not None:
-                dirs += [str(erd), str(erd.parent)]
+                dirs += [str(erd), str(erd.parent), str(erd.parent.parent)]
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")

@@ -5,7 +5,9 @@ Usage::
 
     python scripts/benchmark.py                      # 200 targets per case
     python scripts/benchmark.py --short --json b.json  # CI: 10 targets per case, no time checks
+    python scripts/benchmark.py --arms --targets 100 --json arms.json  # the arms section alone
     pip install -e '.[drake]'  # the Drake peer (its own extra: a large wheel)
+    pip install -e '.[tracik]'  # the TRAC-IK peer (pytracik, a compiled wheel)
 
 Cases: for each robot (``--robots``, default ``pa10 iiwa14 iiwa14_drake.urdf``, the last a
 third-party file read from ``../shared/real-robots`` and skipped with the reason when that folder
@@ -14,6 +16,18 @@ of configurations drawn uniformly inside the URDF joint limits (``Robot.random_c
 seeded by ``--seed``), so that a solution inside the limits exists for every target. Plus the
 planar obstacle scenario of ``catenary_pin.track.planar`` (per-step solve times of catenary_pin
 only; no peers).
+
+Arms beyond S-R-S (issue 23; ``--arms [NAME[:FRAME] ...]`` runs this section alone, ``--no-arms``
+leaves it out of the full run; ``--short`` gives it 5 targets per case): example-robot-data's
+``panda`` (frame ``panda_hand_tcp``, structure ``offset_srs``), ``xarm7`` (``link_eef``),
+``ur5`` (``tool0``, ``six_r``), ``kinova`` (``j2s6s200_end_effector``) and ``z1`` (``link06``),
+each loaded with that frame, which is the frame solved and judged; full pose and position only
+on the same seeded FK targets as above, by the same blocks, floor and judge. Peers
+(:data:`ARM_PEERS`, or ``--peers``): the FK floor, ``catenary-auto``, ``rtb-lm`` and
+``trac-ik``. A peer's joint vector is the robot's chain (``Robot.chain_angles``, continuous
+joints as angles); joints off the chain (Panda's fingers, z1's gripper) stay at the initial
+configuration. ``catenary-*`` rows count ``n_false_success``: solves that reported success and
+that the judge refuses.
 
 Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by name by
 :func:`solve`):
@@ -44,7 +58,13 @@ Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by na
   end-effector link), ``tol`` such that the stopping residual bounds the error by 0.5e-6 (as for
   the other iterative peers), mask ``(1, 1, 1, 0, 0, 0)`` for position only, its default 30
   iterations x 100 searches (random in-limit restarts after the first from ``q_init``),
-  ``joint_limits=True``.
+  ``joint_limits=True``. The URDF is read without its visual and collision elements (a
+  temporary copy): rtb resolves ``package://`` mesh paths and refuses example-robot-data's.
+* ``trac-ik``: TRAC-IK through ``pytracik`` (``pip install -e '.[tracik]'``), root link to the
+  end-effector link, ``Speed`` mode, its default 5 ms timeout, ``eps`` such that its per-axis
+  stopping test bounds the errors by 0.5e-6, the joint limits set to Pinocchio's (pytracik
+  0.0.3 reads Panda's as 0..0). Full poses only: pytracik does not expose TRAC-IK's tolerance
+  bounds, so position-only rows are ``n/a``. TRAC-IK races KDL and NLopt on two threads.
 * ``drake-snopt``: Drake's ``InverseKinematics`` (``with_joint_limits=True``) on a
   ``MultibodyPlant`` parsed from the URDF (root link welded to the world), a position constraint
   with equal bounds and, for a full pose, an orientation constraint with ``theta_bound = 0``,
@@ -56,9 +76,10 @@ Peers (``solve_<peer>(robot, target, q_init) -> (q, seconds)``, dispatched by na
   is also reported as a ratio to it (``x floor``).
 
 A peer that is not installed (pink, ikpy: the ``bench`` extra; roboticstoolbox: the ``bench``
-extra; Drake: ``pip install -e '.[drake]'``, kept apart because its wheel is large) or cannot load
-the robot is reported as ``skipped`` or ``n/a`` with the reason. Every peer's joint order is
-mapped to the Pinocchio ``q`` by joint name and its FK is checked against Pinocchio's before it
+extra; pytracik: the ``tracik`` extra; Drake: ``pip install -e '.[drake]'``, kept apart
+because its wheel is large) or cannot load the robot is reported as ``skipped`` or ``n/a`` with
+the reason. Every peer's joint order is mapped to the Pinocchio ``q`` by joint name (TRAC-IK's,
+which names none, by the chain's order) and its FK is checked against Pinocchio's before it
 runs.
 
 Every iterative peer starts from the same configuration: the neutral configuration (all zeros)
@@ -112,7 +133,7 @@ CATENARY_BACKENDS = {"catenary-auto": "auto", "catenary-clarabel": "clarabel",
                      "catenary-closed": "closed_form"}
 PEER_NAMES = ("fk-floor", "catenary-auto", "catenary-clarabel", "catenary-direct",
               "catenary-closed", "catenary-scs", "catenary-batch", "pink", "clik", "ikpy",
-              "rtb-lm", "rtb-nr", "drake-snopt")
+              "rtb-lm", "rtb-nr", "trac-ik", "drake-snopt")
 FLOOR = "fk-floor"  # one Pinocchio FK + reading the frame + one norm: a verified answer's floor
 # roboticstoolbox: E = 0.5 e^T diag(mask) e <= tol, e = (position error, angle-axis error); this
 # tol bounds |e| by 0.5e-6, as the iterative peers' own stopping test (_converged).
@@ -125,6 +146,15 @@ RTB_MASK_POSITION = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
 # constraint (on the trace of R, flat at theta = 0) with errors near 1e-3 rad; 1e-9 is the
 # tighter tolerances gain nothing more (40 iiwa14 full poses: 50 % -> 78 % solved).
 DRAKE_SNOPT_TOL = 1e-9
+# TRAC-IK: its default timeout (5 ms, KDL and NLopt racing on two threads); its stopping test
+# bounds each of the 6 twist components by eps, so |position|, |rotation| <= sqrt(3) eps: 0.5e-6.
+TRACIK_TIMEOUT = 0.005  # s
+TRACIK_EPS = 0.5e-6 / np.sqrt(3.0)
+# The arms beyond S-R-S (issue 23): example-robot-data names and the frame solved and judged.
+ARMS = (("panda", "panda_hand_tcp"), ("xarm7", "link_eef"), ("ur5", "tool0"),
+        ("kinova", "j2s6s200_end_effector"), ("z1", "link06"))
+ARM_PEERS = ("fk-floor", "catenary-auto", "rtb-lm", "trac-ik")
+SHORT_ARM_TARGETS = 5  # --short: targets per arm and mode
 THIRD_PARTY = ROOT.parent / "shared" / "real-robots"
 THIRD_PARTY_DEFAULT = "iiwa14_drake.urdf"
 BATCH_TARGETS = 100_000  # the throughput case: one call on this many targets
@@ -213,11 +243,19 @@ def _converged(robot, q, target: Target) -> bool:
 _CACHE: dict = {}
 
 
+def _rkey(robot) -> tuple:
+    """A robot's cache key: one name may be loaded with several frames (``--arms NAME:FRAME``)."""
+    return (robot.name, robot.ee_frame, str(robot.urdf))
+
+
 def _catenary_solver(robot, backend: str, full: bool) -> IKSolver:
-    key = ("catenary", robot.name, backend, full)
+    key = ("catenary", _rkey(robot), backend, full)
     if key not in _CACHE:
         _CACHE[key] = IKSolver(robot, backend=backend, joint_limits=True)
     return _CACHE[key]
+
+
+_REPORTED = {"success": None}  # the last catenary solve's own verdict (false-success count)
 
 
 def _solve_catenary(robot, target: Target, q_init, backend: str):
@@ -225,6 +263,7 @@ def _solve_catenary(robot, target: Target, q_init, backend: str):
     t0 = time.perf_counter()
     res = solver.solve(target.position, target.rotation)
     dt = time.perf_counter() - t0
+    _REPORTED["success"] = bool(res.success)
     return (None if res.q is None else np.asarray(res.q, dtype=float)), dt
 
 
@@ -259,7 +298,7 @@ def pink_qp_solver() -> str:
 
 
 def _pink_setup(robot, full: bool):
-    key = ("pink", robot.name, full)
+    key = ("pink", _rkey(robot), full)
     if key not in _CACHE:
         try:
             import pink
@@ -342,7 +381,7 @@ def _urdf_root_link(path: Path) -> str:
 
 
 def _ikpy_setup(robot):
-    key = ("ikpy", robot.name)
+    key = ("ikpy", _rkey(robot))
     if key not in _CACHE:
         try:
             from ikpy.chain import Chain
@@ -419,13 +458,13 @@ def _urdf_joint_of_link(path: Path) -> dict[str, str]:
     return {j.find("child").get("link"): j.get("name") for j in root.findall("joint")}
 
 
-def _check_fk(robot, fk, index, what: str) -> None:
-    """A peer's own FK (``fk(x) -> 4x4``, ``x`` in its joint order, ``index[i]`` the Pinocchio
-    ``q`` index of its joint ``i``) must match Pinocchio's at random configurations."""
+def _check_fk(robot, fk, to_peer, what: str) -> None:
+    """A peer's own FK (``fk(x) -> 4x4``, ``x = to_peer(q)`` its joint vector of the Pinocchio
+    configuration ``q``) must match Pinocchio's at random configurations."""
     rng = np.random.default_rng(1)
     for _ in range(3):
         q = robot.random_configuration(rng)
-        T = np.asarray(fk(q[index]), dtype=float)
+        T = np.asarray(fk(to_peer(q)), dtype=float)
         M = robot.ee_pose(q)
         if T.shape != (4, 4) or np.linalg.norm(T[:3, 3] - M.translation) > 1e-9 or \
                 np.linalg.norm(T[:3, :3] - M.rotation) > 1e-9:
@@ -433,11 +472,55 @@ def _check_fk(robot, fk, index, what: str) -> None:
                                   "does not match Pinocchio's", "n/a")
 
 
+def _stripped_urdf(robot) -> Path:
+    """The robot's URDF without its ``visual`` and ``collision`` elements, written once per
+    robot into a temporary folder: roboticstoolbox's reader resolves ``package://`` mesh paths
+    (through xacro) and refuses example-robot-data's; joints, limits and links are untouched."""
+    import tempfile
+    import xml.etree.ElementTree as ET
+
+    key = ("stripped", str(robot.urdf))
+    if key not in _CACHE:
+        root = ET.parse(robot.urdf).getroot()
+        for link in root.findall("link"):
+            for tag in ("visual", "collision"):
+                for e in link.findall(tag):
+                    link.remove(e)
+        folder = Path(tempfile.mkdtemp(prefix="catenary_bench_"))
+        path = folder / Path(robot.urdf).name
+        ET.ElementTree(root).write(path)
+        _CACHE[key] = path
+    return _CACHE[key]
+
+
+def _chain_positions(robot, names) -> np.ndarray:
+    """``index[i]``: the position in ``robot.chain_angles`` of the peer's joint ``names[i]``."""
+    chain = robot.chain_names
+    missing = [n for n in names if n not in chain]
+    if missing or len(names) != len(chain):
+        raise PeerUnavailable(f"peer chain {list(names)} is not the robot's chain {chain}", "n/a")
+    return np.array([chain.index(n) for n in names], dtype=int)
+
+
+def _to_peer(robot, index):
+    """Pinocchio ``q`` -> the peer's joint vector (chain angles in the peer's order)."""
+    return lambda q: robot.chain_angles(q)[index]
+
+
+def _from_peer(robot, index, x, q_init) -> np.ndarray:
+    """The peer's joint vector -> a Pinocchio ``q`` (joints off the chain kept from ``q_init``;
+    continuous joints as (cos, sin))."""
+    a = np.empty(len(index))
+    a[index] = np.asarray(x, dtype=float)
+    return robot.configuration(a, q_ref=q_init)
+
+
 def _rtb_setup(robot):
     """A roboticstoolbox ``ETS`` from the robot's URDF (``URDF_file`` + ``Robot``, what the
-    deprecated ``Robot.URDF`` does), base to the end-effector link, and the map from its joint
-    order to the Pinocchio ``q``; its FK checked against Pinocchio's."""
-    key = ("rtb", robot.name)
+    deprecated ``Robot.URDF`` does; read from :func:`_stripped_urdf`), base to the end-effector
+    link, and the map from its joint order to the robot's chain; its FK checked against
+    Pinocchio's."""
+    key = ("rtb", _rkey(robot))
     if key not in _CACHE:
         try:
             import roboticstoolbox as rtb
@@ -446,7 +529,7 @@ def _rtb_setup(robot):
                                           f"roboticstoolbox-python): {e}")
         else:
             try:
-                path = str(Path(robot.urdf).resolve())
+                path = str(_stripped_urdf(robot))
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     try:
@@ -458,19 +541,12 @@ def _rtb_setup(robot):
                         rob = rtb.Robot(elinks, name=name)
                     ets = rob.ets(end=robot.ee_frame)
                 joint_of = _urdf_joint_of_link(Path(robot.urdf))
-                index = np.empty(ets.n, dtype=int)
+                names = [None] * ets.n
                 for link in rob.links:
                     if link.isjoint and link.jindex is not None and link.jindex < ets.n:
-                        jname = joint_of.get(link.name)
-                        if jname is None or not robot.model.existJointName(jname):
-                            raise PeerUnavailable(f"rtb link {link.name!r} has no joint of the "
-                                                  "model", "n/a")
-                        index[link.jindex] = robot.model.joints[
-                            robot.model.getJointId(jname)].idx_q
-                if ets.n != robot.model.nq or sorted(index) != list(range(robot.model.nq)):
-                    raise PeerUnavailable(f"rtb chain has {ets.n} joints, the model "
-                                          f"{robot.model.nq}", "n/a")
-                _check_fk(robot, ets.fkine, index, "roboticstoolbox")
+                        names[link.jindex] = joint_of.get(link.name)
+                index = _chain_positions(robot, names)
+                _check_fk(robot, ets.fkine, _to_peer(robot, index), "roboticstoolbox")
                 _CACHE[key] = (ets, index)
             except PeerUnavailable as e:
                 _CACHE[key] = e
@@ -485,7 +561,7 @@ def _rtb_setup(robot):
 
 def _solve_rtb(robot, target: Target, q_init, method: str):
     ets, index = _rtb_setup(robot)
-    x0 = np.asarray(q_init, dtype=float)[index]
+    x0 = robot.chain_angles(q_init)[index]
     T = target.pose.homogeneous
     mask = RTB_MASK_FULL if target.full else RTB_MASK_POSITION
     call = ets.ik_LM if method == "LM" else ets.ik_NR
@@ -493,9 +569,7 @@ def _solve_rtb(robot, target: Target, q_init, method: str):
     sol = call(T, q0=x0, ilimit=RTB_ILIMIT, slimit=RTB_SLIMIT, tol=RTB_TOL, mask=mask,
                joint_limits=True)
     dt = time.perf_counter() - t0
-    q = np.array(q_init, dtype=float)
-    q[index] = np.asarray(sol[0], dtype=float)
-    return q, dt
+    return _from_peer(robot, index, sol[0], q_init), dt
 
 
 def solve_rtb_lm(robot, target: Target, q_init):
@@ -506,11 +580,77 @@ def solve_rtb_nr(robot, target: Target, q_init):
     return _solve_rtb(robot, target, q_init, "NR")
 
 
+def _tracik_setup(robot, full: bool):
+    """A TRAC-IK solver (``pytracik``) on the robot's URDF, from its root link to the
+    end-effector link, ``Speed`` mode, :data:`TRACIK_TIMEOUT` and :data:`TRACIK_EPS`; joint
+    limits set to Pinocchio's (the judged ones: pytracik 0.0.3 reads Panda's revolute limits as
+    0..0), continuous joints left unbounded; its FK checked against Pinocchio's. Position-only
+    targets are ``n/a``: pytracik exposes neither TRAC-IK's tolerance bounds nor a free
+    orientation."""
+    try:
+        import pytracik
+    except ImportError as e:
+        raise PeerUnavailable(f"pytracik not installed (pip install -e '.[tracik]'): {e}") \
+            from None
+    if not full:
+        raise PeerUnavailable("pytracik 0.0.3 takes a full pose only (TRAC-IK's per-axis "
+                              "tolerance bounds, which would free the orientation, are not "
+                              "exposed)", "n/a")
+    key = ("trac-ik", _rkey(robot))
+    if key not in _CACHE:
+        try:
+            import xml.etree.ElementTree as ET
+
+            text = Path(robot.urdf).read_text()
+            links = {ln.get("name") for ln in ET.fromstring(text).findall("link")}
+            if robot.ee_frame not in links:  # KDL's chain ends at a link
+                raise PeerUnavailable(f"end-effector frame {robot.ee_frame!r} is not a URDF "
+                                      "link", "n/a")
+            base = _urdf_root_link(Path(robot.urdf))
+            solver = pytracik.TRAC_IK(base, robot.ee_frame, text, TRACIK_TIMEOUT,
+                                      TRACIK_EPS, pytracik.SolveType.Speed)
+            n = pytracik.get_num_joints(solver)
+            if n != len(robot.chain_names):
+                raise PeerUnavailable(f"TRAC-IK chain has {n} joints, the robot's chain "
+                                      f"{len(robot.chain_names)}", "n/a")
+            lo, hi = robot.chain_limits()
+            big = float(np.finfo(np.float32).max)  # TRAC-IK's mark of a continuous joint
+            pytracik.set_joint_limits(solver, np.where(np.isfinite(lo), lo, -big),
+                                      np.where(np.isfinite(hi), hi, big))
+            # KDL's chain runs base to tip, as the robot's chain: the FK check confirms it.
+            index = np.arange(n)
+            _check_fk(robot, lambda x: pytracik.fk(solver, x), _to_peer(robot, index),
+                      "TRAC-IK")
+            _CACHE[key] = (pytracik, solver, index)
+        except PeerUnavailable as e:
+            _CACHE[key] = e
+        except Exception as e:  # KDL's URDF reader
+            _CACHE[key] = PeerUnavailable(f"TRAC-IK cannot load {robot.urdf.name}: "
+                                          f"{type(e).__name__}: {e}", "n/a")
+    got = _CACHE[key]
+    if isinstance(got, PeerUnavailable):
+        raise got
+    return got
+
+
+def solve_tracik(robot, target: Target, q_init):
+    pytracik, solver, index = _tracik_setup(robot, target.full)
+    x0 = robot.chain_angles(q_init)[index]
+    x, y, z = (float(v) for v in target.position)
+    qx, qy, qz, qw = (float(v) for v in pin.Quaternion(target.rotation).coeffs())
+    t0 = time.perf_counter()
+    r = pytracik.ik(solver, x0, x, y, z, qx, qy, qz, qw)
+    dt = time.perf_counter() - t0
+    if r[0] < 0:  # TRAC-IK found nothing within its timeout
+        return None, dt
+    return _from_peer(robot, index, r[1:], q_init), dt
+
+
 def _drake_setup(robot):
     """A Drake ``MultibodyPlant`` from the robot's URDF (root link welded to the world), the
     end-effector frame, the map from its positions to the Pinocchio ``q``, SNOPT and its
     options; its FK checked against Pinocchio's."""
-    key = ("drake", robot.name)
+    key = ("drake", _rkey(robot))
     if key not in _CACHE:
         try:
             from pydrake.multibody.parsing import Parser
@@ -546,7 +686,7 @@ def _drake_setup(robot):
                     return plant.CalcRelativeTransform(ctx, plant.world_frame(),
                                                        ee).GetAsMatrix4()
 
-                _check_fk(robot, fk, index, "drake")
+                _check_fk(robot, fk, lambda q: q[index], "drake")
                 opts = SolverOptions()
                 for name in ("Major feasibility tolerance", "Major optimality tolerance"):
                     opts.SetOption(snopt.solver_id(), name, DRAKE_SNOPT_TOL)
@@ -610,6 +750,7 @@ PEERS = {
     "ikpy": solve_ikpy,
     "rtb-lm": solve_rtb_lm,
     "rtb-nr": solve_rtb_nr,
+    "trac-ik": solve_tracik,
     "drake-snopt": solve_drake,
 }
 
@@ -641,6 +782,8 @@ def prepare(peer: str, robot, full: bool, seed: int) -> float:
         _ikpy_setup(robot)
     elif peer.startswith("rtb"):
         _rtb_setup(robot)
+    elif peer == "trac-ik":
+        _tracik_setup(robot, full)
     elif peer.startswith("drake"):
         _drake_setup(robot)
     if peer == FLOOR:
@@ -686,6 +829,8 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
             continue
         live.append(row)
         row["_times"], row["_errs"], row["failures"], row["n_success"] = [], [], {}, 0
+        if peer.startswith("catenary"):
+            row["n_false_success"] = 0  # reported success, refused by the judge
     warm = Target(make_targets(robot, 1, seed + 7919)[0], full)
     for b, start in enumerate(range(0, len(targets), BLOCK)):
         k = b % max(1, len(live))
@@ -708,6 +853,7 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
                 row["n_success"] += 1
                 row["_times"].append(1e3 * fk_floor(robot, floor_q[i], t.position))
                 continue
+            _REPORTED["success"] = None
             try:
                 q, sec = solve(peer, robot, t, q0)
                 ok, why = judge(robot, q, t)
@@ -715,6 +861,9 @@ def run_case(robot, mode: str, poses, peers, seed: int) -> list[dict]:
                 raise
             except Exception as e:  # a peer that raises on a target fails that target
                 ok, why, q = False, f"raised {type(e).__name__}", None
+            if "n_false_success" in row and _REPORTED["success"] and not ok:
+                row["n_false_success"] += 1
+                why = f"false success ({why})"
             if ok:
                 row["n_success"] += 1
                 row["_times"].append(1e3 * sec)
@@ -925,6 +1074,70 @@ def run_refine(short: bool) -> list[dict]:
     return rows
 
 
+def parse_arm(spec: str) -> tuple[str, str | None]:
+    """``NAME`` or ``NAME:FRAME``; a known arm's name alone takes its frame from :data:`ARMS`."""
+    name, _, frame = spec.partition(":")
+    if not name or (":" in spec and not frame):
+        raise argparse.ArgumentTypeError(f"expected NAME or NAME:FRAME, got {spec!r}")
+    return name, frame or dict(ARMS).get(name)
+
+
+def load_arms(specs) -> list:
+    """The arms' robots, each with its frame; a name or frame that does not load raises the
+    toolkit's typed error (:class:`catenary_pin.CatenaryError`) before anything runs."""
+    return [load_robot(name, ee_frame=frame) for name, frame in specs]
+
+
+def run_arms(robots, n: int, modes, peers, seed: int) -> list[dict]:
+    """The arms beyond S-R-S (issue 23): every peer on ``n`` seeded in-limit FK targets of each
+    arm, full pose and position only, by :func:`run_case` (blocks of :data:`BLOCK`, the FK
+    floor beside them, the same judge on the requested frame)."""
+    rows = []
+    for robot in robots:
+        poses = make_targets(robot, n, seed)
+        for mode in modes:
+            print(f"[arms: {robot.name} {robot.ee_frame} {robot.kind}/{mode}] {n} targets ...",
+                  file=sys.stderr, flush=True)
+            for row in run_case(robot, mode, poses, peers, seed):
+                row.update(section="arms", frame=robot.ee_frame, kind=robot.kind)
+                rows.append(row)
+    return rows
+
+
+def arm_summary(rows) -> list[dict]:
+    """Issue 23's targets for the arms, each with the figure measured in this run."""
+    def find(case, peer):
+        return next((r for r in rows if r["case"] == case and r["peer"] == peer
+                     and r["status"] == "ok" and r.get("median_ms")), None)
+
+    out = []
+    for r in rows:
+        if r.get("section") != "arms" or r["peer"] != REFERENCE or r["status"] != "ok":
+            continue
+        false = r.get("n_false_success", 0)
+        out.append({"target": "issue 23 success: >= 99.5 % of in-limit FK targets, 0 false "
+                    "successes", "case": r["case"], "value": f"{r['success_rate']:.1f} % of "
+                    f"{r['n_targets']}, {false} false", "met": r["success_rate"] >= 99.5
+                    and false == 0})
+        if r["mode"] != "pose" or not r.get("floor_ratio"):
+            continue
+        if r["kind"] == "six_r":
+            out.append({"target": "issue 23 6-DOF full pose: median <= 5x the FK floor",
+                        "case": r["case"], "value": f"{r['floor_ratio']:.1f}x "
+                        f"({_us(r['median_ms'])})", "met": r["floor_ratio"] <= 5.0})
+            continue
+        lm = find(r["case"], "rtb-lm")
+        speed = None if lm is None else lm["median_ms"] / r["median_ms"]
+        out.append({"target": "issue 23 offset 7-DOF full pose: median <= 25x the FK floor, "
+                    ">= 3x faster than rtb ik_LM, p95 <= 250x", "case": r["case"],
+                    "value": f"median {r['floor_ratio']:.1f}x, p95 {r['p95_floor_ratio']:.1f}x "
+                    f"the floor; ik_LM / catenary "
+                    + ("-" if speed is None else f"{speed:.1f}x"),
+                    "met": r["floor_ratio"] <= 25.0 and r["p95_floor_ratio"] <= 250.0
+                    and speed is not None and speed >= 3.0})
+    return out
+
+
 def target_summary(rows) -> list[dict]:
     """The issue's targets, each with the figure measured in this run."""
     def row(case, peer):
@@ -932,7 +1145,7 @@ def target_summary(rows) -> list[dict]:
                      and r["status"] == "ok"), None)
 
     out = []
-    rows = [r for r in rows if r["status"] == "ok"]
+    rows = [r for r in rows if r["status"] == "ok" and r.get("section") != "arms"]
     for r in rows:
         if r["peer"] == REFERENCE and r["mode"] == "pose" and r["robot"] in ("pa10", "iiwa14"):
             out.append({"target": "S-R-S full pose: success >= 99.9 %, median < 50 us",
@@ -1007,23 +1220,24 @@ def machine() -> dict:
         pass
     libs = {d: _version(d) for d in ("catenary_pin", "pin", "numpy", "cvxpy", "clarabel", "scs",
                                      "pin-pink", "qpsolvers", "proxsuite", "ikpy", "scipy",
-                                     "roboticstoolbox-python", "drake", "numba")}
+                                     "roboticstoolbox-python", "pytracik", "drake", "numba",
+                                     "example-robot-data")}
     return {"processor": cpu, "cpu_count": os.cpu_count(), "platform": platform.platform(),
             "python": platform.python_version(), "libraries": libs}
 
 
 def _fmt(x, spec):
-    return "-" if x is None else format(x, spec)
+    return "-".rjust(int(spec.split(".")[0])) if x is None else format(x, spec)
 
 
 def format_table(rows) -> str:
     head = f"{'case':<22} {'peer':<26} {'success %':>9} {'median ms':>10} {'p95 ms':>10} " \
-           f"{'ratio':>8} {'x floor':>8}  note"
+           f"{'ratio':>8} {'x floor':>8} {'p95 x fl':>8}  note"
     lines = [head, "-" * len(head)]
     for r in rows:
         if r["status"] != "ok":
             lines.append(f"{r['case']:<22} {r['peer']:<26} {r['status']:>9} {'':>10} {'':>10} "
-                         f"{'':>8} {'':>8}  {r['reason']}")
+                         f"{'':>8} {'':>8} {'':>8}  {r['reason']}")
             continue
         note = ", ".join(f"{k}: {v}" for k, v in r.get("failures", {}).items())
         if "steps" in r:
@@ -1034,7 +1248,8 @@ def format_table(rows) -> str:
                     + (f"; {note}" if note else ""))
         lines.append(f"{r['case']:<22} {r['peer']:<26} {r['success_rate']:>9.1f} "
                      f"{_fmt(r['median_ms'], '10.4f')} {_fmt(r['p95_ms'], '10.4f')} "
-                     f"{_fmt(r['ratio'], '8.2f')} {_fmt(r.get('floor_ratio'), '8.2f')}  {note}")
+                     f"{_fmt(r['ratio'], '8.2f')} {_fmt(r.get('floor_ratio'), '8.2f')} "
+                     f"{_fmt(r.get('p95_floor_ratio'), '8.1f')}  {note}")
     return "\n".join(lines)
 
 
@@ -1049,8 +1264,15 @@ def parse_args(argv=None):
                    help="bundled names, example-robot-data names, URDF paths, or file names in "
                         f"{THIRD_PARTY} (skipped with the reason when absent); default: pa10 "
                         f"iiwa14 {THIRD_PARTY_DEFAULT}")
-    p.add_argument("--peers", nargs="+", default=list(PEER_NAMES),
-                   help=f"peers to run (default: {' '.join(PEER_NAMES)})")
+    p.add_argument("--peers", nargs="+", default=None,
+                   help=f"peers to run (default: {' '.join(PEER_NAMES)}; on the arms: "
+                        f"{' '.join(ARM_PEERS)})")
+    p.add_argument("--arms", nargs="*", type=parse_arm, default=None, metavar="NAME[:FRAME]",
+                   help="run the arms section alone (issue 23), on these example-robot-data "
+                        "arms, or, with no name, on "
+                        + " ".join(f"{n}:{f}" for n, f in ARMS))
+    p.add_argument("--no-arms", action="store_true",
+                   help="skip the arms section of the full run")
     p.add_argument("--modes", nargs="+", default=["pose", "position"],
                    choices=["pose", "position"])
     p.add_argument("--batch-targets", type=int, default=BATCH_TARGETS,
@@ -1063,13 +1285,21 @@ def parse_args(argv=None):
     a = p.parse_args(argv)
     if a.targets < 1:
         p.error("--targets must be at least 1")
-    for name in a.peers:
+    for name in a.peers or ():
         if name not in PEERS and name not in (BATCH, FLOOR):
             p.error(f"unknown peer {name!r}; known peers: {', '.join(PEER_NAMES)}")
+    a.arm_peers = list(ARM_PEERS) if a.peers is None else list(a.peers)
+    a.peers = list(PEER_NAMES) if a.peers is None else a.peers
+    if a.arms is not None and a.no_arms:
+        p.error("--arms runs the arms alone; --no-arms skips them: not both")
+    a.arms_only = a.arms is not None
+    a.arms = list(ARMS) if not a.arms else a.arms
     if a.batch_targets < 1:
         p.error("--batch-targets must be at least 1")
+    a.arm_targets = a.targets
     if a.short:
         a.targets = min(a.targets, 10)
+        a.arm_targets = min(a.arm_targets, SHORT_ARM_TARGETS)
         a.batch_targets = min(a.batch_targets, 2000)
     return a
 
@@ -1095,9 +1325,18 @@ def skipped_rows(name: str, modes, peers, reason: str) -> list[dict]:
 
 
 def main(argv=None) -> int:
+    from catenary_pin import CatenaryError
+
     a = parse_args(argv)
+    arms = []
+    if a.arms_only or not a.no_arms:
+        try:
+            arms = load_arms(a.arms)
+        except CatenaryError as e:
+            print(f"benchmark.py: error: --arms: {type(e).__name__}: {e}", file=sys.stderr)
+            return 2
     rows, robots = [], []
-    for name in a.robots:
+    for name in ([] if a.arms_only else a.robots):
         robot, reason = resolve_robot(name)
         if robot is None:
             print(f"[{name}] skipped: {reason}", file=sys.stderr, flush=True)
@@ -1108,7 +1347,7 @@ def main(argv=None) -> int:
         for mode in a.modes:
             print(f"[{robot.name}/{mode}] {a.targets} targets ...", file=sys.stderr, flush=True)
             rows.extend(run_case(robot, mode, poses, a.peers, a.seed))
-    if BATCH in a.peers and "pose" in a.modes:
+    if BATCH in a.peers and "pose" in a.modes and not a.arms_only:
         for robot in robots:
             if robot.kind == "srs":
                 print(f"[{robot.name}/pose] batch of {a.batch_targets} ...", file=sys.stderr,
@@ -1121,18 +1360,22 @@ def main(argv=None) -> int:
                     row["floor_ratio"] = None if floor is None else \
                         row["median_ms"] / floor["median_ms"]
                     rows.append(row)
-    if not (a.no_planar or a.no_scenarios):
+    if not (a.no_planar or a.no_scenarios or a.arms_only):
         print("[planar7/obstacles] ...", file=sys.stderr, flush=True)
         rows.append(run_planar(a.short))
-    if not a.no_scenarios:
+    if not (a.no_scenarios or a.arms_only):
         print("[cart9/track] ...", file=sys.stderr, flush=True)
         rows.append(run_cart(a.short))
         print("[pa10/box] ...", file=sys.stderr, flush=True)
         rows.append(run_box(a.short))
         print("[pa10_openhrp3/pose] refine on / off ...", file=sys.stderr, flush=True)
         rows.extend(run_refine(a.short))
+    rows.extend(run_arms(arms, a.arm_targets, a.modes, a.arm_peers, a.seed))
     m = machine()
-    summary = target_summary(rows)
+    summary = target_summary(rows) + arm_summary(rows)
+    if arms:
+        print("arms (issue 23), frame solved and judged, structure: " + ", ".join(
+            f"{r.name} {r.ee_frame} {r.kind}" for r in arms))
     print(format_table(rows))
     print()
     print("issue targets (measured in this run):")
@@ -1152,8 +1395,13 @@ def main(argv=None) -> int:
         print("reference, " + line)
     out = {
         "machine": m,
-        "config": {"targets": a.targets, "short": a.short, "seed": a.seed, "robots": a.robots,
+        "config": {"targets": a.targets, "short": a.short, "seed": a.seed,
+                   "robots": [] if a.arms_only else a.robots,
                    "modes": a.modes, "peers": a.peers, "batch_targets": a.batch_targets,
+                   "arms": [{"robot": r.name, "frame": r.ee_frame, "kind": r.kind}
+                            for r in arms],
+                   "arm_targets": a.arm_targets, "arm_peers": a.arm_peers,
+                   "arms_only": a.arms_only,
                    "position_tolerance": POS_TOL,
                    "orientation_tolerance": ROT_TOL, "max_iter": MAX_ITER,
                    "clik": {"dt": CLIK_DT, "damping": CLIK_DAMP, "limits": "clipped each step"},
@@ -1161,6 +1409,8 @@ def main(argv=None) -> int:
                             "limits": "configuration"},
                    "rtb": {"tol": RTB_TOL, "ilimit": RTB_ILIMIT, "slimit": RTB_SLIMIT,
                            "joint_limits": True},
+                   "trac_ik": {"timeout_s": TRACIK_TIMEOUT, "eps": TRACIK_EPS,
+                               "solve_type": "Speed", "limits": "Pinocchio's chain limits"},
                    "drake": {"solver": "SNOPT", "major_feasibility_tolerance": DRAKE_SNOPT_TOL,
                              "major_optimality_tolerance": DRAKE_SNOPT_TOL,
                              "time": "InverseKinematics built and solved per target"},

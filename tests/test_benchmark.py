@@ -13,9 +13,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "benchmark.py"
 PEERS = ("catenary-auto", "catenary-clarabel", "catenary-scs", "pink", "clik", "ikpy", "rtb-lm",
-         "rtb-nr", "drake-snopt")
+         "rtb-nr", "trac-ik", "drake-snopt")
 OPTIONAL = {"pink": "pink", "ikpy": "ikpy", "rtb-lm": "roboticstoolbox",
-            "rtb-nr": "roboticstoolbox", "drake-snopt": "pydrake"}  # peer -> module
+            "rtb-nr": "roboticstoolbox", "trac-ik": "pytracik",
+            "drake-snopt": "pydrake"}  # peer -> module
+ARMS = (("panda", "panda_hand_tcp", "offset_srs"), ("xarm7", "link_eef", "offset_srs"),
+        ("ur5", "tool0", "six_r"), ("kinova", "j2s6s200_end_effector", "six_r"),
+        ("z1", "link06", "six_r"))
 CASES = ("pa10/pose", "pa10/position", "iiwa14/pose", "iiwa14/position")
 THIRD_PARTY = ROOT.parent / "shared" / "real-robots" / "iiwa14_drake.urdf"
 ROW_KEYS = {"case", "robot", "mode", "peer", "status", "reason", "n_targets", "n_success",
@@ -26,7 +30,7 @@ ROW_KEYS = {"case", "robot", "mode", "peer", "status", "reason", "n_targets", "n
 def bench(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "bench.json"
     proc = subprocess.run([sys.executable, str(SCRIPT), "--short", "--json", str(out)],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+                          capture_output=True, text=True, timeout=900, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-4000:]
     return json.loads(out.read_text()), proc.stdout
 
@@ -135,7 +139,8 @@ def test_absent_third_party_robot_is_skipped():
     assert "skipped" in mod.format_table(rows)
 
 
-@pytest.mark.parametrize("peer", ("pink", "clik", "ikpy", "rtb-lm", "rtb-nr", "drake-snopt"))
+@pytest.mark.parametrize("peer", ("pink", "clik", "ikpy", "rtb-lm", "rtb-nr", "trac-ik",
+                                  "drake-snopt"))
 @pytest.mark.parametrize("case", CASES)
 def test_peer_rows(bench, case, peer):
     data, _ = bench
@@ -167,23 +172,92 @@ def _load(name):
 def test_unknown_peer_is_refused():
     mod = _load("benchmark")
     with pytest.raises(mod.UnknownPeerError, match="known peers"):
-        mod.get_peer("trac-ik")
+        mod.get_peer("no-such-peer")
     with pytest.raises(SystemExit):
-        mod.parse_args(["--peers", "trac-ik"])
+        mod.parse_args(["--peers", "no-such-peer"])
 
 
 def test_uninstalled_peer_row_is_skipped(monkeypatch):
     mod = _load("benchmark_nopeers")
     for name in ("pink", "pink.limits", "pink.tasks", "ikpy", "ikpy.chain", "roboticstoolbox",
                  "pydrake", "pydrake.multibody", "pydrake.multibody.parsing",
-                 "pydrake.multibody.plant", "pydrake.solvers"):
+                 "pydrake.multibody.plant", "pydrake.solvers", "pytracik"):
         monkeypatch.setitem(sys.modules, name, None)  # import raises ImportError
     from catenary_pin import load_robot
 
     robot = load_robot("pa10")
     poses = mod.make_targets(robot, 1, 0)
-    peers = ["pink", "ikpy", "rtb-lm", "drake-snopt"]
+    peers = ["pink", "ikpy", "rtb-lm", "trac-ik", "drake-snopt"]
     rows = mod.run_case(robot, "pose", poses, peers, 0)
     assert [r["status"] for r in rows] == ["skipped"] * len(peers)
     assert all("not installed" in r["reason"] for r in rows)
     assert "skipped" in mod.format_table(rows)
+
+
+# --- the arms beyond S-R-S (issue 23) ---------------------------------------------------------
+@pytest.mark.parametrize("mode", ("pose", "position"))
+@pytest.mark.parametrize(("robot", "frame", "kind"), ARMS)
+def test_arm_rows(bench, robot, frame, kind, mode):
+    """Each arm, on its requested frame, beside the FK floor: catenary_pin solves the 5 short
+    targets (seeded, so always the same 5), none of its successes refused by the judge."""
+    data, _ = bench
+    case = f"{robot}/{mode}"
+    assert {"robot": robot, "frame": frame, "kind": kind} in data["config"]["arms"]
+    floor = _row(data, case, "fk-floor")
+    assert floor["status"] == "ok" and floor["median_ms"] > 0 and floor["frame"] == frame
+    r = _row(data, case, "catenary-auto")
+    assert r["status"] == "ok" and r["section"] == "arms", r["reason"]
+    assert r["frame"] == frame and r["kind"] == kind and r["n_targets"] == 5
+    assert r["n_false_success"] == 0, r["failures"]
+    assert r["success_rate"] == 100.0, r["failures"]
+    assert r["floor_ratio"] == pytest.approx(r["median_ms"] / floor["median_ms"])
+
+
+@pytest.mark.parametrize(("robot", "frame", "kind"), ARMS)
+def test_arm_peer_rows(bench, robot, frame, kind):
+    """rtb ik_LM reads the same URDF (its meshes stripped) and TRAC-IK runs full poses; both
+    judged by the same FK test on the requested frame, or skipped with the reason."""
+    data, _ = bench
+    for mode in ("pose", "position"):
+        lm = _row(data, f"{robot}/{mode}", "rtb-lm")
+        if importlib.util.find_spec("roboticstoolbox") is None:
+            assert lm["status"] == "skipped" and "not installed" in lm["reason"]
+        else:  # loads: the package:// meshes no longer stop it, and its FK matched Pinocchio's
+            assert lm["status"] == "ok" and lm["n_targets"] == 5, lm["reason"]
+        tik = _row(data, f"{robot}/{mode}", "trac-ik")
+        if importlib.util.find_spec("pytracik") is None:
+            assert tik["status"] == "skipped" and "not installed" in tik["reason"]
+        elif mode == "position":
+            assert tik["status"] == "n/a" and "full pose only" in tik["reason"]
+        else:
+            assert tik["status"] == "ok" and tik["n_targets"] == 5, tik["reason"]
+    kinds = {(t["target"].split(":")[0], t["case"]) for t in data["targets"]}
+    assert ("issue 23 success", f"{robot}/pose") in kinds
+    assert ("issue 23 " + ("6-DOF" if kind == "six_r" else "offset 7-DOF") + " full pose",
+            f"{robot}/pose") in kinds
+
+
+def test_arms_alone(tmp_path):
+    """``--arms NAME`` runs that arm alone (no S-R-S robots, batch or scenarios)."""
+    out = tmp_path / "arms.json"
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--arms", "panda", "--targets", "2",
+                           "--peers", "fk-floor", "catenary-auto", "--json", str(out)],
+                          capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    data = json.loads(out.read_text())
+    assert data["config"]["arms_only"] is True and data["config"]["robots"] == []
+    assert {(r["case"], r["peer"]) for r in data["rows"]} == {
+        (f"panda/{m}", p) for m in ("pose", "position") for p in ("fk-floor", "catenary-auto")}
+    assert all(r["frame"] == "panda_hand_tcp" and r["n_targets"] == 2 for r in data["rows"])
+    assert "panda panda_hand_tcp offset_srs" in proc.stdout
+
+
+@pytest.mark.parametrize(("arg", "message"), (
+    ("no_such_arm_here", "RobotNotFoundError"),
+    ("panda:", "expected NAME or NAME:FRAME"),
+))
+def test_bad_arm_is_refused(arg, message):
+    proc = subprocess.run([sys.executable, str(SCRIPT), "--arms", arg], capture_output=True,
+                          text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 2 and message in proc.stderr, proc.stderr[-2000:]
+    assert "case" not in proc.stdout  # refused before any table

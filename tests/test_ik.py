@@ -249,8 +249,7 @@ def test_direct_clarabel_backend_consistency(name, full_pose):
     assert all(p.fallback is None for p in solver._problems.values())  # cvxpy never needed
 
 
-@pytest.mark.parametrize("name, tol", [("lbr_iiwa_14_r820_rosi.urdf", 1e-3),
-                                       ("pa10_openhrp3.urdf", 5e-3)])
+@pytest.mark.parametrize("name, tol", [("lbr_iiwa_14_r820_rosi.urdf", 1e-3)])
 def test_approximate_structures_polished_by_fk(name, tol):
     """Near-S-R-S robots: the catenary solution seeds a limit-respecting ProxSuite polish; every
     reported success is exact under Pinocchio FK, every other answer says why."""
@@ -274,6 +273,24 @@ def test_approximate_structures_polished_by_fk(name, tol):
     print(f"{name}: {ok}/{n} succeeded, {polished} polished")
     assert ok >= 0.98 * n
     assert polished > 0
+
+
+def test_offset_wrist_pa10_solved_exactly():
+    """The OpenHRP3 PA-10 (wrist axes 2.5 mm apart) is an exact offset arm: its full poses are
+    solved without a polish, on the q7 scan (zoomed where solutions exist only between
+    samples)."""
+    r = robot("pa10_openhrp3.urdf")
+    solver = cp.IKSolver(r)
+    rng = np.random.default_rng(0)
+    lo, hi = r.chain_limits()
+    for _ in range(100):
+        M = r.ee_pose(r.random_configuration(rng))
+        res = solver.solve(M.translation, M.rotation)
+        assert res.success and not res.refined, (res.status, res.message)
+        M2 = r.ee_pose(res.q)
+        assert np.linalg.norm(M2.translation - M.translation) <= 1e-9
+        a = r.chain_angles(res.q)
+        assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
 
 
 def test_target_outside_the_workspace_is_infeasible():

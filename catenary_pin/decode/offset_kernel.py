@@ -35,16 +35,17 @@ TWO_PI = 2.0 * math.pi
 
 @jit
 def _sincos(A, B, C):
-    """Both roots of ``A cos t + B sin t = C`` and whether they exist (tangency kept)."""
+    """Both roots of ``A cos t + B sin t = C``, whether they exist (tangency kept) and the
+    margin ``1 - |C| / rho`` (negative where they do not)."""
     rho = math.hypot(A, B)
     if rho < 1e-12:
-        return 0.0, 0.0, False
+        return 0.0, 0.0, False, -1.0
     r = C / rho
     if abs(r) > 1.0 + 1e-9:
-        return 0.0, 0.0, False
+        return 0.0, 0.0, False, 1.0 - abs(r)
     r = min(1.0, max(-1.0, r))
     base, delta = math.atan2(B, A), math.acos(r)
-    return base + delta, base - delta, True
+    return base + delta, base - delta, True, 1.0 - abs(r)
 
 
 @jit
@@ -78,14 +79,16 @@ def _shift(a, ref, lo, hi):
 
 
 @jit
-def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out):
+def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin):
     """Scan ``grid`` (q7 samples) for the full pose ``(p, Rt)``; write the best solution inside
     the limits to ``out[:7]`` and return ``(code, score)``: code 0 found, 1 no branch exists at
     any sample (out of reach), 2 branches exist but none inside the limits.
 
     ``C`` rows: h1..h7 (0-6), S (7), E0 (8), W0 (9), tip0 (10), P7 (11), y3 (12), y6 (13),
     M_R (14-16, rows). The score is ``fe . E + fw . W`` (the field's potential), or with
-    ``use_prev`` the largest joint motion from ``ref``."""
+    ``use_prev`` the largest joint motion from ``ref``. ``margin[i]`` receives how far sample
+    ``i`` is from having a solution (its subproblems' margin: negative where none exists), so
+    that a pose reachable only between samples can be zoomed into."""
     h = [_v(C[i]) for i in range(7)]
     S, E0, W0, T0, P7, y3, y6 = _v(C[7]), _v(C[8]), _v(C[9]), _v(C[10]), _v(C[11]), \
         _v(C[12]), _v(C[13])
@@ -95,7 +98,9 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out):
     Gp = _sub(_v(p), _mv(GR, T0))
     a = np.empty(7)
     any_branch, best_score = False, np.inf
-    for q7 in grid:
+    for n in range(len(grid)):
+        q7 = grid[n]
+        margin[n] = -2.0
         R7 = _rodrigues(h[6], -q7)
         W = _add(_mv(GR, _add(P7, _mv(R7, _sub(W0, P7)))), Gp)
         R16 = _mm(GR, R7)
@@ -110,9 +115,11 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out):
         pk, ck = _dot(k4, pw), _dot(k4, cs)
         pp, cp = _sub(pw, _scale(pk, k4)), _sub(cs, _scale(ck, k4))
         rhs = 0.5 * ((ck - pk) ** 2 + _dot(cp, cp) + _dot(pp, pp) - d * d)
-        t4a, t4b, ok4 = _sincos(_dot(cp, pp), _dot(cp, _cross(k4, pp)), rhs)
+        t4a, t4b, ok4, m4 = _sincos(_dot(cp, pp), _dot(cp, _cross(k4, pp)), rhs)
+        margin[n] = m4
         if not ok4:
             continue
+        margin[n] = -2.0
         for q4 in (t4a, t4b):
             R4 = _rodrigues(k4, q4)
             v0 = _add(_sub(E0, S), _mv(R4, pw))
@@ -122,7 +129,9 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out):
             # psi: u . rot(vh, psi) x = c56 (subproblem 4)
             xk = _dot(vh, x)
             xp = _sub(x, _scale(xk, vh))
-            ta, tb, okp = _sincos(_dot(u, xp), _dot(u, _cross(vh, xp)), c56 - _dot(u, vh) * xk)
+            ta, tb, okp, mp = _sincos(_dot(u, xp), _dot(u, _cross(vh, xp)),
+                                      c56 - _dot(u, vh) * xk)
+            margin[n] = max(margin[n], min(m4, mp))
             if not okp:
                 continue
             for psi in (ta, tb):

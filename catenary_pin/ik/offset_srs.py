@@ -31,6 +31,8 @@ from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
 #: Samples of q7 over its range (the full pose's search), and of the turn about S-T.
 Q7_SAMPLES = 64
+#: Zooms of the q7 scan into the cell nearest to a solution when no sample has one.
+ZOOMS = 4
 TURN_SAMPLES, WRIST_SAMPLES, DIST_SAMPLES = 24, 8, 6
 
 
@@ -156,15 +158,28 @@ class OffsetSRSStrategy:
             grid = np.concatenate([np.clip(prev[6] + np.linspace(-0.1, 0.1, 21), grid[0],
                                            grid[-1]), grid])
         out = self._out
+        margin = np.empty(len(grid))
         code, _ = offset_scan(self._C, p, R, grid, ctx.lo, ctx.hi, ref, fe, fw,
-                              prev is not None, out)
+                              prev is not None, out, margin)
+        zooms = 0
+        while code == 1 and zooms < ZOOMS:
+            # Solutions exist only between samples (near-S-R-S wrists: a q7 window narrower
+            # than the grid): zoom into the cell of the sample nearest to having one.
+            i = int(np.argmax(margin))
+            half = (grid[1] - grid[0]) if zooms == 0 else (grid[-1] - grid[0]) / 2 / 8
+            lo7, hi7 = self.q7_grid[0], self.q7_grid[-1]
+            grid = np.clip(grid[i] + np.linspace(-half, half, Q7_SAMPLES), lo7, hi7)
+            margin = np.empty(len(grid))
+            code, _ = offset_scan(self._C, p, R, grid, ctx.lo, ctx.hi, ref, fe, fw,
+                                  prev is not None, out, margin)
+            zooms += 1
         if code != 0:
             return code
         step = (self.q7_grid[1] - self.q7_grid[0]) if prev is None else 0.01
         fine = np.clip(out[6] + np.linspace(-step, step, 17), self.q7_grid[0], self.q7_grid[-1])
         keep = out.copy()
         code, _ = offset_scan(self._C, p, R, fine, ctx.lo, ctx.hi, ref, fe, fw,
-                              prev is not None, out)
+                              prev is not None, out, np.empty(len(fine)))
         return out.copy() if code == 0 else keep
 
     def _full_pose(self, position, rotation, prev, field, hs) -> IKResult:

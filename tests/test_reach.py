@@ -24,6 +24,7 @@ import pinocchio as pin
 import pytest
 
 import catenary_pin as cp
+from catenary_pin.ik.batch import FLOAT32_TOL
 from catenary_pin.reach import (
     ReachMap,
     VoxelGrid,
@@ -138,13 +139,16 @@ def test_map_entries_are_confirmed_by_independent_fk(coarse, pa10):
     m = coarse
     M, K = len(m.centers), len(m.orientations)
     assert m.reachable.shape == (M, K) and m.q.shape == (M, K, pa10.nq)
+    assert m.q.dtype == np.float32
     assert 0 < m.reachable.mean() < 1
     fk = independent_fk(pa10)
     lo, hi = pa10.model.lowerPositionLimit, pa10.model.upperPositionLimit
+    # The stored float32 configurations, confirmed by FK to the float32 tolerance.
+    tol = FLOAT32_TOL * max(1.0, pa10.reach)
     for i, k in zip(*np.nonzero(m.reachable), strict=True):
-        H = fk(m.q[i, k])
-        assert np.linalg.norm(H.translation - m.centers[i]) <= 1e-6
-        assert np.linalg.norm(pin.log3(H.rotation.T @ m.orientations[k])) <= 1e-6
+        H = fk(m.q[i, k].astype(float))
+        assert np.linalg.norm(H.translation - m.centers[i]) <= tol
+        assert np.linalg.norm(pin.log3(H.rotation.T @ m.orientations[k])) <= FLOAT32_TOL
         assert np.all(m.q[i, k] >= lo - 1e-9) and np.all(m.q[i, k] <= hi + 1e-9)
     assert np.isnan(m.q[~m.reachable]).all()
     np.testing.assert_array_equal(m.reachability, m.reachable.mean(axis=1))
@@ -178,8 +182,9 @@ def test_position_only_map(pa10):
     m = compute_map("pa10", 0.25, workers=0, position_only=True)
     assert m.orientations.shape == (0, 3, 3) and m.reachable.shape == (len(m.centers), 1)
     fk = independent_fk(pa10)
+    tol = FLOAT32_TOL * max(1.0, pa10.reach)  # the stored float32 configurations
     for i in np.flatnonzero(m.reachable[:, 0]):
-        assert np.linalg.norm(fk(m.q[i, 0]).translation - m.centers[i]) <= 1e-6
+        assert np.linalg.norm(fk(m.q[i, 0].astype(float)).translation - m.centers[i]) <= tol
     S = pa10.nodes(pa10.neutral())[0]
     d = np.linalg.norm(m.centers - S, axis=1)
     assert np.all(m.reachability[d > pa10.reach] == 0)
@@ -194,7 +199,8 @@ def test_tool_axis_map(pa10):
                                atol=1e-12)
     fk = independent_fk(pa10)
     i, k = np.argwhere(m.reachable)[0]
-    np.testing.assert_allclose(fk(m.q[i, k]).rotation[:, 2], [0, 0, -1], atol=1e-6)
+    np.testing.assert_allclose(fk(m.q[i, k].astype(float)).rotation[:, 2], [0, 0, -1],
+                               atol=FLOAT32_TOL)
 
 
 def test_npz_round_trip(coarse, tmp_path):
@@ -219,8 +225,10 @@ def test_argument_errors():
         plan_map("pa10", 0.3, orientations=-2)
     with pytest.raises(cp.InvalidArgumentError, match="tool_axis"):
         plan_map("pa10", 0.3, tool_axis=(1, 2))
-    with pytest.raises(cp.InvalidArgumentError, match="robot"):
-        plan_map("planar7", 0.3)
+    with pytest.raises(cp.UnsupportedStructureError, match="position"):
+        plan_map("planar7", 0.3)  # a planar chain takes positions only
+    with pytest.raises(cp.UnsupportedStructureError, match="cart"):
+        plan_map("cart9", 0.3, position_only=True)  # a sliding base: no ball bounds its reach
     with pytest.raises(cp.InvalidArgumentError, match="robot"):
         plan_map(cp.load_robot("pa10"), 0.3)
     with pytest.raises(cp.InvalidArgumentError, match="workers"):
@@ -266,7 +274,7 @@ def test_cli_writes_the_map_plot_and_page(tmp_path):
     (["pa10", "--resolution", "-1", "--out", "x.npz", "--workers", "0"], "resolution"),
     (["pa10", "--resolution", "0.3", "--tool-axis", "1,2", "--out", "x.npz"], "tool-axis"),
     (["nope_robot", "--resolution", "0.3", "--out", "x.npz"], "nope_robot"),
-    (["planar7", "--resolution", "0.3", "--out", "x.npz"], "robot"),
+    (["planar7", "--resolution", "0.3", "--out", "x.npz"], "position"),
 ])
 def test_cli_bad_arguments_exit_2(tmp_path, args, word):
     r = cli(*args, cwd=tmp_path)

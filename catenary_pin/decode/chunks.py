@@ -10,11 +10,15 @@ import math
 
 import numpy as np
 
-from catenary_pin.decode.atomics import fetch_add, load_acquire, store_release
+from catenary_pin._numba_cache import deferred
 from catenary_pin.decode.boundary import boundary_pose
 from catenary_pin.decode.compiled import BOUNDARY, FOUND, LIMITS, jit
 from catenary_pin.decode.pose import _joint_frame_error, _put_q, solve_pose
 from catenary_pin.decode.vec import _cross, _dot, _m, _v
+
+# numba intrinsics: imported with numba, on the first kernel call (catenary_pin._numba_cache)
+fetch_add, load_acquire, store_release = deferred("catenary_pin.decode.atomics", "fetch_add",
+                                                  "load_acquire", "store_release")
 
 
 @jit
@@ -70,6 +74,17 @@ def confirm_joint_frames(J, M, start, codes, P, Rs, pos_tol, rot_tol, pos_err, r
         n = start + m
         if codes[n] != FOUND and codes[n] != BOUNDARY:
             continue
+        e = _joint_frame_error(J[m], M, _v(P[n]), _m(Rs[n]))
+        pos_err[n], rot_err[n] = e[0], e[1]
+        success[n] = e[0] <= pos_tol and e[1] <= rot_tol
+
+
+@jit
+def confirm_rows(J, M, rows, P, Rs, pos_tol, rot_tol, pos_err, rot_err, success):
+    """:func:`confirm_joint_frames` for the rows ``rows`` (``J[m]`` is row ``rows[m]``'s
+    placement): the batch runs FK on the rows the kernel settled only."""
+    for m in range(J.shape[0]):
+        n = rows[m]
         e = _joint_frame_error(J[m], M, _v(P[n]), _m(Rs[n]))
         pos_err[n], rot_err[n] = e[0], e[1]
         success[n] = e[0] <= pos_tol and e[1] <= rot_tol

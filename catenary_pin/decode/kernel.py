@@ -45,6 +45,7 @@ from catenary_pin.decode.branches import _best_branch, _field_elbow, _joint4
 from catenary_pin.decode.chunks import (
     chunk_done,
     confirm_joint_frames,
+    confirm_rows,
     rotation_defects,
     solve_pose_chunks,
 )
@@ -80,8 +81,9 @@ __all__ = [
     "BOUNDARY", "FOUND", "LIMITS", "SINGULAR", "UNCHECKED", "UNREACHABLE", "W_FRAME", "W_G",
     "W_L", "W_OUT", "W_SLOTS", "W_TARGET", "PoseKernel", "_best_branch", "_field_elbow",
     "_joint4", "_middle", "_rodrigues", "_split", "_split1", "_turn_filter", "_turn_may_fit",
-    "check_pose_w", "chunk_done", "confirm_joint_frames", "decode_nodes", "decode_position_q",
-    "first_wrist", "joint_frame_error", "limit_boundary", "pose_error", "rotation_defects",
+    "check_pose_w", "chunk_done", "confirm_joint_frames", "confirm_rows", "decode_nodes",
+    "decode_position_q", "first_wrist", "joint_frame_error", "limit_boundary", "pose_error",
+    "rotation_defects",
     "solve_pose", "solve_pose_chunks", "solve_pose_w", "wrist_candidates",
 ]
 

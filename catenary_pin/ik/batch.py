@@ -35,10 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from catenary_pin.decode.kernel import (
+    BOUNDARY,
+    FOUND,
     LIMITS,
     UNREACHABLE,
     chunk_done,
-    confirm_joint_frames,
+    confirm_rows,
     rotation_defects,
     solve_pose_chunks,
 )
@@ -138,14 +140,14 @@ def solve_srs_batch(robot: Robot, positions, rotations, field=(0.0, 0.0, -1.0),
         M = kernel.frame_in_joint
         for a, b in _solved_chunks(P, Rt, kernel.with_field(field), kernel.L, kernel.slots,
                                    q_out, codes, used, boundary):
-            # Pinocchio FK of the chunk [a, b), one target after another, while the kernel
-            # threads solve the next ones. Every row goes through FK (a row the kernel did not
-            # settle holds the neutral q and is not judged), so that the rows need no gathering.
+            # Pinocchio FK of the rows of the chunk [a, b) that the kernel settled, one target
+            # after another, while the kernel threads solve the next chunks.
+            c = codes[a:b]
+            rows = a + np.flatnonzero((c == FOUND) | (c == BOUNDARY))
             if float32:
-                q_out[a:b] = q_out[a:b].astype(np.float32)
-            J = kernel.fk_joint_frames(q_out[a:b])
-            confirm_joint_frames(J, M, a, codes, P, Rt, tol[0], tol[1], pos_err, rot_err,
-                                 success)
+                q_out[rows] = q_out[rows].astype(np.float32)
+            J = kernel.fk_joint_frames(q_out[rows])
+            confirm_rows(J, M, rows, P, Rt, tol[0], tol[1], pos_err, rot_err, success)
     # Fixed-width strings (every status fits): an object array would cost a reference per row.
     status = np.full(n, st.SOLVER_ERROR, dtype=_STATUS_DTYPE)
     status[success] = st.SUCCESS

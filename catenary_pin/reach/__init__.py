@@ -1,9 +1,11 @@
-"""Reachability maps of S-R-S arms, computed in chunks on Dask, and base placement from them.
+"""Reachability maps of serial arms, computed in chunks in process or on Dask, streamed to Zarr,
+and base placement from them.
 
 A voxel grid covers the ball the tip can reach about the shoulder; every voxel is tried with the
 same ``K`` attitudes (a super-Fibonacci set over SO(3), or spins about a tool axis), each
-(voxel, attitude) pair solved as a full pose by the batch kernel and confirmed by Pinocchio FK.
-The reachability index of a voxel is the fraction reached (Zacharias et al. 2007).
+(voxel, attitude) pair solved as a full pose (by the batch kernel for S-R-S arms) and confirmed
+by Pinocchio FK. The reachability index of a voxel is the fraction reached (Zacharias et al.
+2007).
 
 Example::
 
@@ -11,60 +13,46 @@ Example::
 
     m = compute_map("pa10", resolution=0.1, orientations=50)   # local Dask cluster
     m.save("pa10.npz")
+    big = compute_map("pa10", 0.04, 50, workers=0, out="pa10.zarr")  # streamed to disk
     ranked = base_placement(m, task_poses, floor_grid)          # best base first
 
 Command line: ``python -m catenary_pin.reach pa10 --resolution 0.1 --orientations 50
 --out pa10.npz --plot pa10.png``.
+
+The names below are loaded on first use, so that ``python -m catenary_pin.reach`` can answer
+Ctrl-C with one line even while it imports.
 """
 
-from .engine import (
-    DEFAULT_CHUNK_POSES,
-    ChunkResult,
-    MapPlan,
-    ReachMap,
-    RobotSpec,
-    RunStats,
-    compute_map,
-    plan_map,
-    projected_hours,
-    run_plan,
-    solve_chunk,
-    summary_table,
-    yoshikawa,
-)
-from .grid import VoxelGrid
-from .orientations import (
-    geodesic_distances,
-    nearest_orientation,
-    orientation_set,
-    super_fibonacci,
-    tool_axis_rotation,
-)
-from .placement import Placement, base_placement
-from .plot import map_html, plot_slices
+from __future__ import annotations
 
-__all__ = [
-    "DEFAULT_CHUNK_POSES",
-    "ChunkResult",
-    "MapPlan",
-    "Placement",
-    "ReachMap",
-    "RobotSpec",
-    "RunStats",
-    "VoxelGrid",
-    "base_placement",
-    "compute_map",
-    "geodesic_distances",
-    "map_html",
-    "nearest_orientation",
-    "orientation_set",
-    "plan_map",
-    "plot_slices",
-    "projected_hours",
-    "run_plan",
-    "solve_chunk",
-    "summary_table",
-    "super_fibonacci",
-    "tool_axis_rotation",
-    "yoshikawa",
-]
+import importlib
+
+_WHERE = {
+    "DEFAULT_CHUNK_POSES": "maps", "ReachMap": "maps", "RunStats": "maps",
+    "ChunkResult": "chunks", "RobotSpec": "chunks", "solve_chunk": "chunks",
+    "yoshikawa": "chunks",
+    "MapPlan": "engine", "compute_map": "engine", "plan_map": "engine",
+    "projected_hours": "engine", "run_plan": "engine", "summary_table": "engine",
+    "VoxelGrid": "grid",
+    "geodesic_distances": "orientations", "nearest_orientation": "orientations",
+    "orientation_set": "orientations", "super_fibonacci": "orientations",
+    "tool_axis_rotation": "orientations",
+    "Placement": "placement", "base_placement": "placement",
+    "map_html": "plot", "plot_slices": "plot",
+    "ClusterLostError": "cluster", "SchedulerError": "cluster",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str):
+    mod = _WHERE.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__

@@ -7,17 +7,28 @@ the cluster at ``--scheduler tcp://HOST:PORT``, or in this process without Dask
 ``--plot`` heat-map slices through the shoulder, with ``--html`` a self-contained meshcat page.
 A progress bar goes to stderr, the summary table to stdout.
 
+``--out MAP.zarr`` streams the map to a Zarr store written chunk by chunk by the workers (under
+a temporary name, renamed when complete); ``--out MAP.npz`` writes a small map from memory.
+
 Exit status: 0 done, 2 bad arguments or a :class:`catenary_pin.CatenaryError` raised on the
-input (one line on stderr, no traceback).
+input, 1 a run that failed (the scheduler or every worker lost), 130 interrupted (Ctrl-C),
+143 terminated: one line on stderr, no traceback, the workers stopped and no partial store.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Sequence
 
-from catenary_pin import CatenaryError, InvalidArgumentError
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that the run cleans up as for Ctrl-C."""
+
+
+def _on_term(signum, frame):
+    raise _Terminated
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m catenary_pin.reach",
         description="Reachability map of an S-R-S arm: voxels x orientations, each solved by "
                     "the batch kernel and confirmed by Pinocchio FK, on Dask.",
-        epilog="Exit status: 0 done, 2 bad arguments.",
+        epilog="Exit status: 0 done, 1 run failed, 2 bad arguments, 130 interrupted.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("robot", metavar="ROBOT",
                    help="bundled name, example-robot-data name or URDF path")
@@ -33,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="voxel side (metres)")
     p.add_argument("--orientations", type=int, default=50, metavar="K",
                    help="orientations per voxel (super-Fibonacci over SO(3))")
-    p.add_argument("--out", required=True, metavar="MAP.npz", help="write the map here")
+    p.add_argument("--out", required=True, metavar="MAP.zarr|MAP.npz",
+                   help="write the map here: a Zarr store streamed by the workers, or an .npz")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="a running Dask scheduler (tcp://HOST:PORT) instead of the embedded "
                         "cluster")
@@ -51,6 +63,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--chunk-poses", type=int, default=None, metavar="N",
                    help="poses per Dask task (default 4000)")
     p.add_argument("--ee-frame", default=None, help="end-effector frame (load_robot)")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                   help="seconds for the --scheduler to answer")
+    p.add_argument("--worker-timeout", type=float, default=60.0, metavar="S",
+                   help="seconds a run may have no Dask worker before it fails")
     p.add_argument("--tolerance", type=float, default=None,
                    help="accept a near-S-R-S structure up to this defect (load_robot)")
     p.add_argument("--plot", metavar="MAP.png", help="heat-map slices through the shoulder")
@@ -61,6 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def parse_axis(text: str | None):
     """``"x,y,z"`` to three floats (the direction is checked by the library)."""
+    from catenary_pin import InvalidArgumentError
+
     if text is None:
         return None
     try:
@@ -76,6 +94,25 @@ def parse_axis(text: str | None):
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        signal.signal(signal.SIGTERM, _on_term)
+    except ValueError:  # not the main thread (called from a test's thread): leave it
+        pass
+    try:
+        return _run(args)
+    except KeyboardInterrupt:
+        print("reach: interrupted; workers stopped, no map written", file=sys.stderr)
+        return 130
+    except _Terminated:
+        print("reach: terminated; workers stopped, no map written", file=sys.stderr)
+        return 143
+
+
+def _run(args) -> int:
+    from catenary_pin import CatenaryError, InvalidArgumentError
+
+    from .cluster import ClusterLostError
+
+    try:
         from .engine import DEFAULT_CHUNK_POSES, compute_map, summary_table
 
         if args.scheduler is not None and args.workers is not None:
@@ -83,6 +120,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                                        "workers; leave --workers out")
         if args.scheduler is not None and args.threads:
             raise InvalidArgumentError("threads", "applies to the embedded cluster only")
+        for name in ("timeout", "worker_timeout"):
+            v = getattr(args, name)
+            if not (v > 0 and v < float("inf")):
+                raise InvalidArgumentError(name.replace("_", "-"), f"must be a positive number "
+                                           f"of seconds, got {v!r}")
         m = compute_map(args.robot, args.resolution, args.orientations,
                         position_only=args.position_only, tool_axis=parse_axis(args.tool_axis),
                         manipulability=args.manipulability, workers=args.workers,
@@ -90,8 +132,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         chunk_poses=(DEFAULT_CHUNK_POSES if args.chunk_poses is None
                                      else args.chunk_poses),
                         progress=not args.quiet, ee_frame=args.ee_frame,
-                        tolerance=args.tolerance)
-        m.save(args.out)
+                        tolerance=args.tolerance, out=args.out, timeout=args.timeout,
+                        worker_timeout=args.worker_timeout)
         if args.plot:
             from .plot import plot_slices
 
@@ -100,6 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             from .plot import map_html
 
             map_html(m, args.html)
+    except ClusterLostError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     except CatenaryError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -2,13 +2,16 @@
 
 The work is cut into chunks of whole voxels (about ``chunk_poses`` poses each) in voxel order.
 The cut depends only on the grid, the orientation count and ``chunk_poses``, never on the
-engine or its worker count, and each chunk is a pure function of its inputs (a fresh solver per
-chunk, one kernel thread), so the map is the same bit for bit in process, on one worker or on
-many. Results are put in place by chunk index, in whatever order they come back.
+engine or its worker count, and each chunk is a pure function of its inputs
+(:func:`~catenary_pin.reach.chunks.solve_chunk`), so the map is the same bit for bit in process,
+on one worker or on many. Results are put in place by chunk index, in whatever order they come
+back; with a Zarr target (``out="map.zarr"``) each task writes its own chunk of the store and
+only counts come back (:mod:`catenary_pin.reach.store`), so memory does not grow with the map.
 
 On Dask each chunk is a task with ``retries``: the scheduler reruns the tasks of a worker that
-dies, and reruns of a pure task give the same bits. Workers load the robot once each (a cache in
-this module, per process and thread).
+dies, and reruns of a pure task give the same bits (:mod:`catenary_pin.reach.cluster`). Workers
+load the robot once each (a cache per process and thread). Sizes are checked before any work
+(:func:`check_size`).
 """
 
 from __future__ import annotations
@@ -16,371 +19,56 @@ from __future__ import annotations
 import math
 import os
 import sys
-import threading
 import time
-from collections.abc import Iterator
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
-from catenary_pin import (
-    CatenaryError,
-    IKSolver,
-    InvalidArgumentError,
-    Robot,
-    __version__,
-    load_robot,
-    solve_srs_batch,
+from catenary_pin import InvalidArgumentError, Robot, __version__
+
+from . import store as zstore
+from .chunks import (
+    ChunkResult,
+    RobotSpec,
+    base_point,
+    cached_robot,
+    map_kind,
+    shoulder,
+    solve_chunk,
+    yoshikawa,
 )
-
 from .grid import VoxelGrid
+from .maps import DEFAULT_CHUNK_POSES, NPZ_KEYS, ReachMap, RunStats
 from .orientations import _count, as_axis, orientation_set
 
-DEFAULT_CHUNK_POSES = 4000
-"""Poses per chunk: about a second of kernel work with its scalar fallbacks, so that Dask's
-per-task overhead (milliseconds) stays under 1 % and a lost worker costs little."""
+__all__ = ["DEFAULT_CHUNK_POSES", "NPZ_KEYS", "ChunkResult", "MapPlan", "ReachMap", "RobotSpec",
+           "RunStats", "base_point", "cached_robot", "check_size", "compute_map", "map_kind",
+           "plan_map", "projected_hours", "run_plan", "shoulder", "solve_chunk",
+           "summary_table", "yoshikawa"]
 
-NPZ_KEYS = ("centers", "orientations", "reachable", "q", "reachability", "robot", "resolution",
-            "version")
-
-
-# --- robots ----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class RobotSpec:
-    """What a worker needs to load the robot itself: the ``load_robot`` arguments.
-
-    Sent to every task instead of the Pinocchio model (a few bytes, and the same key for the
-    per-worker cache on every task).
-    """
-
-    name_or_path: str
-    ee_frame: str | None = None
-    tolerance: float | None = None
-
-    def load(self) -> Robot:
-        return load_robot(self.name_or_path, ee_frame=self.ee_frame, tolerance=self.tolerance)
+MAX_ORIENTATIONS = 1_000_000  # attitudes per voxel
+MAX_VOXELS = 50_000_000
+MAX_POSES = 1 << 34  # about 1.7e10 (a Zarr store of about 500 GB)
+MAX_MEMORY_POSES = 100_000_000  # a map held in memory (.npz, or no output): about 3 GB
 
 
-_ROBOTS: dict[tuple[RobotSpec, int], Robot] = {}
-_ROBOTS_LOCK = threading.Lock()
+def check_size(voxels: int, k: int, nq: int, in_memory: bool) -> None:
+    """Refuse, before any work, a map too large to compute: more than :data:`MAX_VOXELS`
+    voxels, :data:`MAX_POSES` poses, or, held in memory, :data:`MAX_MEMORY_POSES` poses
+    (stream it to a Zarr store instead)."""
+    poses = voxels * k
+    if voxels > MAX_VOXELS:
+        raise InvalidArgumentError("resolution", f"{voxels:,} voxels is more than the "
+                                   f"{MAX_VOXELS:,} a map may have: choose a coarser resolution")
+    if poses > MAX_POSES:
+        raise InvalidArgumentError("orientations", f"{voxels:,} voxels x {k:,} orientations "
+                                   f"is {poses:,} poses, more than {MAX_POSES:,}")
+    if in_memory and poses > MAX_MEMORY_POSES:
+        gb = poses * (4 * nq + 9) / 1e9
+        raise InvalidArgumentError("out", f"{poses:,} poses (about {gb:.1f} GB) do not fit a map "
+                                   f"held in memory: write it to a Zarr store (--out MAP.zarr)")
 
 
-def cached_robot(spec: RobotSpec) -> Robot:
-    """The robot of ``spec``, loaded once per process and thread.
-
-    Per thread, because a :class:`~catenary_pin.Robot` carries one Pinocchio ``Data`` buffer and
-    solvers reuse buffers: a threaded Dask worker must not share them between its threads.
-    """
-    key = (spec, threading.get_ident())
-    robot = _ROBOTS.get(key)
-    if robot is None:
-        robot = spec.load()
-        with _ROBOTS_LOCK:
-            _ROBOTS[key] = robot
-    return robot
-
-
-def shoulder(robot: Robot) -> np.ndarray:
-    """The shoulder point S (world frame), where the first three joint axes meet.
-
-    S is node 0 of an S-R-S structure and does not move with ``q``; it is read at the neutral
-    configuration and cleaned of rounding noise below ``1e-12`` times the reach.
-    """
-    s = np.asarray(robot.nodes(robot.neutral())[0], dtype=float)
-    return np.where(np.abs(s) < 1e-12 * max(1.0, robot.reach), 0.0, s)
-
-
-@dataclass(frozen=True)
-class WristScreen:
-    r"""A certificate of unreachability that needs no solve: the shoulder-wrist distance.
-
-    In an S-R-S arm :math:`|W - S|` depends on the elbow joint :math:`q_4` only, so it lies in
-    :math:`[d_{min}, d_{max}]`, the range of :math:`d(q_4)` over joint 4's limits. The wrist of
-    a full pose :math:`(R, p)` is :math:`W = p + R\,w_f` (:math:`w_f` the wrist point in the
-    end-effector frame), and a position target's tip is at most the reach from S. Targets
-    outside those ranges by more than ``margin`` (the sampling step of :math:`d`, plus the
-    structure's residual for an approximate robot) have no configuration at all; the solver
-    would class them ``infeasible`` or ``joint_limits`` after a scalar solve (hundreds of
-    microseconds each), so they are marked unreachable without one. Targets within ``margin``
-    of the boundary go to the solver, so the map is exactly the solver's.
-    """
-
-    shoulder: np.ndarray
-    wrist_in_tip: np.ndarray  # w_f
-    d_min: float
-    d_max: float
-    reach: float
-    margin: float
-
-    @classmethod
-    def of(cls, robot: Robot, samples: int = 2049) -> WristScreen:
-        q0 = robot.neutral()
-        nodes = robot.nodes(q0)
-        lo, hi = robot.chain_limits()
-        a0 = robot.chain_angles(q0)
-        d = np.empty(samples)
-        for i, x in enumerate(np.linspace(max(lo[3], -np.pi), min(hi[3], np.pi), samples)):
-            a = a0.copy()
-            a[3] = x
-            n = robot.nodes(robot.configuration(a))
-            d[i] = np.linalg.norm(n[2] - n[0])
-        s = robot.structure
-        margin = (float(np.abs(np.diff(d)).max()) + 1e-6 * max(1.0, robot.reach)
-                  + 8.0 * s.residual + s.tolerance)
-        return cls(nodes[0], np.asarray(robot.ee_pose(q0).actInv(nodes[2])), float(d.min()),
-                   float(d.max()), robot.reach, margin)
-
-    def impossible(self, P: np.ndarray, R: np.ndarray | None) -> np.ndarray:
-        """True for the targets certified unreachable (``R`` None: position targets)."""
-        if R is None:
-            return np.linalg.norm(P - self.shoulder, axis=1) > self.reach + self.margin
-        d = np.linalg.norm(P + R @ self.wrist_in_tip - self.shoulder, axis=1)
-        return (d > self.d_max + self.margin) | (d < self.d_min - self.margin)
-
-
-_SCREENS: dict[tuple[RobotSpec, int], WristScreen] = {}
-
-
-def cached_screen(spec: RobotSpec) -> WristScreen:
-    key = (spec, threading.get_ident())
-    screen = _SCREENS.get(key)
-    if screen is None:
-        screen = _SCREENS[key] = WristScreen.of(cached_robot(spec))
-    return screen
-
-
-def check_srs(robot: Robot) -> None:
-    if robot.kind != "srs":
-        raise InvalidArgumentError("robot", f"reachability maps need a spherical-revolute-"
-                                   f"spherical arm; {robot.name!r} is of kind {robot.kind!r}")
-
-
-# --- the chunk kernel ------------------------------------------------------------------------
-@dataclass
-class ChunkResult:
-    """What one task sends back: rows ``[start, stop)`` of the map."""
-
-    index: int
-    reachable: np.ndarray  # (n, K') bool
-    q: np.ndarray  # (n, K', nq), NaN where unreachable
-    manipulability: np.ndarray | None  # (n, K'), NaN where unreachable
-    seconds: float  # compute time of the chunk in its worker
-
-
-def yoshikawa(robot: Robot, q: np.ndarray, position_only: bool) -> np.ndarray:
-    """Yoshikawa's manipulability :math:`w = \\sqrt{\\det(J J^\\top)}` of each row of ``q``.
-
-    :math:`J` is Pinocchio's frame Jacobian of the end-effector frame, expressed in the world-
-    aligned frame at the tip (``LOCAL_WORLD_ALIGNED``): 6 x nq for full poses, its 3 linear rows
-    for position targets. :math:`w` is the volume of the velocity ellipsoid (zero at a
-    singularity); a change of reference point or of axes multiplies :math:`J` by a matrix of
-    determinant one, so the figure does not depend on those choices. Linear and angular rows mix
-    metres and radians, as in Yoshikawa's definition.
-    """
-    rows = 3 if position_only else 6
-    out = np.empty(len(q))
-    J = np.empty((len(q), rows, robot.nq))
-    rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    for i, qi in enumerate(q):
-        J[i] = pin.computeFrameJacobian(robot.model, robot.data, qi, robot.ee_frame_id, rf)[:rows]
-    if len(q):
-        out[:] = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, 1, 2)), 0.0))
-    return out
-
-
-def solve_chunk(spec: RobotSpec, index: int, centers: np.ndarray, orientations: np.ndarray,
-                position_only: bool, manipulability: bool, screen: bool = True) -> ChunkResult:
-    """Solve every (voxel, orientation) pair of ``centers`` x ``orientations`` (a Dask task).
-
-    Full pose: one call of ``solve_srs_batch(robot, positions, rotations, threads=1)`` over the
-    rows in voxel-major order. Position only: ``IKSolver(robot).solve(p)`` per voxel. With
-    ``screen``, targets that :class:`WristScreen` certifies unreachable skip the solver (the
-    result is the same). A fresh solver per chunk keeps the task pure (its result cannot depend
-    on which chunks the worker ran before); building one costs milliseconds.
-    """
-    t0 = time.perf_counter()
-    robot = cached_robot(spec)
-    m, k = len(centers), max(len(orientations), 1)
-    if position_only:
-        P, R = np.asarray(centers, dtype=float), None
-    else:
-        P = np.repeat(centers, k, axis=0)
-        R = np.tile(orientations, (m, 1, 1))
-    todo = (~cached_screen(spec).impossible(P, R) if screen
-            else np.ones(len(P), dtype=bool))
-    rows = np.flatnonzero(todo)
-    ok = np.zeros(len(P), dtype=bool)
-    q = np.full((len(P), robot.nq), np.nan)
-    if position_only:
-        solver = IKSolver(robot)
-        for i in rows:
-            res = solver.solve(P[i])
-            if res.success:
-                ok[i], q[i] = True, res.q
-    elif len(rows):
-        res = solve_srs_batch(robot, P[rows], R[rows], threads=1)
-        good = np.asarray(res.success, dtype=bool)
-        ok[rows[good]], q[rows[good]] = True, res.q[good]
-    ok, q = ok.reshape(m, k), q.reshape(m, k, robot.nq)
-    w = None
-    if manipulability:
-        w = np.full(ok.shape, np.nan)
-        w[ok] = yoshikawa(robot, q[ok], position_only)
-    return ChunkResult(index, ok, q, w, time.perf_counter() - t0)
-
-
-# --- the map ---------------------------------------------------------------------------------
-@dataclass
-class RunStats:
-    """How a map was computed (not part of the map: these vary from run to run)."""
-
-    engine: str  # "in-process", "local processes", "local threads" or the scheduler address
-    workers: int  # Dask workers (0 in process)
-    elapsed: float  # wall time of the solves, seconds (cluster start-up excluded)
-    chunk_seconds: np.ndarray  # compute time of each chunk in its worker
-    startup: float = 0.0  # cluster start or connection, seconds
-
-    @property
-    def cpu_seconds(self) -> float:
-        return float(np.sum(self.chunk_seconds))
-
-
-@dataclass
-class ReachMap:
-    """A reachability map: which of ``K`` attitudes the tool takes at each voxel.
-
-    Attributes
-    ----------
-    robot : str
-        The robot argument (anything :func:`catenary_pin.load_robot` accepts).
-    resolution, center, radius
-        The :class:`~catenary_pin.reach.grid.VoxelGrid`: voxel side, shoulder point, reach.
-    centers : (M, 3) ndarray
-        Voxel centres, world (robot base) frame.
-    orientations : (K, 3, 3) ndarray
-        The attitudes tried at every voxel; ``(0, 3, 3)`` for a position-only map.
-    reachable : (M, K) bool ndarray
-        Pose solved and confirmed by Pinocchio FK, inside the joint limits (``K = 1`` column for
-        a position-only map).
-    q : (M, K, nq) ndarray
-        The configuration found, NaN where unreachable.
-    reachability : (M,) ndarray
-        The reachability index :math:`D(v) = |\\{k : (v, R_k)\\ \\text{reachable}\\}| / K`
-        (Zacharias et al. 2007); 0 or 1 for a position-only map.
-    manipulability : (M,) ndarray or None
-        Mean Yoshikawa manipulability over the reachable poses of each voxel (NaN where none).
-    """
-
-    robot: str
-    resolution: float
-    center: np.ndarray
-    radius: float
-    centers: np.ndarray
-    orientations: np.ndarray
-    reachable: np.ndarray
-    q: np.ndarray
-    reachability: np.ndarray
-    manipulability: np.ndarray | None = None
-    position_only: bool = False
-    tool_axis: np.ndarray | None = None
-    version: str = __version__
-    chunk_poses: int = DEFAULT_CHUNK_POSES
-    stats: RunStats | None = field(default=None, compare=False)
-
-    @property
-    def grid(self) -> VoxelGrid:
-        g = self.__dict__.get("_grid")
-        if g is None:
-            g = VoxelGrid.around(self.center, self.radius, self.resolution)
-            if not np.array_equal(g.centers, self.centers):
-                raise InvalidArgumentError("map", "its voxel centres are not those of its grid")
-            self.__dict__["_grid"] = g
-        return g
-
-    @property
-    def poses(self) -> int:
-        return int(self.reachable.size)
-
-    @property
-    def reachable_fraction(self) -> float:
-        return float(self.reachable.mean()) if self.reachable.size else 0.0
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """The ``.npz`` contents (see :meth:`save`)."""
-        out = {
-            "centers": self.centers, "orientations": self.orientations,
-            "reachable": self.reachable, "q": self.q, "reachability": self.reachability,
-            "robot": np.array(self.robot), "resolution": np.array(float(self.resolution)),
-            "version": np.array(self.version), "center": self.center,
-            "radius": np.array(float(self.radius)),
-            "position_only": np.array(bool(self.position_only)),
-            "tool_axis": (np.full(3, np.nan) if self.tool_axis is None
-                          else np.asarray(self.tool_axis, dtype=float)),
-            "chunk_poses": np.array(int(self.chunk_poses)),
-        }
-        if self.manipulability is not None:
-            out["manipulability"] = self.manipulability
-        if self.stats is not None:
-            out["workers"] = np.array(int(self.stats.workers))
-            out["elapsed"] = np.array(float(self.stats.elapsed))
-            out["chunk_seconds"] = np.asarray(self.stats.chunk_seconds, dtype=float)
-        return out
-
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write the map as a compressed ``.npz`` (no pickles: strings are numpy unicode)."""
-        path = Path(path)
-        with open(path, "wb") as f:  # a file object: numpy would append ".npz" to a bare name
-            np.savez_compressed(f, **self.arrays())
-        return path
-
-    @classmethod
-    def load(cls, path: str | os.PathLike) -> ReachMap:
-        """Read a map written by :meth:`save`."""
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                d = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as e:
-            raise InvalidArgumentError("map", f"cannot read {os.fspath(path)!r}: {e}") from None
-        missing = [k for k in NPZ_KEYS + ("center", "radius") if k not in d]
-        if missing:
-            raise InvalidArgumentError("map", f"{os.fspath(path)!r} is not a reachability map "
-                                       f"(missing {', '.join(missing)})")
-        axis = d.get("tool_axis")
-        stats = None
-        if "chunk_seconds" in d:
-            stats = RunStats("file", int(d["workers"]), float(d["elapsed"]), d["chunk_seconds"])
-        return cls(
-            robot=str(d["robot"]), resolution=float(d["resolution"]), center=d["center"],
-            radius=float(d["radius"]), centers=d["centers"], orientations=d["orientations"],
-            reachable=d["reachable"], q=d["q"], reachability=d["reachability"],
-            manipulability=d.get("manipulability"),
-            position_only=bool(d.get("position_only", False)),
-            tool_axis=None if axis is None or np.isnan(axis).all() else axis,
-            version=str(d["version"]),
-            chunk_poses=int(d.get("chunk_poses", DEFAULT_CHUNK_POSES)), stats=stats,
-        )
-
-    def same_map(self, other: ReachMap) -> bool:
-        """True when every array of the map proper is equal bit for bit (NaN equal to NaN)."""
-        a, b = self.arrays(), other.arrays()
-        skip = {"workers", "elapsed", "chunk_seconds", "chunk_poses"}  # how, not what
-        if set(a) - skip != set(b) - skip:
-            return False
-        return all(_same_bits(a[k], b[k]) for k in a if k not in skip)
-
-
-def _same_bits(x: np.ndarray, y: np.ndarray) -> bool:
-    x, y = np.asarray(x), np.asarray(y)
-    if x.shape != y.shape or x.dtype != y.dtype:
-        return False
-    if x.dtype.kind in "fc":
-        return x.tobytes() == y.tobytes()
-    return bool(np.array_equal(x, y))
-
-
-# --- planning and running --------------------------------------------------------------------
 @dataclass(frozen=True)
 class MapPlan:
     """Everything a run needs, computed once on the client: the grid, the attitudes, the chunks."""
@@ -394,42 +82,55 @@ class MapPlan:
     chunk_poses: int
     chunks: tuple[tuple[int, int], ...]  # voxel ranges [a, b)
     nq: int
-    screen: bool = True
+    screen: bool = True  # kept for callers of earlier releases: the kernel decides every pose
+    voxels_per_chunk: int = 1
 
     @property
     def poses_per_voxel(self) -> int:
         return 1 if self.position_only else len(self.orientations)
 
-    def chunk_args(self, i: int) -> tuple:
+    @property
+    def poses(self) -> int:
+        return len(self.grid) * self.poses_per_voxel
+
+    def chunk_args(self, i: int, threads: int | None = 1, writer=None) -> tuple:
         a, b = self.chunks[i]
         return (self.spec, i, self.grid.centers[a:b], self.orientations, self.position_only,
-                self.manipulability, self.screen)
+                self.manipulability, threads, writer)
 
 
 def plan_map(robot, resolution: float, orientations: int = 50, *, position_only: bool = False,
              tool_axis=None, manipulability: bool = False,
              chunk_poses: int = DEFAULT_CHUNK_POSES, ee_frame: str | None = None,
-             tolerance: float | None = None, screen: bool = True) -> MapPlan:
-    """Validate the arguments and cut the map into chunks (see :func:`compute_map`)."""
+             tolerance: float | None = None, screen: bool = True,
+             in_memory: bool = True) -> MapPlan:
+    """Validate the arguments, check the size and cut the map into chunks (see
+    :func:`compute_map`)."""
     if isinstance(robot, Robot):
         raise InvalidArgumentError("robot", "pass the name or URDF path (what load_robot "
                                    "accepts): workers load the robot themselves")
     if not isinstance(robot, (str, os.PathLike)):
         raise InvalidArgumentError("robot", f"expected a robot name or a URDF path, got "
                                    f"{type(robot).__name__}")
-    spec = RobotSpec(os.fspath(robot), ee_frame, tolerance)
-    r = cached_robot(spec)
-    check_srs(r)
     k = _count(orientations, "orientations")
     chunk_poses = _count(chunk_poses, "chunk_poses")
+    if not position_only and k > MAX_ORIENTATIONS:
+        raise InvalidArgumentError("orientations", f"{k:,} attitudes per voxel is more than "
+                                   f"{MAX_ORIENTATIONS:,}")
+    spec = RobotSpec(os.fspath(robot), ee_frame, tolerance)
+    r = cached_robot(spec)
+    map_kind(r, position_only)  # a kind that cannot be mapped fails here
     axis = None if tool_axis is None else as_axis(tool_axis, "tool_axis")
-    grid = VoxelGrid.around(shoulder(r), r.reach, resolution)
-    R = np.zeros((0, 3, 3)) if position_only else orientation_set(k, axis)
+    center = base_point(r)
     per_voxel = 1 if position_only else k
+    check_size(VoxelGrid.estimate(r.reach, resolution), per_voxel, r.nq, in_memory)
+    grid = VoxelGrid.around(center, r.reach, resolution)
+    check_size(len(grid), per_voxel, r.nq, in_memory)
+    R = np.zeros((0, 3, 3)) if position_only else orientation_set(k, axis)
     step = max(1, chunk_poses // per_voxel)
     chunks = tuple((a, min(a + step, len(grid))) for a in range(0, len(grid), step))
     return MapPlan(spec, grid, R, bool(position_only), bool(manipulability), axis, chunk_poses,
-                   chunks, r.nq, bool(screen))
+                   chunks, r.nq, bool(screen), step)
 
 
 def compute_map(robot, resolution: float, orientations: int = 50, *,
@@ -437,14 +138,17 @@ def compute_map(robot, resolution: float, orientations: int = 50, *,
                 workers: int | None = None, scheduler: str | None = None,
                 processes: bool = True, chunk_poses: int = DEFAULT_CHUNK_POSES,
                 retries: int = 3, progress: bool = False, ee_frame: str | None = None,
-                tolerance: float | None = None, screen: bool = True) -> ReachMap:
+                tolerance: float | None = None, screen: bool = True, out=None,
+                timeout: float = 10.0, worker_timeout: float = 60.0) -> ReachMap:
     """Compute a reachability map.
 
     Parameters
     ----------
     robot : str or path
-        Anything :func:`catenary_pin.load_robot` accepts (with ``ee_frame``, ``tolerance``); an
-        S-R-S arm.
+        Anything :func:`catenary_pin.load_robot` accepts (with ``ee_frame``, ``tolerance``). An
+        S-R-S arm is solved by the batch kernel; offset and 6-DOF arms pose by pose through
+        :class:`~catenary_pin.IKSolver`; planar chains position by position
+        (``position_only``); other kinds raise :class:`~catenary_pin.UnsupportedStructureError`.
     resolution : float
         Voxel side (model units, metres for most URDFs).
     orientations : int
@@ -458,9 +162,10 @@ def compute_map(robot, resolution: float, orientations: int = 50, *,
         Also the mean Yoshikawa manipulability of each voxel's reachable poses.
     workers : int, optional
         Worker processes of the embedded Dask cluster (default: the CPU count); ``0`` solves in
-        this process without Dask. Ignored with ``scheduler``.
+        this process without Dask (the batch kernel on threads). Ignored with ``scheduler``.
     scheduler : str, optional
-        Address of a running Dask scheduler (``tcp://HOST:PORT``) to send the chunks to.
+        Address of a running Dask scheduler (``tcp://HOST:PORT``) to send the chunks to; it
+        must answer within ``timeout`` seconds.
     processes : bool
         Embedded cluster of worker processes (default) or of threads in this process.
     chunk_poses : int
@@ -472,45 +177,75 @@ def compute_map(robot, resolution: float, orientations: int = 50, *,
     progress : bool
         A tqdm progress bar on stderr.
     screen : bool
-        Skip the solver for targets certified unreachable by :class:`WristScreen` (the map is
-        the same either way; ``False`` solves every pair).
+        Accepted for compatibility; every pose is decided by the solver.
+    out : path, optional
+        A ``.zarr`` path: stream the map there (written by the workers, renamed into place when
+        complete) and return it with ``q`` on disk. Else the map is assembled in memory.
+    timeout, worker_timeout : float
+        Seconds for the scheduler to answer; seconds a run may have no worker before it fails.
 
     Returns
     -------
     ReachMap
         With :attr:`ReachMap.stats` describing the run.
     """
+    zarr_out = out is not None and zstore.is_zarr_path(out)
     plan = plan_map(robot, resolution, orientations, position_only=position_only,
                     tool_axis=tool_axis, manipulability=manipulability, chunk_poses=chunk_poses,
-                    ee_frame=ee_frame, tolerance=tolerance, screen=screen)
+                    ee_frame=ee_frame, tolerance=tolerance, screen=screen,
+                    in_memory=not zarr_out)
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
         raise InvalidArgumentError("retries", f"must be a non-negative integer, got {retries!r}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 0):
         raise InvalidArgumentError("workers", f"must be a non-negative integer, got {workers!r}")
+    opts = {"retries": retries, "progress": progress, "out": out if zarr_out else None,
+            "timeout": timeout, "worker_timeout": worker_timeout}
     if scheduler is not None:
-        return run_plan(plan, scheduler=scheduler, retries=retries, progress=progress)
-    if workers == 0:
-        return run_plan(plan, progress=progress)
-    return run_plan(plan, workers=workers or os.cpu_count() or 1, processes=processes,
-                    retries=retries, progress=progress)
+        m = run_plan(plan, scheduler=scheduler, **opts)
+    elif workers == 0:
+        m = run_plan(plan, **opts)
+    else:
+        m = run_plan(plan, workers=workers or os.cpu_count() or 1, processes=processes, **opts)
+    if out is not None and not zarr_out:
+        m.save(out)
+    return m
 
 
 def run_plan(plan: MapPlan, *, workers: int = 0, scheduler: str | None = None,
              processes: bool = True, retries: int = 3, progress: bool = False,
-             client=None) -> ReachMap:
+             client=None, out=None, timeout: float = 10.0,
+             worker_timeout: float = 60.0) -> ReachMap:
     """Run the chunks of ``plan``: in process (``workers=0``, no scheduler), on an embedded
-    ``LocalCluster`` of ``workers``, on the cluster at ``scheduler``, or on a given ``client``."""
+    ``LocalCluster`` of ``workers``, on the cluster at ``scheduler``, or on a given ``client``;
+    into memory, or streamed to the Zarr store ``out``."""
     t_start = time.perf_counter()
-    if client is None and scheduler is None and workers == 0:
-        t0 = time.perf_counter()
-        results = (solve_chunk(*plan.chunk_args(i)) for i in range(len(plan.chunks)))
-        out = _assemble(plan, results, progress)
-        stats = RunStats("in-process", 0, time.perf_counter() - t0, out[-1])
-    else:
-        out, stats = _run_dask(plan, client, scheduler, workers, processes, retries, progress)
-    stats.startup = max(0.0, time.perf_counter() - t_start - stats.elapsed)
-    reachable, q, w, _ = out
+    writer = None
+    try:
+        if out is not None:
+            writer = zstore.create(out, plan.grid.centers, plan.orientations,
+                                   plan.poses_per_voxel, plan.nq, plan.voxels_per_chunk,
+                                   plan.manipulability, _attrs(plan))
+        if client is None and scheduler is None and workers == 0:
+            t0 = time.perf_counter()
+            # In process: the batch kernel on its own threads (the default count).
+            results = (solve_chunk(*plan.chunk_args(i, None, writer))
+                       for i in range(len(plan.chunks)))
+            got = _assemble(plan, results, progress, writer is None)
+            stats = RunStats("in-process", 0, time.perf_counter() - t0, got[-1])
+        else:
+            got, stats = _run_dask(plan, client, scheduler, workers, processes, retries,
+                                   progress, writer, timeout, worker_timeout)
+        stats.startup = max(0.0, time.perf_counter() - t_start - stats.elapsed)
+        if writer is not None:
+            zstore.finish(writer, out, _stats_attrs(stats))
+            writer = None
+            m = ReachMap.from_store(out)
+            m.stats = stats
+            return m
+    finally:
+        zstore.remove_partial(writer)  # an interrupted or failed run leaves no store
+    reachable, q, w, _ = got
     K = plan.poses_per_voxel
     reach_index = reachable.sum(axis=1) / K
     manip = None
@@ -525,84 +260,105 @@ def run_plan(plan: MapPlan, *, workers: int = 0, scheduler: str | None = None,
                     plan.chunk_poses, stats)
 
 
-def _assemble(plan: MapPlan, results, progress: bool) -> tuple:
-    """Put chunk results in place by index; returns (reachable, q, w, chunk_seconds).
+def _attrs(plan: MapPlan) -> dict:
+    from catenary_pin.ik.batch import FLOAT32_TOL
+
+    g = plan.grid
+    return {"robot": plan.spec.name_or_path, "ee_frame": plan.spec.ee_frame,
+            "resolution": float(g.resolution), "center": [float(x) for x in g.center],
+            "radius": float(g.radius), "position_only": plan.position_only,
+            "tool_axis": None if plan.tool_axis is None else [float(x) for x in plan.tool_axis],
+            "version": __version__, "chunk_poses": plan.chunk_poses,
+            "voxels_per_chunk": plan.voxels_per_chunk, "q_dtype": "float32",
+            "q_fk_tolerance": FLOAT32_TOL}
+
+
+def _stats_attrs(stats: RunStats) -> dict:
+    return {"engine": stats.engine, "workers": int(stats.workers),
+            "elapsed": float(stats.elapsed),
+            "chunk_seconds": [float(x) for x in stats.chunk_seconds]}
+
+
+def _assemble(plan: MapPlan, results, progress: bool, keep: bool) -> tuple:
+    """Put chunk results in place by index (``keep``; a streamed run keeps only the counts);
+    returns (reachable, q, w, chunk_seconds).
 
     The progress bar starts here, once the engine is up (a failed connection prints only its
-    error)."""
+    error), and is cleared on an interruption."""
     from tqdm import tqdm
 
     M, K = len(plan.grid), plan.poses_per_voxel
-    reachable = np.zeros((M, K), dtype=bool)
-    q = np.full((M, K, plan.nq), np.nan)
-    w = np.full((M, K), np.nan) if plan.manipulability else None
+    reachable = q = w = None
+    if keep:
+        reachable = np.zeros((M, K), dtype=bool)
+        q = np.full((M, K, plan.nq), np.nan, dtype=np.float32)
+        w = np.full((M, K), np.nan) if plan.manipulability else None
     seconds = np.zeros(len(plan.chunks))
-    with tqdm(total=M * K, unit="pose", unit_scale=True, file=sys.stderr,
-              disable=not progress, smoothing=0.1, desc="reach") as bar:
+    bar = tqdm(total=M * K, unit="pose", unit_scale=True, file=sys.stderr,
+               disable=not progress, smoothing=0.1, desc="reach")
+    try:
         for res in results:
             a, b = plan.chunks[res.index]
-            reachable[a:b], q[a:b] = res.reachable, res.q
-            if w is not None:
-                w[a:b] = res.manipulability
+            if keep:
+                reachable[a:b], q[a:b] = res.reachable, res.q
+                if w is not None:
+                    w[a:b] = res.manipulability
             seconds[res.index] = res.seconds
             bar.update((b - a) * K)
+    except BaseException:
+        bar.leave = False
+        raise
+    finally:
+        bar.close()
     return reachable, q, w, seconds
 
 
-def _run_dask(plan, client, scheduler, workers, processes, retries, progress):
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError as e:  # pragma: no cover - a dependency of the package
-        raise CatenaryError(f"the Dask engine needs dask[distributed]: {e}") from None
+def _run_dask(plan, client, scheduler, workers, processes, retries, progress, writer, timeout,
+              worker_timeout):
     from dask.base import tokenize
 
-    own_client, cluster = False, None
+    from .cluster import connect, gather
+
+    own, cluster = client is None, None
+    futures = []
     try:
-        if client is None:
-            if scheduler is not None:
-                if not isinstance(scheduler, str) or not scheduler:
-                    raise InvalidArgumentError("scheduler", f"expected an address such as "
-                                               f"tcp://127.0.0.1:8786, got {scheduler!r}")
-                try:
-                    client = Client(scheduler, timeout="10s")
-                except (OSError, TimeoutError, ValueError) as e:
-                    raise InvalidArgumentError("scheduler", f"cannot connect to {scheduler}: "
-                                               f"{e}") from None
-                engine = scheduler
-            else:
-                # Loopback only: the embedded cluster serves no one else.
-                where = {"host": "127.0.0.1"} if processes else {}  # threads: inproc://
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                       processes=processes, dashboard_address=None,
-                                       silence_logs=40, **where)
-                client = Client(cluster)
-                engine = "local processes" if processes else "local threads"
-            own_client = True
+        if own:
+            client, cluster, engine = connect(scheduler, workers, processes, timeout)
         else:
             engine = str(getattr(client, "scheduler", None) and client.scheduler.address)
         n_workers = len(client.scheduler_info().get("workers", {}))
         t0 = time.perf_counter()
         token = tokenize(plan.spec, plan.grid.center, plan.grid.resolution, plan.grid.radius,
                          plan.orientations, plan.position_only, plan.manipulability,
-                         plan.chunks, plan.screen)
-        futures = [client.submit(solve_chunk, *plan.chunk_args(i), retries=retries,
-                                 key=f"catenary-reach-{token}-{i}")
+                         plan.chunks, writer)
+        futures = [client.submit(solve_chunk, *plan.chunk_args(i, 1, writer), retries=retries,
+                                 key=f"catenary-reach-{token}-{i}", pure=False)
                    for i in range(len(plan.chunks))]
-
-        def gathered() -> Iterator[ChunkResult]:
-            for fut in as_completed(futures):
-                res = fut.result()
-                fut.release()
-                yield res
-
-        out = _assemble(plan, gathered(), progress)
-        n_workers = max(n_workers, len(client.scheduler_info().get("workers", {})))
+        out = _assemble(plan, gather(client, futures, worker_timeout), progress,
+                        writer is None)
+        with _quiet():
+            n_workers = max(n_workers, len(client.scheduler_info().get("workers", {})))
         return out, RunStats(engine, n_workers, time.perf_counter() - t0, out[-1])
     finally:
-        if own_client and client is not None:
-            client.close()
+        with _quiet():
+            if futures and client is not None and client.status == "running":
+                client.cancel(futures)
+        if own and client is not None:
+            with _quiet():
+                client.close(timeout=5)
         if cluster is not None:
-            cluster.close()
+            with _quiet():
+                cluster.close(timeout=10)
+
+
+class _quiet:
+    """Ignore the errors of cleaning up after a lost cluster (the run's error is the news)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        return kind is not None and issubclass(kind, Exception)
 
 
 def projected_hours(stats: RunStats, poses: int, target: float = 1e8) -> float:

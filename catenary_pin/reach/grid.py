@@ -43,13 +43,32 @@ class VoxelGrid:
         rho = _positive(radius, "radius")
         c = np.asarray(center, dtype=float).reshape(3)
         n = int(np.ceil(rho / h + np.sqrt(3.0) / 2.0))
-        if (2 * n + 1) ** 3 > 2**31 - 1:
+        if (2 * n + 1) ** 3 > 2**31 - 1 or cls.estimate(rho, h) > 2**31 - 1:
             raise InvalidArgumentError("resolution", f"{h:g} gives more than 2^31 lattice cells "
                                        f"over a ball of radius {rho:g}")
+        # Slab by slab (i fixed): the work arrays are one plane of the lattice, not its cube.
         ax = np.arange(-n, n + 1)
-        ijk = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), axis=-1).reshape(-1, 3)
-        keep = h * np.linalg.norm(ijk, axis=1) <= rho + h * np.sqrt(3.0) / 2.0
-        return cls(c, h, rho, ijk[keep])
+        jj, kk = np.meshgrid(ax, ax, indexing="ij")
+        jk = np.stack([jj.ravel(), kk.ravel()], axis=1)
+        r2 = (jk.astype(float) ** 2).sum(axis=1)
+        bound = rho + h * np.sqrt(3.0) / 2.0
+        slabs = []
+        for i in ax:
+            keep = h * np.sqrt(i * i + r2) <= bound  # the exact integers of |(i, j, k)|^2
+            if keep.any():
+                sel = jk[keep]
+                slabs.append(np.column_stack([np.full(len(sel), i), sel]))
+        ijk = np.concatenate(slabs) if slabs else np.zeros((0, 3), dtype=np.int64)
+        return cls(c, h, rho, ijk.astype(np.int64))
+
+    @staticmethod
+    def estimate(radius: float, resolution: float) -> int:
+        """An upper bound of the voxel count of :meth:`around`, before building anything: the
+        lattice points in the ball of radius :math:`\\rho/h + \\sqrt3/2 + 1`."""
+        h = _positive(resolution, "resolution")
+        rho = _positive(radius, "radius")
+        r = rho / h + np.sqrt(3.0) / 2.0 + 1.0
+        return int(min(4.0 / 3.0 * np.pi * r**3 + 1.0, 2.0**62))
 
     @property
     def centers(self) -> np.ndarray:

@@ -1,0 +1,207 @@
+"""Reachability maps streamed to Zarr, the generic (non-S-R-S) path, size checks before any
+work, and how a run ends: Ctrl-C at several moments (in process and with 2 workers), a
+``--scheduler`` that never answers or is not Dask, a scheduler killed mid-run, every worker
+killed. The command line runs as a process; its exit code and stderr are what is checked.
+No timing is asserted (the timeouts only keep a broken run from hanging the suite).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import catenary_pin as cp
+from catenary_pin.reach import ReachMap, base_placement, compute_map, plan_map
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _partials(folder: Path) -> list[Path]:
+    return [p for p in folder.iterdir() if ".partial-" in p.name]
+
+
+# --- the store -------------------------------------------------------------------------------
+def test_zarr_store_is_the_memory_map_and_places_bases(tmp_path):
+    mem = compute_map("pa10", 0.3, 6, workers=0, manipulability=True, chunk_poses=200)
+    out = tmp_path / "m.zarr"
+    z = compute_map("pa10", 0.3, 6, workers=0, manipulability=True, chunk_poses=200, out=out)
+    assert out.is_dir() and not _partials(tmp_path)
+    import zarr
+
+    g = zarr.open_group(str(out), mode="r")
+    assert g.attrs["complete"] is True and g["q"].dtype == np.float32
+    assert g["q"].chunks[0] == plan_map("pa10", 0.3, 6, chunk_poses=200).voxels_per_chunk
+    loaded = ReachMap.load(out)
+    assert loaded.same_map(mem) and z.same_map(mem)
+    mem.save(tmp_path / "m.npz")
+    npz = ReachMap.load(tmp_path / "m.npz")
+    # base placement reads either file alike
+    i, k = np.argwhere(mem.reachable)[0]
+    T = np.eye(4)[None].repeat(1, axis=0)
+    T[0, :3, :3], T[0, :3, 3] = mem.orientations[k], mem.centers[i]
+    floor = np.array([[0.0, 0.0], [2.0, 2.0]])
+    a, b = base_placement(loaded, T, floor), base_placement(npz, T, floor)
+    np.testing.assert_array_equal(a.score, b.score)
+    assert a.score[0] == 1.0
+
+
+def test_incomplete_store_is_refused(tmp_path):
+    from catenary_pin.reach import store
+
+    plan = plan_map("pa10", 0.4, 2)
+    w = store.create(tmp_path / "m.zarr", plan.grid.centers, plan.orientations, 2, plan.nq,
+                     plan.voxels_per_chunk, False, {"robot": "pa10"})
+    with pytest.raises(cp.InvalidArgumentError, match="incomplete"):
+        ReachMap.load(w.path)
+    store.remove_partial(w)
+    assert not _partials(tmp_path)
+
+
+# --- the generic path and sizes --------------------------------------------------------------
+def test_planar_chain_is_mapped_through_the_solver():
+    m = compute_map("planar7", 20.0, workers=0, position_only=True)
+    r = cp.load_robot("planar7")
+    assert 0 < m.reachable.sum() < m.reachable.size
+    for i in np.flatnonzero(m.reachable[:, 0])[:20]:
+        p = r.ee_pose(m.q[i, 0].astype(float)).translation
+        assert np.linalg.norm(p - m.centers[i]) <= 1e-5 * r.reach
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    ({"resolution": 0.1, "orientations": 10**12}, "orientations"),
+    ({"resolution": 0.003, "orientations": 1}, "resolution"),
+    ({"resolution": 0.01, "orientations": 1000}, "out"),  # too big for memory: stream it
+])
+def test_sizes_are_checked_before_any_work(kwargs, word):
+    t = time.perf_counter()
+    with pytest.raises(cp.InvalidArgumentError, match=word):
+        plan_map("pa10", **kwargs)
+    assert time.perf_counter() - t < 60  # no allocation of the map's arrays first
+
+
+# --- how a run ends ----------------------------------------------------------------------------
+def _start(args, tmp_path):
+    return subprocess.Popen([sys.executable, "-m", "catenary_pin.reach", *args], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+
+
+MAP = ["pa10", "--resolution", "0.05", "--orientations", "40", "--out", "m.zarr", "--quiet"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("workers", ["0", "2"])
+@pytest.mark.parametrize("delay", [2.0, 6.0, 12.0])
+def test_ctrl_c_ends_the_run_with_one_line(tmp_path, workers, delay):
+    p = _start(MAP + ["--workers", workers], tmp_path)
+    time.sleep(delay)
+    if p.poll() is not None:
+        pytest.skip(f"the map finished within {delay} s: nothing to interrupt")
+    os.killpg(p.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert err.strip().splitlines()[-1].startswith("reach: interrupted"), err
+    assert not (tmp_path / "m.zarr").exists() and not _partials(tmp_path)
+    # Every process of the run is gone (the workers included).
+    time.sleep(1)
+    with pytest.raises(ProcessLookupError):
+        os.killpg(p.pid, 0)
+
+
+def _listener(reply: bytes | None):
+    """A TCP listener on 127.0.0.1 that accepts and says nothing, or sends ``reply``."""
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen()
+    held = []
+
+    def serve():
+        while True:
+            try:
+                c, _ = s.accept()
+            except OSError:
+                return
+            held.append(c)
+            if reply is not None:
+                c.sendall(reply)
+
+    threading.Thread(target=serve, daemon=True).start()
+    return s, f"tcp://127.0.0.1:{s.getsockname()[1]}"
+
+
+@pytest.mark.parametrize("reply, word", [
+    (None, "did not answer"),
+    (b"HTTP/1.1 200 OK\r\nContent-Length: 0\r\n\r\n", "not a Dask scheduler"),
+    (b"SSH-2.0-OpenSSH_9.2\r\n", "not a Dask scheduler"),
+])
+def test_scheduler_that_is_not_dask_is_refused(tmp_path, reply, word):
+    s, addr = _listener(reply)
+    try:
+        t = time.perf_counter()
+        p = _start(["pa10", "--resolution", "0.4", "--orientations", "2", "--out", "m.zarr",
+                    "--scheduler", addr, "--timeout", "3", "--quiet"], tmp_path)
+        out, err = p.communicate(timeout=200)
+        assert p.returncode == 2, err
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error:") and word in lines[0], err
+        assert time.perf_counter() - t < 150
+    finally:
+        s.close()
+    assert not (tmp_path / "m.zarr").exists() and not _partials(tmp_path)
+
+
+def _dask(name, *args):
+    exe = Path(sys.executable).with_name("dask")
+    cmd = [str(exe), name] if exe.is_file() else [sys.executable, "-m",
+                                                  f"distributed.cli.dask_{name}"]
+    return subprocess.Popen(cmd + list(args), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kill", ["scheduler", "workers"])
+def test_lost_scheduler_or_workers_end_the_run_with_one_line(tmp_path, kill):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    addr = f"tcp://127.0.0.1:{port}"
+    procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard")]
+    try:
+        time.sleep(4)
+        procs += [_dask("worker", addr, "--nthreads", "1", "--host", "127.0.0.1",
+                        "--no-dashboard") for _ in range(2)]
+        from distributed import Client
+
+        with Client(addr, timeout="60s") as c:
+            c.wait_for_workers(2, timeout=120)
+        p = _start(MAP[:-1] + ["--scheduler", addr, "--worker-timeout", "5", "--timeout", "20"],
+                   tmp_path)
+        time.sleep(8)
+        if p.poll() is not None:
+            pytest.skip("the map finished before anything could be killed")
+        for q in (procs[:1] if kill == "scheduler" else procs[1:]):
+            os.killpg(q.pid, signal.SIGKILL)
+        out, err = p.communicate(timeout=240)
+        assert p.returncode == 1, err
+        lines = err.strip().splitlines()
+        assert "Traceback" not in err, err
+        assert lines[-1].startswith("error:"), err
+        assert not (tmp_path / "m.zarr").exists() and not _partials(tmp_path)
+    finally:
+        for q in procs:
+            try:
+                os.killpg(q.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            q.wait(timeout=30)

@@ -100,6 +100,7 @@ medians.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.metadata as md
 import json
 import logging
@@ -580,6 +581,20 @@ def solve_rtb_nr(robot, target: Target, q_init):
     return _solve_rtb(robot, target, q_init, "NR")
 
 
+@contextlib.contextmanager
+def _c_stdout_silenced():
+    """File descriptor 1 sent to /dev/null (C++ code writes there, not to ``sys.stdout``)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def _tracik_setup(robot, full: bool):
     """A TRAC-IK solver (``pytracik``) on the robot's URDF, from its root link to the
     end-effector link, ``Speed`` mode, :data:`TRACIK_TIMEOUT` and :data:`TRACIK_EPS`; joint
@@ -607,8 +622,9 @@ def _tracik_setup(robot, full: bool):
                 raise PeerUnavailable(f"end-effector frame {robot.ee_frame!r} is not a URDF "
                                       "link", "n/a")
             base = _urdf_root_link(Path(robot.urdf))
-            solver = pytracik.TRAC_IK(base, robot.ee_frame, text, TRACIK_TIMEOUT,
-                                      TRACIK_EPS, pytracik.SolveType.Speed)
+            with _c_stdout_silenced():  # KDL prints, on stdout, that it ignores a root inertia
+                solver = pytracik.TRAC_IK(base, robot.ee_frame, text, TRACIK_TIMEOUT,
+                                          TRACIK_EPS, pytracik.SolveType.Speed)
             n = pytracik.get_num_joints(solver)
             if n != len(robot.chain_names):
                 raise PeerUnavailable(f"TRAC-IK chain has {n} joints, the robot's chain "

@@ -18,41 +18,44 @@ calls a kernel of another file would then keep a stale copy of its callee after 
 file changed; so each kernel's stamp also holds the stamps of the kernels of other files that it
 names (found in its globals, directly or as ``module.name``), recursively.
 
+**Lazy numba.** ``import catenary_pin`` does not import numba: :func:`jit` returns a
+:class:`Kernel` placeholder, and the first call of any kernel imports numba, makes every
+registered kernel's dispatcher (in definition order) and puts the dispatchers in place of the
+placeholders in every module's namespace (:func:`materialize`), so that compiled callers find
+dispatchers, and Python callers call them without the placeholder. Kernels defined after that
+are dispatchers at once. :func:`deferred` does the same for objects that need numba to exist
+(the batch's atomic intrinsics).
+
 **Compile messages.** Kernels compile lazily, on the first call with new argument types: only
 what a run uses. The first cache miss of a process prints, once, to stderr::
 
     catenary_pin: compiling kernels for this machine (once, about N s) ...
 
-with ``N`` estimated from the kernels of that file (and the files it calls) that are not in the
-cache; then one line per compiled kernel, and a line every few seconds while one is still
+with ``N`` estimated from the kernels that this kernel calls, directly or not, and that are not
+in the cache; then a line per compiled kernel (callees compiled within two seconds of the last
+line are counted in the next), and a line every few seconds while one is still
 compiling, so that no run is silent. ``CATENARY_PIN_COMPILE_MESSAGES=0`` silences them.
 ``python -m catenary_pin._numba_warm`` compiles (or checks) every kernel at once. This module
-imports nothing of the package, so that every kernel module can use it.
+imports nothing of the package, so that every kernel module can use it; what needs numba is in
+:mod:`catenary_pin._numba_support`.
 """
 
 from __future__ import annotations
 
-import hashlib
-import inspect
+import functools
+import importlib
 import os
 import sys
 import tempfile
 import threading
-import time
-import types
 import warnings
 from pathlib import Path
 
-import numba
-from numba.core import caching
-from numba.core.dispatcher import Dispatcher
-
-KERNELS: list = []  # every dispatcher made by jit(), in definition order
+KERNELS: list = []  # every kernel made by jit(), in definition order (Kernel or dispatcher)
+_DEFERRED: list = []  # placeholders of deferred(), resolved with the kernels
 _FALLBACK: dict[str, str] = {}  # qualified name -> where its cache went, when not numba's own
-# Seconds to compile one kernel's signature on the project's 2-core machine, unloaded
-# (scripts/first_use.py measures the whole); the estimate of the first compile message.
-SECONDS_PER_KERNEL = 2.0
-TICK_S = 4.0  # at most this long without a line while a kernel compiles
+_LOCK = threading.RLock()
+_STATE = {"ready": False}  # True once numba is imported and every kernel has its dispatcher
 
 
 def temp_cache_dir() -> Path:
@@ -61,223 +64,166 @@ def temp_cache_dir() -> Path:
     return Path(tempfile.gettempdir()) / f"catenary_pin-numba-{uid}"
 
 
-def _file_hash(path: str) -> bytes:
-    with open(path, "rb") as f:
-        return hashlib.sha256(f.read()).digest()
+class Kernel:
+    """A kernel before numba is imported: calling it (or reading a dispatcher attribute)
+    makes every kernel's dispatcher (:func:`materialize`) and forwards."""
+
+    def __init__(self, fn, options: dict, stamp=None):
+        functools.update_wrapper(self, fn)
+        self.py_func = fn
+        self._options = options
+        self._stamp = stamp
+        self._disp = None
+
+    def __call__(self, *args):
+        disp = self._disp
+        if disp is None:
+            materialize()
+            disp = self._disp
+        return disp(*args)
+
+    def __getattr__(self, name):
+        if name.startswith("__") or name in ("_disp", "_options", "_stamp", "py_func"):
+            raise AttributeError(name)
+        materialize()
+        return getattr(self._disp, name)
+
+    def __repr__(self):
+        return f"<catenary_pin kernel {self.py_func.__module__}.{self.py_func.__qualname__}>"
 
 
-def _callees(fn) -> list:
-    """The kernels of other source files that ``fn`` names: globals, or ``module.attr``."""
-    own = inspect.getfile(fn)
-    names = set(fn.__code__.co_names)
+class _Deferred:
+    """An object of ``module`` that needs numba (an intrinsic), imported by :func:`materialize`."""
+
+    def __init__(self, module: str, name: str):
+        self.module, self.name, self.value = module, name, None
+
+
+def deferred(module: str, *names: str):
+    """Placeholders for ``names`` of ``module`` (one, or a tuple), replaced by the objects
+    themselves in every namespace when numba is imported; the objects at once if it is."""
     out = []
-    for name in sorted(names):
-        obj = fn.__globals__.get(name)
-        cands = ([getattr(obj, n, None) for n in sorted(names)]
-                 if isinstance(obj, types.ModuleType) else [obj])
-        for c in cands:
-            if isinstance(c, Dispatcher) and inspect.getfile(c.py_func) != own:
-                out.append(c)
-    return out
+    for name in names:
+        if _STATE["ready"]:
+            out.append(getattr(importlib.import_module(module), name))
+        else:
+            d = _Deferred(module, name)
+            _DEFERRED.append(d)
+            out.append(d)
+    return out[0] if len(out) == 1 else tuple(out)
 
 
-def _stamp_of(disp) -> object:
-    cache = getattr(disp, "_cache", None)
-    loc = getattr(getattr(cache, "_impl", None), "locator", None)
-    return loc.get_source_stamp() if loc is not None else _file_hash(inspect.getfile(
-        disp.py_func))
+def _support():
+    """:mod:`catenary_pin._numba_support` (numba's side), bound to this registry."""
+    from catenary_pin import _numba_support
+
+    _numba_support.bind(sys.modules[__name__])
+    return _numba_support
 
 
-def _dependency_stamp(fn) -> tuple:
-    return tuple(sorted((f"{c.py_func.__module__}.{c.py_func.__qualname__}", _stamp_of(c))
-                        for c in _callees(fn)))
-
-
-class _Stamped:
-    """Locator mixin: the source stamp also holds the callees' stamps (module docstring)."""
-
-    @classmethod
-    def from_function(cls, py_func, py_file):
-        self = super().from_function(py_func, py_file)
-        if self is not None:
-            self._deps = _dependency_stamp(py_func)
-        return self
-
-    def get_source_stamp(self):
-        return super().get_source_stamp(), self._deps
-
-
-_STAMPED: dict = {}
-
-
-def _stamped(locator_cls):
-    if locator_cls not in _STAMPED:
-        _STAMPED[locator_cls] = type(f"Stamped{locator_cls.__name__}", (_Stamped, locator_cls),
-                                     {})
-    return _STAMPED[locator_cls]
-
-
-class _TempLocator(caching.UserWideCacheLocator):
-    def __init__(self, func, py_file):
-        super().__init__(func, py_file)
-        self._cache_path = str(temp_cache_dir() / self.get_suitable_cache_subpath(py_file))
-
-
-class _ReportingCache(caching.FunctionCache):
-    """numba's function cache, reporting a miss (a compile starts) and a save (it ended)."""
-
-    def load_overload(self, sig, target_context):
-        data = super().load_overload(sig, target_context)
-        if data is None and self._enabled:
-            PROGRESS.start(self)
-        return data
-
-    def save_overload(self, sig, data):
-        super().save_overload(sig, data)
-        PROGRESS.done(self)
-
-
-def _cache_with(locators, py_func):
-    impl = type("Impl", (caching.CompileResultCacheImpl,),
-                {"_locator_classes": [_stamped(c) for c in locators]})
-    cls = type("Cache", (_ReportingCache,), {"_impl_class": impl})
-    try:
-        return cls(py_func)
-    except RuntimeError:  # "cannot cache function ...: no locator available"
-        return None
-
-
-def _numba_cache(py_func):
+def _numba_cache(py_func, stamp=None):
     """A cache at numba's own places (steps 1-3), or None."""
-    return _cache_with(list(caching.CacheImpl._locator_classes), py_func)
+    sup = _support()
+    return sup.cache_with(sup.numba_locators(), py_func, stamp)
 
 
-def _temp_cache(py_func):
+def _temp_cache(py_func, stamp=None):
     """A cache in :func:`temp_cache_dir` (step 4), or None when that fails too."""
+    sup = _support()
     try:
-        return _cache_with([_TempLocator], py_func)
+        return sup.cache_with([sup.TempLocator], py_func, stamp)
     except Exception:  # the folder is not writable
         return None
 
 
-def jit(**options):
-    """``numba.njit(**options)`` with the cache of the module docstring."""
+def _dispatch(fn, options: dict, stamp):
+    """numba's dispatcher of ``fn`` with the cache of the module docstring."""
+    import numba
+    from numba.core.dispatcher import Dispatcher
+
+    disp = numba.njit(cache=False, **options)(fn)
+    if isinstance(disp, Dispatcher):  # not NUMBA_DISABLE_JIT
+        cache = _numba_cache(fn, stamp)
+        if cache is None:
+            cache = _temp_cache(fn, stamp)
+            _FALLBACK[fn.__qualname__] = "none" if cache is None else str(temp_cache_dir())
+            if cache is None and list(_FALLBACK.values()).count("none") == 1:
+                warnings.warn("catenary_pin: no writable cache folder for numba (set "
+                              "NUMBA_CACHE_DIR); the kernels compile in every process",
+                              RuntimeWarning, stacklevel=3)
+        if cache is not None:
+            disp._cache = cache
+    return disp
+
+
+def materialize() -> None:
+    """Import numba, make every kernel's dispatcher and every deferred object, and put them in
+    place of their placeholders in every module's namespace (once per process)."""
+    with _LOCK:
+        if _STATE["ready"]:
+            return
+        swap = {}
+        for d in _DEFERRED:
+            d.value = getattr(importlib.import_module(d.module), d.name)
+            swap[id(d)] = d.value
+        for k in KERNELS:
+            if type(k) is Kernel and k._disp is None:
+                k._disp = _dispatch(k.py_func, k._options, k._stamp)
+                swap[id(k)] = k._disp
+        for mod in list(sys.modules.values()):
+            ns = getattr(mod, "__dict__", None)
+            if type(ns) is not dict:
+                continue
+            for name, value in list(ns.items()):
+                if type(value) in (Kernel, _Deferred) and id(value) in swap:
+                    ns[name] = swap[id(value)]
+        _STATE["ready"] = True
+
+
+def jit(stamp=None, **options):
+    """``numba.njit(**options)`` with the cache of the module docstring, made on first use;
+    ``stamp``: a callable whose value joins the kernel's cache stamp (a kernel module's own
+    notion of its sources)."""
     def wrap(fn):
-        disp = numba.njit(cache=False, **options)(fn)
-        if isinstance(disp, Dispatcher):  # not NUMBA_DISABLE_JIT
-            cache = _numba_cache(fn)
-            if cache is None:
-                cache = _temp_cache(fn)
-                _FALLBACK[fn.__qualname__] = "none" if cache is None else str(temp_cache_dir())
-                if cache is None and list(_FALLBACK.values()).count("none") == 1:
-                    warnings.warn("catenary_pin: no writable cache folder for numba (set "
-                                  "NUMBA_CACHE_DIR); the kernels compile in every process",
-                                  RuntimeWarning, stacklevel=2)
-            if cache is not None:
-                disp._cache = cache
-        KERNELS.append(disp)
-        return disp
+        with _LOCK:
+            kernel = _dispatch(fn, options, stamp) if _STATE["ready"] else Kernel(fn, options,
+                                                                                 stamp)
+            KERNELS.append(kernel)
+        return kernel
     return wrap
 
 
-def _name(py_func) -> str:
-    return f"{py_func.__module__.removeprefix('catenary_pin.')}.{py_func.__qualname__}"
+def dispatcher_of(kernel):
+    """The dispatcher of a kernel (itself once numba is in); None before."""
+    return kernel._disp if type(kernel) is Kernel else kernel
 
 
-def cached(disp) -> bool:
-    """Whether the cache holds a current entry (any signature) for the kernel ``disp``."""
-    cache = getattr(disp, "_cache", None)
+def cached(kernel) -> bool:
+    """Whether the cache holds a current entry (any signature) for ``kernel``."""
+    cache = getattr(dispatcher_of(kernel), "_cache", None)
     files = getattr(cache, "_cache_file", None)
     return files is not None and bool(files._load_index())
 
 
-def missing(files: set | None = None) -> list:
-    """The registered kernels (of the source ``files``, all when None) with no current cache
-    entry."""
-    return [d for d in KERNELS if isinstance(d, Dispatcher) and not cached(d)
-            and (files is None or inspect.getfile(d.py_func) in files)]
-
-
-def _related_files(py_func) -> set:
-    """The source file of ``py_func`` and, recursively, those of the kernels it calls."""
-    files, todo = set(), [py_func]
-    while todo:
-        f = todo.pop()
-        path = inspect.getfile(f)
-        if path in files:
-            continue
-        files.add(path)
-        same = [d.py_func for d in KERNELS if isinstance(d, Dispatcher)
-                and inspect.getfile(d.py_func) == path]
-        todo.extend(c.py_func for g in same for c in _callees(g))
-    return files
-
-
-class _Progress:
-    """The compile messages: announced once per process, a line per compiled kernel, and a
-    line every :data:`TICK_S` seconds while a kernel still compiles."""
-
-    def __init__(self):
-        self.lock = threading.Lock()
-        self.active: list = []  # (cache, start time), nested compiles last
-        self.t0 = None
-        self.count = 0
-        self.last = 0.0
-        self.enabled = os.environ.get("CATENARY_PIN_COMPILE_MESSAGES", "1") != "0"
-
-    def _say(self, text: str) -> None:
-        self.last = time.perf_counter()
-        if self.enabled:
-            print(f"catenary_pin: {text}", file=sys.stderr, flush=True)
-
-    def start(self, cache) -> None:
-        with self.lock:
-            now = time.perf_counter()
-            if self.t0 is None:
-                self.t0 = now
-                n = max(1, len(missing(_related_files(cache._py_func))))
-                self._say(f"compiling kernels for this machine (once, about "
-                          f"{n * SECONDS_PER_KERNEL:.0f} s) ...")
-                threading.Thread(target=self._tick, name="catenary_pin-compile-progress",
-                                 daemon=True).start()
-            self.active.append((cache, now))
-
-    def done(self, cache) -> None:
-        with self.lock:
-            for k in range(len(self.active) - 1, -1, -1):
-                if self.active[k][0] is cache:
-                    _, began = self.active.pop(k)
-                    self.count += 1
-                    now = time.perf_counter()
-                    self._say(f"  compiled {_name(cache._py_func)} ({now - began:.1f} s; "
-                              f"{self.count} kernels, {now - self.t0:.0f} s so far)")
-                    break
-
-    def _tick(self) -> None:
-        while True:
-            time.sleep(0.5)
-            with self.lock:
-                now = time.perf_counter()
-                if self.active and now - self.last >= TICK_S:
-                    cache, began = self.active[-1]
-                    self._say(f"  still compiling {_name(cache._py_func)} ({now - began:.0f} s; "
-                              f"{now - self.t0:.0f} s so far)")
-
-
-PROGRESS = _Progress()
+def missing() -> list:
+    """The registered kernels with no current cache entry (numba imported: :func:`materialize`
+    first)."""
+    materialize()
+    return [k for k in KERNELS if not cached(k)]
 
 
 def kernel_stats() -> list[dict]:
     """Per kernel: its cache folder, the signatures loaded from the cache (hits) and the ones
-    compiled (misses) in this process."""
+    compiled (misses) in this process (none for a kernel whose numba was never imported)."""
     out = []
-    for disp in KERNELS:
-        name = f"{disp.py_func.__module__}.{disp.py_func.__qualname__}"
+    for kernel in KERNELS:
+        name = f"{kernel.py_func.__module__}.{kernel.py_func.__qualname__}"
+        disp = dispatcher_of(kernel)
         try:
             stats = disp.stats
             path = stats.cache_path
             hits, misses = sum(stats.cache_hits.values()), sum(stats.cache_misses.values())
-        except AttributeError:  # NUMBA_DISABLE_JIT: plain functions
+        except AttributeError:  # not made yet, or NUMBA_DISABLE_JIT: plain functions
             path, hits, misses = None, 0, 0
         out.append({"kernel": name, "cache_path": path, "hits": hits, "misses": misses,
                     "signatures": len(getattr(disp, "signatures", ()))})

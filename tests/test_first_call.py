@@ -35,10 +35,10 @@ import numpy as np
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
     import catenary_pin.ik.batch  # noqa: F401 - registers the batch's kernels
-from catenary_pin import _numba_cache
-(rotation_defects,) = [k for k in _numba_cache.KERNELS
-                       if k.py_func.__name__ == "rotation_defects"]
-dev, det, _ = rotation_defects(np.eye(3)[None])
+    from catenary_pin import _numba_cache
+    (rotation_defects,) = [k for k in _numba_cache.KERNELS
+                           if k.py_func.__name__ == "rotation_defects"]
+    dev, det, _ = rotation_defects(np.eye(3)[None])  # numba and the caches: on first use
 print(json.dumps({{"dev": dev, "det": det, "fallback": sorted(set(_numba_cache._FALLBACK.values())),
                    "temp": str(_numba_cache.temp_cache_dir()),
                    "warnings": [str(w.message) for w in caught]}}))
@@ -109,7 +109,7 @@ spec = importlib.util.spec_from_file_location("catenary_pin._numba_cache",
                                               {str(ROOT / "catenary_pin" / "_numba_cache.py")!r})
 registry = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(registry)
-registry._temp_cache = lambda func: None  # the temporary folder is not writable either
+registry._temp_cache = lambda func, stamp=None: None  # the temporary folder is not writable either
 sys.modules["catenary_pin._numba_cache"] = registry
 """
     out = _run(SMALL.format(patch=patch), _env(TMPDIR=str(tmp_path)), tmp_path)

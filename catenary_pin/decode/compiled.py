@@ -46,8 +46,4 @@ def source_stamp() -> tuple:
 def jit(fn):
     """``numba.njit(nogil=True, fastmath=False)`` with numba's disk cache, keyed on
     :func:`source_stamp`."""
-    disp = _cached_jit(nogil=True, fastmath=False)(fn)
-    cache_file = getattr(getattr(disp, "_cache", None), "_cache_file", None)
-    if cache_file is not None and hasattr(cache_file, "_source_stamp"):
-        cache_file._source_stamp = source_stamp()
-    return disp
+    return _cached_jit(nogil=True, fastmath=False, stamp=source_stamp)(fn)

@@ -15,7 +15,6 @@ import numpy as np
 from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.nodes.backends import get_backend
 from catenary_pin.nodes.constraints import as_halfspaces, as_node_constraints
-from catenary_pin.obstacles.distance import _obstacle_list
 from catenary_pin.robots.model import Robot
 from catenary_pin.validate import as_vector, finite_real
 
@@ -124,6 +123,15 @@ def known_options(options: dict) -> dict:
     return options
 
 
+def _obstacles(obstacles) -> tuple:
+    """The obstacles option checked; none given: no coal import."""
+    if isinstance(obstacles, (tuple, list)) and not obstacles:
+        return ()
+    from catenary_pin.obstacles.distance import _obstacle_list
+
+    return tuple(_obstacle_list(obstacles))
+
+
 def check_options(robot: Robot, o: IKOptions) -> IKOptions:
     get_backend(o.backend)
     for name in ("alpha", "beta_step", "soft_weight", "horizontal_weight"):
@@ -171,7 +179,7 @@ def check_options(robot: Robot, o: IKOptions) -> IKOptions:
         raise InvalidArgumentError("certify", f"must be None or 'urdf', got {o.certify!r}")
     obstacles = getattr(o.obstacles, "obstacles", o.obstacles)  # a Scene gives its shapes
     o = replace(o, halfspaces=tuple(as_halfspaces(o.halfspaces)),
-                obstacles=tuple(_obstacle_list(obstacles)))
+                obstacles=_obstacles(obstacles))
     return _geometry_options(robot, o)
 
 

@@ -28,7 +28,6 @@ import numpy as np
 from catenary_pin.errors import ConcurrentUseError, InvalidArgumentError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.cart import CartStrategy
-from catenary_pin.ik.collision import CollisionSolver
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.offset_srs import OffsetSRSStrategy
 from catenary_pin.ik.options import IKOptions, check_options, known_options
@@ -72,6 +71,8 @@ class IKSolver:
         # Obstacles: a layer that checks the free answer and searches when it collides.
         self.collision = None
         if self.options.obstacles or self.options.certify:
+            from catenary_pin.ik.collision import CollisionSolver  # coal, scipy: when used
+
             self.collision = CollisionSolver(robot, self.ctx, self.strategy, self._solve_free,
                                              self.options)
 

@@ -23,31 +23,42 @@ Workspace half-spaces are node constraints, not obstacles: :class:`HalfSpace` li
 :mod:`catenary_pin.nodes.constraints` and is re-exported here for convenience.
 """
 
-from catenary_pin.nodes.constraints import (
-    INACTIVE_OFFSET,
-    INACTIVE_RADIUS,
-    HalfSpace,
-    halfplane,
-    halfspace_from_dict,
-    halfspace_violation,
-)
-from catenary_pin.obstacles.capsules import CapsuleChain, Clearance
-from catenary_pin.obstacles.certify import UrdfCertifier, UrdfClearance
-from catenary_pin.obstacles.distance import Witness, link_distance, min_distance
-from catenary_pin.obstacles.local import LocalConstraints, local_constraints
-from catenary_pin.obstacles.repair import separating_constraints
-from catenary_pin.obstacles.robot_geometry import GeometryClearance, RobotGeometry
-from catenary_pin.obstacles.scene import Pose, Scene, load_path, load_scene, save_scene
-from catenary_pin.obstacles.search import CircleSearch, search_circle
-from catenary_pin.obstacles.shapes import (
-    Box,
-    Capsule,
-    ConvexMesh,
-    Obstacle,
-    Sphere,
-    box_2d,
-    obstacle_from_dict,
-)
+from catenary_pin._lazy import lazy
+
+_EXPORTS = {
+    "Box": "catenary_pin.obstacles.shapes",
+    "Capsule": "catenary_pin.obstacles.shapes",
+    "CapsuleChain": "catenary_pin.obstacles.capsules",
+    "CircleSearch": "catenary_pin.obstacles.search",
+    "Clearance": "catenary_pin.obstacles.capsules",
+    "ConvexMesh": "catenary_pin.obstacles.shapes",
+    "GeometryClearance": "catenary_pin.obstacles.robot_geometry",
+    "HalfSpace": "catenary_pin.nodes.constraints",
+    "INACTIVE_OFFSET": "catenary_pin.nodes.constraints",
+    "INACTIVE_RADIUS": "catenary_pin.nodes.constraints",
+    "LocalConstraints": "catenary_pin.obstacles.local",
+    "Obstacle": "catenary_pin.obstacles.shapes",
+    "Pose": "catenary_pin.obstacles.scene",
+    "RobotGeometry": "catenary_pin.obstacles.robot_geometry",
+    "Scene": "catenary_pin.obstacles.scene",
+    "Sphere": "catenary_pin.obstacles.shapes",
+    "UrdfCertifier": "catenary_pin.obstacles.certify",
+    "UrdfClearance": "catenary_pin.obstacles.certify",
+    "Witness": "catenary_pin.obstacles.distance",
+    "box_2d": "catenary_pin.obstacles.shapes",
+    "halfplane": "catenary_pin.nodes.constraints",
+    "halfspace_from_dict": "catenary_pin.nodes.constraints",
+    "halfspace_violation": "catenary_pin.nodes.constraints",
+    "link_distance": "catenary_pin.obstacles.distance",
+    "load_path": "catenary_pin.obstacles.scene",
+    "load_scene": "catenary_pin.obstacles.scene",
+    "local_constraints": "catenary_pin.obstacles.local",
+    "min_distance": "catenary_pin.obstacles.distance",
+    "obstacle_from_dict": "catenary_pin.obstacles.shapes",
+    "save_scene": "catenary_pin.obstacles.scene",
+    "search_circle": "catenary_pin.obstacles.search",
+    "separating_constraints": "catenary_pin.obstacles.repair",
+}
 
 __all__ = [
     "INACTIVE_OFFSET",
@@ -83,3 +94,5 @@ __all__ = [
     "search_circle",
     "separating_constraints",
 ]
+
+__getattr__, __dir__ = lazy(__name__, _EXPORTS)

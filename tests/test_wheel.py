@@ -48,21 +48,52 @@ def test_wheel_holds_every_subpackage_and_the_robots(wheel):
         assert f"catenary_pin/robots/data/{robot}.dh.json" in names, robot
 
 
-def test_main_job_runs_from_the_installed_wheel(wheel, tmp_path):
-    target = tmp_path / "site"
+@pytest.fixture(scope="module")
+def site(wheel, tmp_path_factory) -> Path:
+    """The wheel installed into a folder of its own (one install, and one numba cache, for the
+    tests below)."""
+    target = tmp_path_factory.mktemp("site")
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
                     str(target), str(wheel)], check=True, capture_output=True, timeout=300)
-    elsewhere = tmp_path / "elsewhere"
-    elsewhere.mkdir()
+    return target
+
+
+def _run_installed(site: Path, cwd: Path, argv: list[str]) -> subprocess.CompletedProcess:
+    """``main(argv)`` of the installed copy, run from ``cwd`` (outside the checkout)."""
     # The installed copy comes first on the path (the editable finder of the test environment
-    # only answers after it); the assertion below checks which copy ran.
-    env = dict(os.environ, PYTHONPATH=str(target), PYTHONNOUSERSITE="1")
+    # only answers after it); the assertion checks which copy ran.
+    env = dict(os.environ, PYTHONPATH=str(site), PYTHONNOUSERSITE="1")
     code = ("import sys, catenary_pin, pathlib; "
-            f"assert pathlib.Path(catenary_pin.__file__).is_relative_to({str(target)!r}), "
+            f"assert pathlib.Path(catenary_pin.__file__).is_relative_to({str(site)!r}), "
             "catenary_pin.__file__; "
             "from catenary_pin.track.__main__ import main; "
-            "sys.exit(main(['ellipse', '--samples', '12', '--quiet', '--out', 'run.json']))")
-    proc = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, env=env,
-                          capture_output=True, text=True, timeout=600)
+            f"sys.exit(main({argv!r}))")
+    return subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=900)
+
+
+def test_main_job_runs_from_the_installed_wheel(site, tmp_path):
+    proc = _run_installed(site, tmp_path, ["ellipse", "--samples", "12", "--quiet", "--out",
+                                           "run.json"])
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    assert (elsewhere / "run.json").is_file()
+    assert (tmp_path / "run.json").is_file()
+
+
+def test_wheel_holds_the_bundled_scenes(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    for f in ("workcell.json", "workcell_path.json", "shelf.json", "bin.obj"):
+        assert f"catenary_pin/scenes/{f}" in names, f
+
+
+@pytest.mark.parametrize("scene, path", [
+    ("scenes/workcell.json", "scenes/workcell_path.json"),  # the README's command, verbatim
+    ("workcell", "workcell_path"),  # by name
+])
+def test_readme_scene_example_runs_from_the_installed_wheel(site, tmp_path, scene, path):
+    """The README's ``track scene`` example, from a folder without ``scenes/``: the bundled
+    scene and path (package data) are found by name or by the checkout's relative path."""
+    assert not (tmp_path / "scenes").exists()
+    proc = _run_installed(site, tmp_path, ["scene", "--robot", "iiwa14", "--scene", scene,
+                                           "--path", path, "--quiet", "--out", "run.json"])
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "waypoints" in proc.stdout and (tmp_path / "run.json").is_file()

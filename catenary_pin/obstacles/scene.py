@@ -27,10 +27,11 @@ z axis. A ``mesh`` is a convex obstacle: the convex hull of its vertices, given 
 relative paths are relative to the scene file), scaled, rotated and then translated by its
 pose. A path entry without an orientation is a position-only target.
 
-:func:`load_scene` reads a file, :func:`scene_from_dict` a parsed document, :meth:`Scene.to_dict`
-/ :func:`save_scene` write one (meshes as world-frame vertices, so the file stands alone), and
-:func:`load_path` reads a pose path (a list of entries, or an object with ``"path"``). Every
-error is an :class:`~catenary_pin.InvalidArgumentError` naming the field, e.g.
+:func:`load_scene` reads a file or a bundled scene by name (``workcell``, ``shelf``:
+:mod:`catenary_pin.obstacles.files`), :func:`scene_from_dict` a parsed document,
+:meth:`Scene.to_dict` / :func:`save_scene` write one (meshes as world-frame vertices, so the
+file stands alone), and :func:`load_path` reads a pose path (a list of entries, or an object with
+``"path"``). Every error is an :class:`~catenary_pin.InvalidArgumentError` naming the field, e.g.
 ``obstacles[2].half_extents``.
 """
 
@@ -46,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from catenary_pin.errors import InvalidArgumentError
+from catenary_pin.obstacles.files import read_json, resolve_file
 from catenary_pin.obstacles.shapes import Box, Capsule, ConvexMesh, Obstacle, Sphere
 from catenary_pin.validate import as_array, as_rotation
 
@@ -293,21 +295,11 @@ def path_from_list(entries: Any, where: str = "path") -> list[Pose]:
     return out
 
 
-def _read_json(path: str | os.PathLike, argument: str) -> Any:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise InvalidArgumentError(argument, f"cannot read {p}: {e.strerror or e}") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as e:
-        raise InvalidArgumentError(argument, f"{p} is not valid JSON: {e}") from None
-
-
 def load_path(path: str | os.PathLike) -> list[Pose]:
-    """A pose path file: a JSON list of pose entries, or an object with a ``"path"`` list."""
-    doc = _read_json(path, "path")
+    """A pose path file (or a bundled one by name): a JSON list of pose entries, or an object
+    with a ``"path"`` list."""
+    path = resolve_file(path, "path")
+    doc = read_json(path, "path")
     if isinstance(doc, dict):
         if "path" not in doc:
             raise InvalidArgumentError("path", f"{path}: expected a list of poses or an object "
@@ -365,9 +357,9 @@ def scene_from_dict(doc: Any, base_dir: str | os.PathLike | None = None) -> Scen
 
 
 def load_scene(path: str | os.PathLike) -> Scene:
-    """Read a scene file (see the module docstring)."""
-    p = Path(path)
-    scene = scene_from_dict(_read_json(p, "scene"), base_dir=p.parent)
+    """Read a scene file, or a bundled scene by name (see the module docstring)."""
+    p = resolve_file(path, "scene")
+    scene = scene_from_dict(read_json(p, "scene"), base_dir=p.parent)
     scene.source = p
     if not scene.name:
         scene.name = p.stem

@@ -206,11 +206,12 @@ def run_scene(robot="iiwa14", scene=None, path=None, link_radius: float | None =
 def _scene_args(p) -> None:
     p.add_argument("--robot", default="iiwa14", metavar="NAME_OR_URDF",
                    help="3-D arm: bundled name, example-robot-data name or URDF path")
-    p.add_argument("--scene", required=True, metavar="FILE",
-                   help="scene file (JSON: obstacles with poses, meshes by path)")
-    p.add_argument("--path", default=None, metavar="FILE",
-                   help="pose path (JSON list of {position, rotation|rpy|quaternion}); "
-                        "default: the scene's 'path'")
+    p.add_argument("--scene", required=True, metavar="NAME_OR_FILE",
+                   help="scene file (JSON: obstacles with poses, meshes by path), or a bundled "
+                        "scene: workcell, shelf")
+    p.add_argument("--path", default=None, metavar="NAME_OR_FILE",
+                   help="pose path (JSON list of {position, rotation|rpy|quaternion}), or a "
+                        "bundled one: workcell_path; default: the scene's 'path'")
     p.add_argument("--link-radius", dest="link_radius", type=float, default=None, metavar="R",
                    help="capsule radius around the links (default: the scene's, else 0.05)")
     p.add_argument("--step", type=float, default=0.02, metavar="M",

@@ -121,6 +121,10 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin):
             continue
         margin[n] = -2.0
         for q4 in (t4a, t4b):
+            q4 = _shift(q4, ref[3], lo[3], hi[3])
+            if q4 < lo[3] - 1e-9 or q4 > hi[3] + 1e-9:
+                any_branch = True  # a solution exists, outside the limits
+                continue
             R4 = _rodrigues(k4, q4)
             v0 = _add(_sub(E0, S), _mv(R4, pw))
             n0 = _norm(v0)
@@ -140,6 +144,12 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin):
                 q5 = _sp1(h[4], h[5], _mv(X, h[5]))
                 R5 = _rodrigues(h[4], q5)
                 q6 = _sp1(h[5], y6, _mv(_mm(_t(R5), X), y6))
+                q5 = _shift(q5, ref[4], lo[4], hi[4])
+                q6 = _shift(q6, ref[5], lo[5], hi[5])
+                if (q5 < lo[4] - 1e-9 or q5 > hi[4] + 1e-9 or q6 < lo[5] - 1e-9
+                        or q6 > hi[5] + 1e-9):
+                    any_branch = True
+                    continue
                 E = _add(S, _mv(R123, _sub(E0, S)))
                 # (q1, q2): rot(h1, q1) rot(h2, q2) h3 = R123 h3 (subproblem 2)
                 k1, k2, pv, qv = h[0], h[1], h[2], _mv(R123, h[2])

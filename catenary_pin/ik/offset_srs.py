@@ -17,17 +17,23 @@ whatever the grid: the grid only decides which of the arm's solutions the field 
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
+import pinocchio as pin
 
 from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.decode.offset_kernel import offset_scan
 from catenary_pin.decode.offset_srs import OffsetSRSDecoder
 from catenary_pin.decode.stacked_subproblems import rotate
-from catenary_pin.geometry import point_on_circle, sphere_circle, unit
+from catenary_pin.errors import CatenaryError
+from catenary_pin.geometry import point_on_circle, pose_error, sphere_circle, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
+
+_EYE3 = np.eye(3)
 
 #: Samples of q7 over its range (the full pose's search), and of the turn about S-T.
 Q7_SAMPLES = 64
@@ -52,6 +58,12 @@ class OffsetSRSStrategy:
         self._C = np.ascontiguousarray(np.vstack([d.h, d.S, d.E0, d.W0, d.tip0, d.P[6], d.y3,
                                                   d.y6, d.M_R]))
         self._out = np.zeros(7)
+        self._data = robot_data = ctx.robot.model.createData()  # this strategy's own FK buffer
+        self._slack = np.zeros(3)
+        o = ctx.options
+        # The compiled entry (IKSolver's fast full pose): exact structures, limits applied.
+        self.kernel = (True if o.joint_limits and not ctx.node_constraints and o.target_mode ==
+                       "equal" and not ctx.robot.approximate and robot_data is not None else None)
         # The shoulder-wrist distances joint 4's limits allow, kept 2 % inside the range.
         d = self.dec
         g = np.linspace(max(ctx.lo[3], -np.pi), min(ctx.hi[3], np.pi), 721)
@@ -145,6 +157,46 @@ class OffsetSRSStrategy:
             return self._full_pose(position, rotation, prev, common, hs)
         return self._position(position, prev, common, hs)
 
+    def solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
+        """The regular full pose straight from the solver's entry: the compiled scan, then one
+        Pinocchio FK check on the strategy's own Data. None hands over to the general path
+        (which validates the input and names a bad argument, and reports failures)."""
+        if field is not None:
+            return None
+        ctx = self.ctx
+        try:
+            p = np.asarray(position)
+            R = np.asarray(rotation)
+        except (TypeError, ValueError, OverflowError):
+            return None
+        if (p.shape != (3,) or R.shape != (3, 3) or p.dtype.kind != "f" or R.dtype.kind != "f"):
+            return None
+        p = np.ascontiguousarray(p, dtype=float)
+        R = np.ascontiguousarray(R, dtype=float)
+        if not (np.isfinite(p).all() and np.isfinite(R).all()):
+            return None
+        if np.abs(R.T @ R - _EYE3).max() > 1e-9 or np.linalg.det(R) <= 0:
+            return None
+        prev = None
+        if q_prev is not None:
+            try:
+                prev = ctx.robot.chain_angles(ctx.robot.check_q(q_prev, "q_prev"))
+            except CatenaryError:
+                return None
+        got = self._full_pose_compiled(p, R, prev, self.default_field)
+        if not isinstance(got, np.ndarray):
+            return None
+        r = ctx.robot
+        q = r.configuration(got)
+        pin.framesForwardKinematics(r.model, self._data, q)
+        pos_err, rot_err = pose_error(self._data.oMf[r.ee_frame_id], p, R)
+        if pos_err > ctx.pos_tol or rot_err > ctx.options.orientation_tolerance:
+            return None
+        return st.compiled_success(
+            q=q, nodes=partial(r.nodes, q.copy()), position_error=pos_err,
+            orientation_error=rot_err, link_slack=self._slack, error_bound=3 * ctx.eps,
+            backend="closed_form", extras={"q7": float(got[6])})
+
     def _full_pose_compiled(self, position, rotation, prev, field):
         """The q7 scan in compiled code (no half-spaces): the chosen angles, or a failure."""
         ctx = self.ctx
@@ -176,7 +228,7 @@ class OffsetSRSStrategy:
         if code != 0:
             return code
         step = (self.q7_grid[1] - self.q7_grid[0]) if prev is None else 0.01
-        fine = np.clip(out[6] + np.linspace(-step, step, 17), self.q7_grid[0], self.q7_grid[-1])
+        fine = np.clip(out[6] + np.linspace(-step, step, 9), self.q7_grid[0], self.q7_grid[-1])
         keep = out.copy()
         code, _ = offset_scan(self._C, p, R, fine, ctx.lo, ctx.hi, ref, fe, fw,
                               prev is not None, out, np.empty(len(fine)))

@@ -65,7 +65,7 @@ class IKSolver:
         self._busy = threading.Lock()
         # Whether the compiled full-pose path may answer before the obstacle layer and the
         # option half-spaces (neither of which it knows).
-        self._pose_kernel = (self.kind == "srs" and not self.options.obstacles
+        self._pose_kernel = (self.kind in ("srs", "offset_srs") and not self.options.obstacles
                              and not self.options.certify and not self.options.halfspaces)
         self._fast_pose = self._pose_kernel and getattr(self.strategy, "kernel", None) is not None
         # Obstacles: a layer that checks the free answer and searches when it collides.

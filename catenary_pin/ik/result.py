@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,6 +49,22 @@ class IKResult:
 
     def __bool__(self) -> bool:  # pragma: no cover - convenience
         return self.success
+
+    def __repr__(self) -> str:
+        """One line: the status, ``q`` rounded, the errors, the clearance with obstacles and the
+        start of the message (the fields themselves hold everything)."""
+        q = np.asarray(self.q, dtype=float)
+        parts = [f"{self.status!r}", "q=[" + ", ".join(f"{x:.4g}" for x in q.ravel()) + "]",
+                 f"position_error={self.position_error:.2e}"]
+        if not math.isnan(self.orientation_error):
+            parts.append(f"orientation_error={self.orientation_error:.2e}")
+        if not math.isnan(self.min_distance):
+            parts.append(f"min_distance={self.min_distance:.4g}")
+        parts.append(f"solve_time={self.solve_time * 1e3:.3g} ms")
+        if self.message:
+            m = self.message if len(self.message) <= 60 else self.message[:57] + "..."
+            parts.append(f"message={m!r}")
+        return f"IKResult({', '.join(parts)})"
 
     def __getstate__(self):
         # Pickled and copied with the node points themselves, not the robot that computes them.

@@ -32,6 +32,20 @@ COMMON = ("scenario", "out", "csv", "plot", "poses", "quiet", "viz", "html", "zm
 """Destinations of the options every scenario shares (the rest go to the scenario)."""
 
 
+class DefaultsFormatter(argparse.HelpFormatter):
+    """Help with each option's default said once: appended only when the help text does not say
+    it already, and never for a flag (``--no-floor``'s stored True reads as the opposite of what
+    the flag does), a required option or an option without a default (no "(default: None)")."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        d = action.default
+        if ("default" in text or action.required or action.nargs == 0 or d is None
+                or d is argparse.SUPPRESS or isinstance(d, bool)):
+            return text
+        return text + " (default: %(default)s)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     g = common.add_argument_group("output (every scenario)")
@@ -63,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="scenario", metavar="SCENARIO", required=True)
     for sc in available_scenarios().values():
         p = sub.add_parser(sc.name, help=sc.help, description=sc.help, parents=[common],
-                           formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                           formatter_class=DefaultsFormatter)
         if sc.add_arguments is not None:
             sc.add_arguments(p)
     return parser

@@ -95,27 +95,76 @@ def _start(args, tmp_path):
                             start_new_session=True)
 
 
-MAP = ["pa10", "--resolution", "0.05", "--orientations", "40", "--out", "m.zarr", "--quiet"]
+MAP = ["pa10", "--resolution", "0.05", "--orientations", "40", "--out", "m.zarr"]
+
+
+class _Stderr:
+    """The stderr of a process, collected by a thread (the progress bar says when the run is
+    under way)."""
+
+    def __init__(self, p):
+        self.text = ""
+        self.thread = threading.Thread(target=self._read, args=(p,), daemon=True)
+        self.thread.start()
+
+    def _read(self, p):
+        for chunk in iter(lambda: p.stderr.read(1), ""):
+            self.text += chunk
+
+    def wait_for(self, word, timeout):
+        deadline = time.monotonic() + timeout
+        while word not in self.text and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return word in self.text
+
+    def lines(self):
+        self.thread.join(timeout=30)
+        return [x.strip() for x in self.text.replace("\r", "\n").splitlines() if x.strip()]
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("workers", ["0", "2"])
-@pytest.mark.parametrize("delay", [2.0, 6.0, 12.0])
+@pytest.mark.parametrize("delay", [0.0, 1.5, 4.0])
 def test_ctrl_c_ends_the_run_with_one_line(tmp_path, workers, delay):
+    """SIGINT to the whole process group (a terminal's Ctrl-C) ``delay`` seconds after the
+    progress bar appears (the engine is up: in process, the kernels load; with workers, the
+    cluster runs chunks): one line, status 130, no partial store, no process left."""
     p = _start(MAP + ["--workers", workers], tmp_path)
+    err = _Stderr(p)
+    assert err.wait_for("reach:", 240), err.text
     time.sleep(delay)
     if p.poll() is not None:
-        pytest.skip(f"the map finished within {delay} s: nothing to interrupt")
-    os.killpg(p.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
-    out, err = p.communicate(timeout=120)
-    assert p.returncode == 130, err
-    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
-    assert err.strip().splitlines()[-1].startswith("reach: interrupted"), err
+        pytest.skip(f"the map finished within {delay} s of its start: nothing to interrupt")
+    os.killpg(p.pid, signal.SIGINT)
+    p.wait(timeout=120)
+    lines = err.lines()
+    assert p.returncode == 130, err.text
+    assert "Traceback" not in err.text and "KeyboardInterrupt" not in err.text, err.text
+    assert lines[-1].startswith("reach: interrupted"), err.text
     assert not (tmp_path / "m.zarr").exists() and not _partials(tmp_path)
-    # Every process of the run is gone (the workers included).
-    time.sleep(1)
-    with pytest.raises(ProcessLookupError):
-        os.killpg(p.pid, 0)
+    # Every process of the run is gone (the workers included), within a few seconds.
+    deadline = time.monotonic() + 20
+    left = _group(p.pid)
+    while left and time.monotonic() < deadline:
+        time.sleep(0.2)
+        left = _group(p.pid)
+    assert not left, left
+
+
+def _group(pgid: int) -> list[str]:
+    """Command lines of the live processes of the process group ``pgid``."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            fields = stat[stat.rindex(")") + 2:].split()
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                out.append((d / "cmdline").read_bytes().replace(b"\0", b" ").decode()[:120])
+        except (OSError, ValueError):
+            continue
+    return out
 
 
 def _listener(reply: bytes | None):
@@ -185,8 +234,8 @@ def test_lost_scheduler_or_workers_end_the_run_with_one_line(tmp_path, kill):
 
         with Client(addr, timeout="60s") as c:
             c.wait_for_workers(2, timeout=120)
-        p = _start(MAP[:-1] + ["--scheduler", addr, "--worker-timeout", "5", "--timeout", "20"],
-                   tmp_path)
+        p = _start(MAP + ["--quiet", "--scheduler", addr, "--worker-timeout", "5", "--timeout",
+                          "20"], tmp_path)
         time.sleep(8)
         if p.poll() is not None:
             pytest.skip("the map finished before anything could be killed")

@@ -108,6 +108,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run(args) -> int:
+    import logging
+
     from catenary_pin import CatenaryError, InvalidArgumentError
 
     from .cluster import ClusterLostError
@@ -125,6 +127,13 @@ def _run(args) -> int:
             if not (v > 0 and v < float("inf")):
                 raise InvalidArgumentError(name.replace("_", "-"), f"must be a positive number "
                                            f"of seconds, got {v!r}")
+        if args.scheduler is not None or args.workers != 0:
+            # Dask's client logs a lost scheduler with tracebacks (through the handlers that
+            # its logging configuration installs on import); the run's error says it in one line.
+            import distributed  # noqa: F401
+
+            for h in logging.getLogger("distributed").handlers:
+                h.setLevel(logging.CRITICAL + 1)
         m = compute_map(args.robot, args.resolution, args.orientations,
                         position_only=args.position_only, tool_axis=parse_axis(args.tool_axis),
                         manipulability=args.manipulability, workers=args.workers,

@@ -11,9 +11,10 @@ traceback or a freeze.
 * **Watching.** Results are polled, not awaited: a client that lost its scheduler (killed
   mid-run), cancelled futures, or a cluster with no worker for ``worker_timeout`` seconds end
   the run with :class:`ClusterLostError`.
-* **Interrupting.** Worker processes of the embedded cluster start with SIGINT blocked (a
-  terminal's Ctrl-C reaches the whole process group): the client's process alone handles it,
-  cancels the tasks and closes the cluster.
+* **Interrupting.** A terminal's Ctrl-C reaches the whole process group: the client's process
+  handles it (cancels the tasks, closes the cluster); the embedded cluster's worker processes
+  start with their standard error on /dev/null, so that one interrupted while it starts prints
+  nothing over the client's one line.
 """
 
 from __future__ import annotations
@@ -102,6 +103,27 @@ def sigint_blocked():
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+@contextlib.contextmanager
+def _children_quiet():
+    """File descriptor 2 on /dev/null while the embedded cluster's processes start, so that
+    they inherit it: a worker that a terminal's Ctrl-C reaches while it starts dies without
+    printing a traceback over this process's one line (their errors reach the client as
+    exceptions; their logs are silenced anyway)."""
+    import os
+    import sys
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
 def connect(scheduler, workers: int, processes: bool, timeout: float):
     """``(client, cluster, engine)``: a client of the scheduler at ``scheduler``, or of an
     embedded ``LocalCluster`` of ``workers`` on 127.0.0.1 (``cluster`` then, else None)."""
@@ -118,7 +140,7 @@ def connect(scheduler, workers: int, processes: bool, timeout: float):
         return client, None, scheduler
     # Loopback only: the embedded cluster serves no one else.
     where = {"host": "127.0.0.1"} if processes else {}  # threads: inproc://
-    with sigint_blocked():
+    with sigint_blocked(), _children_quiet():
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes,
                                dashboard_address=None, silence_logs=50, **where)
     try:

@@ -5,12 +5,19 @@ loaded from the cache and those compiled in this process, and where the cache is
 (:mod:`catenary_pin._numba_cache` says how that place is chosen). ``scripts/bootstrap.py`` runs it
 after installing, so that the first solve of a fresh environment loads the kernels instead of
 compiling them (seconds instead of tens of seconds); after a wheel install, run it once.
+
+With a warm cache this takes seconds: a manifest (in the package's temporary folder, per
+install) lists the kernels that the last full run went through; when every one of them has a
+current entry in the cache, the solves are skipped (``--force`` runs them anyway). A compile
+prints its progress (:mod:`catenary_pin._numba_cache`), so that no stretch is silent.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -62,13 +69,65 @@ def warm() -> float:
     return time.perf_counter() - t0
 
 
+def _manifest() -> Path:
+    """Where the kernels of the last full run are listed (one file per installed package)."""
+    here = str(Path(__file__).resolve().parent)
+    key = hashlib.sha1(f"{here}|{sys.version_info[:2]}".encode()).hexdigest()[:16]
+    return registry.temp_cache_dir() / f"warm-{key}.json"
+
+
+def current() -> tuple[bool, int]:
+    """Whether every kernel of the manifest has a current cache entry (numba imported, the
+    package's kernel modules registered); with the number of kernels checked."""
+    import catenary_pin.ik.batch  # noqa: F401 - every kernel module registers its kernels
+    import catenary_pin.ik.solver  # noqa: F401
+
+    try:
+        names = set(json.loads(_manifest().read_text())["kernels"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return False, 0
+    by_name = {f"{k.py_func.__module__}.{k.py_func.__qualname__}": k for k in registry.KERNELS}
+    if not names or not names <= set(by_name):
+        return False, 0
+    registry.materialize()
+    return all(registry.cached(by_name[n]) for n in names), len(names)
+
+
+def _write_manifest(stats: list[dict]) -> None:
+    used = sorted(s["kernel"] for s in stats if s["hits"] or s["misses"])
+    try:
+        path = _manifest()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"kernels": used}))
+        os.replace(tmp, path)
+    except OSError:  # no writable temporary folder: the next run checks by solving
+        pass
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="Compile or load catenary_pin's numba kernels.")
     p.add_argument("--json", metavar="FILE", help="write the per-kernel figures as JSON")
     p.add_argument("--quiet", action="store_true", help="print the summary line only")
+    p.add_argument("--force", action="store_true",
+                   help="run the solves even when the cache is current")
     a = p.parse_args(argv)
+    t0 = time.perf_counter()
+    ok, n = (False, 0) if a.force else current()
+    if ok:
+        print(f"catenary_pin kernels: all {n} kernels current in the cache (checked in "
+              f"{time.perf_counter() - t0:.1f} s)", flush=True)
+        if a.json:
+            Path(a.json).write_text(json.dumps({"seconds": time.perf_counter() - t0,
+                                                "current": True, "kernels":
+                                                registry.kernel_stats(),
+                                                "fallback": registry._FALLBACK}, indent=2))
+        return 0
+    print("catenary_pin: loading or compiling the numba kernels ...", file=sys.stderr,
+          flush=True)
     seconds = warm()
     stats = registry.kernel_stats()
+    _write_manifest(stats)
     hits = sum(s["hits"] for s in stats)
     misses = sum(s["misses"] for s in stats)
     if not a.quiet:
@@ -79,8 +138,9 @@ def main(argv=None) -> int:
     print(f"catenary_pin kernels: {len(stats)} kernels, {hits} signatures loaded from the "
           f"cache, {misses} compiled, in {seconds:.1f} s; cache: {', '.join(paths) or 'none'}")
     if a.json:
-        Path(a.json).write_text(json.dumps({"seconds": seconds, "kernels": stats,
-                                            "fallback": registry._FALLBACK}, indent=2))
+        Path(a.json).write_text(json.dumps({"seconds": seconds, "current": False,
+                                            "kernels": stats, "fallback": registry._FALLBACK},
+                                           indent=2))
     return 0
 
 

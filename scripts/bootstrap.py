@@ -10,9 +10,10 @@ Debian's chromium; when it is missing and we are root on a Debian-like system, i
 with apt-get (otherwise those tests skip and say why).
 
 Last, every numba kernel is compiled into numba's on-disk cache (``python -m
-catenary_pin._numba_warm``: tens of seconds the first time or after a kernel changes, about a
-second when the cache is current), so that the first solve of the main job loads the kernels
-instead of compiling them. The benchmark's Drake peer is not installed here (its own extra:
+catenary_pin._numba_warm``, with a line of progress every few seconds: a minute or two the first
+time or after a kernel changes on a 2-core machine, about two seconds when the cache is current),
+so that the first solve of the main job loads the kernels instead of compiling them. The
+benchmark's Drake peer is not installed here (its own extra:
 ``.venv/bin/python -m pip install -e '.[drake]'``).
 """
 
@@ -60,14 +61,12 @@ def main() -> int:
 
 def warm_kernels() -> None:
     """Fill numba's cache with every kernel (best effort: a failure only warns, and the kernels
-    then compile on first use)."""
-    proc = subprocess.run([str(PY), "-m", "catenary_pin._numba_warm", "--quiet"], cwd=ROOT,
-                          capture_output=True, text=True)
-    if proc.returncode == 0:
-        print((proc.stdout.strip().splitlines() or ["kernels ready"])[-1], flush=True)
-    else:
-        print("warning: could not fill numba's cache (the kernels will compile on first use):\n"
-              + proc.stderr[-2000:], flush=True)
+    then compile on first use). Its progress lines go straight to the terminal; with a current
+    cache it only checks the cache's index files (about a second)."""
+    proc = subprocess.run([str(PY), "-m", "catenary_pin._numba_warm", "--quiet"], cwd=ROOT)
+    if proc.returncode != 0:
+        print("warning: could not fill numba's cache (the kernels will compile on first use)",
+              flush=True)
 
 
 def install_chromium() -> None:

@@ -122,8 +122,9 @@ def test_warm_up_command_reports_every_kernel(tmp_path):
     """``python -m catenary_pin._numba_warm`` (run by scripts/bootstrap.py) goes through every
     kernel; run against the checkout's own cache, which the bootstrap filled."""
     report = tmp_path / "warm.json"
-    proc = subprocess.run([sys.executable, "-m", "catenary_pin._numba_warm", "--quiet", "--json",
-                           str(report)], cwd=ROOT, capture_output=True, text=True, timeout=900)
+    proc = subprocess.run([sys.executable, "-m", "catenary_pin._numba_warm", "--quiet", "--force",
+                           "--json", str(report)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=900)
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "catenary_pin kernels:" in proc.stdout
     data = json.loads(report.read_text())
@@ -132,3 +133,24 @@ def test_warm_up_command_reports_every_kernel(tmp_path):
             "confirm_joint_frames", "admissible"} <= names
     entry = [k for k in data["kernels"] if k["hits"] or k["misses"]]
     assert entry and all(k["signatures"] >= 1 for k in entry)
+
+
+def test_warm_up_with_a_current_cache_only_checks_it(tmp_path):
+    """After a full run, the warm-up finds every kernel it went through current in the cache and
+    skips the solves; an empty cache (another NUMBA_CACHE_DIR) is not taken for a current one."""
+    cmd = [sys.executable, "-m", "catenary_pin._numba_warm", "--quiet"]
+    first = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert first.returncode == 0, first.stderr[-4000:]
+    second = subprocess.run(cmd + ["--json", str(tmp_path / "w.json")], cwd=ROOT,
+                            capture_output=True, text=True, timeout=900)
+    assert second.returncode == 0, second.stderr[-4000:]
+    assert "kernels current in the cache" in second.stdout
+    assert json.loads((tmp_path / "w.json").read_text())["current"] is True
+    assert "compil" not in second.stderr
+    probe = ("from catenary_pin import _numba_warm as w; ok, n = w.current(); "
+             "print(ok, n)")
+    empty = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True,
+                           text=True, timeout=300,
+                           env=_env(NUMBA_CACHE_DIR=str(tmp_path / "empty")))
+    assert empty.returncode == 0, empty.stderr[-4000:]
+    assert empty.stdout.split()[0] == "False"

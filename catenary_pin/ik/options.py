@@ -111,6 +111,14 @@ class IKOptions:
     limit_boundary: bool = True
 
 
+def options_section() -> str:
+    """The options as the ``Keyword Args:`` section of :class:`~catenary_pin.IKSolver`'s
+    docstring: the ``Attributes:`` entries above, so that ``help(IKSolver)`` lists every option
+    from the one text that documents them."""
+    _, found, entries = (IKOptions.__doc__ or "").partition("\n    Attributes:\n")
+    return "    Keyword Args:\n" + entries.rstrip() + "\n" if found else ""
+
+
 _OPTION_NAMES = set(IKOptions.__dataclass_fields__)
 
 

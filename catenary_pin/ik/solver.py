@@ -30,7 +30,7 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.cart import CartStrategy
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.offset_srs import OffsetSRSStrategy
-from catenary_pin.ik.options import IKOptions, check_options, known_options
+from catenary_pin.ik.options import IKOptions, check_options, known_options, options_section
 from catenary_pin.ik.planar import PlanarStrategy
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.six_r import SixRStrategy
@@ -51,7 +51,11 @@ class IKSolver:
     A solver reuses buffers and the robot's Pinocchio data, so one solver serves one thread at a
     time: a call that overlaps another raises :class:`~catenary_pin.ConcurrentUseError` instead
     of returning a wrong answer. Use one solver per thread (the batch call,
-    :func:`catenary_pin.solve_srs_batch`, runs its own threads safely)."""
+    :func:`catenary_pin.solve_srs_batch`, runs its own threads safely).
+
+    Options are keyword arguments, the fields of :class:`~catenary_pin.IKOptions` (listed
+    below); an unknown name raises :class:`~catenary_pin.InvalidArgumentError` naming it.
+    """
 
     def __init__(self, robot: Robot, **options):
         if not isinstance(robot, Robot):
@@ -75,6 +79,24 @@ class IKSolver:
 
             self.collision = CollisionSolver(robot, self.ctx, self.strategy, self._solve_free,
                                              self.options)
+
+    def __repr__(self) -> str:
+        """One line: the robot, its structure, the backend and every option away from this
+        robot's default (obstacles, half-spaces and node constraints by their count)."""
+        default = check_options(self.robot, IKOptions())  # defaults as resolved for this robot
+        parts = [f"robot={self.robot.name!r}", f"kind={self.kind!r}",
+                 f"backend={self.options.backend!r}"]
+        for name in IKOptions.__dataclass_fields__:
+            value = getattr(self.options, name)
+            if name == "backend" or _same(value, getattr(default, name)):
+                continue
+            if name in ("obstacles", "halfspaces", "node_constraints"):
+                parts.append(f"{len(value)} {name.replace('_', ' ')}")
+            elif name == "field" and np.ndim(value) == 2:
+                parts.append(f"field=<{len(value)} node rows>")
+            else:
+                parts.append(f"{name}={value!r}")
+        return f"IKSolver({', '.join(parts)})"
 
     # --- what the strategies hold, for tests and tools --------------------------------------
     @property
@@ -232,6 +254,17 @@ class IKSolver:
                     return (f"{what} outside the admissible workspace: half-space {k} violated "
                             f"by {v:.4g}; no configuration reaches it")
         return ""
+
+
+# help(IKSolver) and the API reference list the options where a user looks for them.
+IKSolver.__doc__ = f"{IKSolver.__doc__.rstrip()}\n\n{options_section()}"
+
+
+def _same(a, b) -> bool:
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):  # arrays: never a default
+        return False
 
 
 def solve_ik(robot: Robot, position, rotation=None, q_prev=None, **options) -> IKResult:

@@ -23,6 +23,14 @@ ARMS = [
 ]
 
 
+def test_torso_arm_full_poses_are_solved():
+    """Tiago: a prismatic torso and a joint ahead of a closed-form 6R arm, searched."""
+    r = cp.load_robot("tiago_no_hand", ee_frame="arm_tool_link")
+    assert r.kind == "searched_six_r"
+    ok, ep, er = _consistency(r, "pose", 6, 3)
+    assert ok == 6 and ep <= 1e-6 and er <= 1e-6
+
+
 def _consistency(r, mode, count, seed):
     """Success count, and the worst FK errors of the successes on the robot's own frame."""
     s = cp.IKSolver(r)

@@ -33,6 +33,7 @@ from catenary_pin.ik.offset_srs import OffsetSRSStrategy
 from catenary_pin.ik.options import IKOptions, check_options, known_options, options_section
 from catenary_pin.ik.planar import PlanarStrategy
 from catenary_pin.ik.result import IKResult
+from catenary_pin.ik.searched_six_r import SearchedSixRStrategy
 from catenary_pin.ik.six_r import SixRStrategy
 from catenary_pin.ik.srs import SRSStrategy
 from catenary_pin.nodes.constraints import as_halfspaces
@@ -42,7 +43,8 @@ from catenary_pin.validate import all_finite, as_position, as_rotation, embed3
 
 _clock = time.perf_counter
 STRATEGIES = {"srs": SRSStrategy, "planar": PlanarStrategy, "cart": CartStrategy,
-              "offset_srs": OffsetSRSStrategy, "six_r": SixRStrategy}
+              "offset_srs": OffsetSRSStrategy, "six_r": SixRStrategy,
+              "searched_six_r": SearchedSixRStrategy}
 
 
 class IKSolver:

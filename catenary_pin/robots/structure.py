@@ -21,6 +21,9 @@ joint frames, so any description of the same mechanism gives the same nodes:
   form (:mod:`catenary_pin.decode.six_r`). The nodes are points of consecutive axes (the feet of
   their common perpendiculars) and the tip: constant distances, for the field's choice among
   the solutions, the capsules and the pictures.
+* **searched_six_r** -- a revolute joint, optionally after a prismatic torso, ahead of such a 6R
+  arm (Tiago's arm: its last six joints have a spherical wrist and meeting shoulder axes): the
+  first joint is searched, each value solved in closed form.
 
 Each test is run at several configurations; a residual (a miss distance between axes that should
 meet, a change of a link length) above ``tolerance`` rejects the structure with an error naming the
@@ -37,7 +40,7 @@ import pinocchio as pin
 from catenary_pin.errors import UnsupportedStructureError
 from catenary_pin.geometry import perpendicular
 
-KINDS = ("planar", "cart", "srs", "offset_srs", "six_r")
+KINDS = ("planar", "cart", "srs", "offset_srs", "six_r", "searched_six_r")
 _ANGLE_TOL = 1e-7
 
 
@@ -375,14 +378,19 @@ class _Analysis:
         return self._finish("offset_srs", frames, nodes_per_q, residual, defects,
                             groups=((0, 1, 2), (3,), (4, 5)))
 
-    def six_r(self) -> NodeStructure:
+    def six_r(self, kind: str = "six_r") -> NodeStructure:
+        """A 6R closed-form family in the last six joints (all of them for ``six_r``; for
+        ``searched_six_r`` the joints before them, a revolute joint and optionally a prismatic
+        torso ahead of it, are searched)."""
         defects: dict[str, float] = {}
-        n = self.names
+        o = len(self.chain) - 6
+        n = self.names[o:]
         for lines in self.lines:
-            _, res = concurrent_point(lines[3:6])
+            sub = lines[o:]
+            _, res = concurrent_point(sub[3:6])
             defects["spherical wrist"] = max(defects.get("spherical wrist", 0.0), res)
-            par = max(np.linalg.norm(np.cross(lines[1].direction, ln.direction))
-                      for ln in lines[2:4])
+            par = max(np.linalg.norm(np.cross(sub[1].direction, ln.direction))
+                      for ln in sub[2:4])
             defects["parallel 2-4"] = max(defects.get("parallel 2-4", 0.0), float(par))
         family = min(defects, key=defects.get)
         if defects[family] > self.tol:
@@ -390,8 +398,10 @@ class _Analysis:
                 f"6R chain with neither a spherical wrist ({n[3]}, {n[4]}, {n[5]} meeting: miss "
                 f"{defects['spherical wrist']:.4g}) nor parallel axes {n[1]}, {n[2]}, {n[3]} "
                 f"(sine {defects['parallel 2-4']:.4g}); tolerance {self.tol:.3g}")
+        r0 = 0 if self.lines[0][0].revolute else 1  # a torso's slide carries no node
         nodes_per_q = []
         for lines, ee in zip(self.lines, self.ee_points, strict=True):
+            lines = lines[r0:]
             pts = []
             for i, ln in enumerate(lines):
                 other = lines[1] if i == 0 else lines[i - 1]
@@ -407,10 +417,12 @@ class _Analysis:
         first = nodes_per_q[0]
         keep = [0] + [i for i in range(1, len(first))
                       if np.linalg.norm(first[i] - first[i - 1]) > max(self.tol, 1e-9)]
-        frames = [self.chain[i] if i < len(self.chain) else None for i in keep]
+        chain = self.chain[r0:]
+        frames = [chain[i] if i < len(chain) else None for i in keep]
         nodes_per_q = [p[keep] for p in nodes_per_q]
-        return self._finish("six_r", frames, nodes_per_q, defects[family], defects,
-                            groups=((3, 4, 5),) if family == "spherical wrist" else ((1, 2, 3),))
+        g = (3, 4, 5) if family == "spherical wrist" else (1, 2, 3)
+        return self._finish(kind, frames, nodes_per_q, defects[family], defects,
+                            groups=(tuple(o + i for i in g),))
 
     def offsets_report(self) -> str:
         """Consecutive axis pairs that neither meet nor coincide, for error messages."""
@@ -480,6 +492,12 @@ def analyse(
         raise UnsupportedStructureError("; ".join(errors[-2:]))
     if n == 6 and all(revolute):
         return an.six_r()
+    if n in (7, 8) and all(revolute[n - 7:]) and (n == 7 or not revolute[0]):
+        # A joint (and a torso's slide) ahead of a closed-form 6R arm: searched (Tiago's arm).
+        try:
+            return an.six_r("searched_six_r")
+        except UnsupportedStructureError:
+            pass  # the message below names the offsets
     kinds = "".join("R" if r else "P" for r in revolute)
     raise UnsupportedStructureError(
         f"unsupported structure: chain {kinds} ({', '.join(an.names)}) is neither a planar chain, "

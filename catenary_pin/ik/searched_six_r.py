@@ -1,0 +1,154 @@
+"""A joint (and a torso's slide) ahead of a closed-form 6R arm: Tiago's arm.
+
+With :math:`T = E_0(d)\\,E_1(q_1)\\,E_2 \\cdots E_7\\,M` (``E_0`` the torso, when there is one),
+each value of the searched joint leaves the 6R problem
+:math:`E_2 \\cdots E_7 M = E_1(q_1)^{-1} E_0(d)^{-1} T`, whose solutions are all in closed form
+(:mod:`catenary_pin.decode.six_r`: Tiago's last six joints have a spherical wrist and meeting
+shoulder axes). The full pose is a bounded 1-D search over ``q1`` (the torso held at its
+reference, then at samples of its range if no solution is found there); the field chooses the
+solution of least node potential, or ``q_prev`` the nearest. Every answer is exact; the grid
+only decides which of the arm's solutions is preferred, and a miss is reported as
+``not_found`` (a sampled search, not a certificate). Position targets add the attitude search of
+:mod:`catenary_pin.ik.six_r`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from catenary_pin.decode.angles import nearest_equivalent
+from catenary_pin.decode.screw import ScrewChain
+from catenary_pin.decode.six_r import SixRSolver
+from catenary_pin.ik import result as st
+from catenary_pin.ik.context import SolveContext
+from catenary_pin.ik.result import IKResult
+from catenary_pin.ik.six_r import ENOUGH, attitude_set
+from catenary_pin.nodes.shape import NodeSolution
+
+#: Samples of the searched joint (full pose; a quarter of them per attitude of a position
+#: target), and of the torso's range when its reference value reaches nothing.
+Q1_SAMPLES, TORSO_SAMPLES = 48, 5
+
+
+class SearchedSixRStrategy:
+    field_dim = 3
+
+    def __init__(self, ctx: SolveContext):
+        self.ctx = ctx
+        robot = ctx.robot
+        full = ScrewChain.from_robot(robot)
+        self.o = o = full.n - 6
+        self.full = full
+        sub = ScrewChain(full.axes[o:], full.points[o:], full.revolute[o:], full.tip,
+                         full.joints[o:])
+        self.solver = SixRSolver(sub, tol=max(1e-9, robot.structure.tolerance))
+        self.default_field = (ctx.option_field if ctx.option_field is not None
+                              else np.array((0.0, 0.0, -1.0)))
+        self.ref0 = np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
+        j = o - 1
+        lo, hi = ctx.lo[j], ctx.hi[j]
+        lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
+        self.q1_grid = np.linspace(lo, hi, Q1_SAMPLES)
+        self._attitudes = None
+
+    def held_points(self, position, rotation) -> dict[str, np.ndarray]:
+        return {"target": position}
+
+    def _candidates(self, T, ref, q1s, torsos=None):
+        """Solutions (k, n) of the full pose ``T`` at the searched values."""
+        o = self.o
+        torsos = [ref[0]] if torsos is None and o == 2 else (torsos if o == 2 else [None])
+        out = []
+        for d in torsos:
+            a = np.zeros((len(q1s), self.full.n))
+            a[:, o - 1] = q1s
+            if d is not None:
+                a[:, 0] = d
+            E = self.full.exponentials(a)
+            G = E[:, 0] if o == 1 else E[:, 0] @ E[:, 1]
+            Tsub = np.linalg.solve(G, T)  # G^-1 T, one per sample
+            for k in range(len(q1s)):
+                sols = self.solver.solve(Tsub[k])
+                if len(sols):
+                    row = np.empty((len(sols), self.full.n))
+                    row[:, :o] = a[k, :o]
+                    row[:, o:] = sols
+                    out.append(row)
+        return np.concatenate(out) if out else np.empty((0, self.full.n))
+
+    def _choose(self, cands, ref, prev, field, hs):
+        ctx, r = self.ctx, self.ctx.robot
+        a = nearest_equivalent(cands, ref, ctx.lo, ctx.hi, ctx.revolute)
+        inside = np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=-1)
+        rows = np.flatnonzero(inside)
+        if not len(rows):
+            return None
+        if prev is not None and not hs:
+            return a[rows[np.argmin(np.max(np.abs(a[rows] - prev), axis=1))]]
+        best, key = None, np.inf
+        for row in rows:
+            nodes = r.nodes(r.configuration(a[row]))
+            if hs and any(np.any(nodes @ h.normal > h.offset + ctx.eps) for h in hs):
+                continue
+            k = (float(np.max(np.abs(a[row] - prev))) if prev is not None else
+                 float(np.sum(nodes @ field)) if np.ndim(field) == 1 else
+                 float(np.einsum("ij,ij->", nodes, field)))
+            if k < key:
+                best, key = a[row], k
+        return best
+
+    def _full(self, T, ref, prev, field, hs, q1s):
+        c = self._candidates(T, ref, q1s)
+        best = self._choose(c, ref, prev, field, hs) if len(c) else None
+        if best is None and self.o == 2:
+            lo, hi = self.ctx.lo[0], self.ctx.hi[0]
+            c2 = self._candidates(T, ref, q1s, np.linspace(lo, hi, TORSO_SAMPLES))
+            if len(c2):
+                c = np.concatenate([c, c2])
+                best = self._choose(c, ref, prev, field, hs)
+        return best, len(c)
+
+    def _finish(self, angles, position, rotation, prev, stage):
+        sol = NodeSolution("optimal", None, np.zeros(len(self.ctx.lengths)), 0.0, 0.0, 0.0,
+                           "closed_form")
+        sol.stage = stage
+        return self.ctx.finish(angles, prev, None, position, rotation, sol, 0.0, 0)
+
+    def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
+        ctx = self.ctx
+        if local is not None:
+            return ctx.fail(st.SOLVER_ERROR, "local obstacle constraints are not supported on "
+                            "this arm yet; use obstacles= (the capsule search)", prev)
+        common = field if field is not None else self.default_field
+        ref = prev if prev is not None else self.ref0
+        if rotation is not None:
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = rotation, position
+            best, n = self._full(T, ref, prev, common, hs, self.q1_grid)
+            if best is None:
+                status = st.JOINT_LIMITS if n else st.NOT_FOUND
+                return ctx.fail(status, f"{n} solutions at {len(self.q1_grid)} samples of the "
+                                "searched joint, none inside the joint limits (a sampled "
+                                "search: not a certificate)", prev)
+            return self._finish(best, position, rotation, prev, "q1_search")
+        if self._attitudes is None:
+            self._attitudes = attitude_set()
+        start = ctx.robot.ee_pose(ctx.robot.configuration(ref)).rotation
+        q1s = self.q1_grid[::4]
+        found, useful = [], 0
+        for R in (start, *self._attitudes):
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = R, position
+            c = self._candidates(T, ref, q1s)
+            if len(c):
+                found.append(c)
+                if self._choose(c, ref, ref, common, hs) is not None:
+                    useful += 1
+                    if useful >= ENOUGH:
+                        break
+        best = self._choose(np.concatenate(found), ref, prev, common, hs) if found else None
+        if best is None:
+            return ctx.fail(st.NOT_FOUND, "no sampled attitude and value of the searched joint "
+                            "reaches the target inside the limits (a sampled search: not a "
+                            "certificate)", prev)
+        return self._finish(best, position, None, prev, "attitude_search")

@@ -54,9 +54,10 @@ def import_times(python: str, repeats: int, env: dict, cwd: Path) -> dict:
 def _install_wheel(tmp: Path) -> Path:
     """The wheel built from the checkout, installed into a folder of its own."""
     wheels = tmp / "wheel"
-    cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-           "-w", str(wheels), str(ROOT)]
-    _timed(cmd)
+    cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(ROOT)]
+    if subprocess.run(cmd[:5] + ["--no-build-isolation"] + cmd[5:], capture_output=True
+                      ).returncode != 0:
+        _timed(cmd)  # this environment's setuptools cannot build it: pip fetches a backend
     (whl,) = wheels.glob("catenary_pin-*.whl")
     site = tmp / "site"
     _timed([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site),

@@ -1,0 +1,66 @@
+"""The kernel cache's stamps follow the callees' files (:mod:`catenary_pin._numba_cache`).
+
+numba keys a cached function on its own source file only; a kernel that calls a kernel of
+another file would keep its old copy of the callee after that file changed. Two small kernel
+modules in a temporary package: the caller's answer follows an edit of the callee's file in the
+next process, and an unchanged pair loads from the cache.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+CALLEE = """
+from catenary_pin._numba_cache import jit
+
+@jit()
+def value():
+    return {v}
+"""
+CALLER = """
+from catenary_pin._numba_cache import jit
+from kpkg.callee import value
+
+@jit()
+def twice():
+    return 2 * value()
+"""
+RUN = """
+import json
+from catenary_pin import _numba_cache
+from kpkg.caller import twice
+out = twice()
+stats = {k["kernel"]: k for k in _numba_cache.kernel_stats()}
+print(json.dumps({"out": out, "caller": stats["kpkg.caller.twice"]}))
+"""
+
+
+def _run(tmp: Path) -> dict:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp / "cache"),
+               PYTHONPATH=os.pathsep.join([str(tmp), str(ROOT)]),
+               CATENARY_PIN_COMPILE_MESSAGES="0")
+    proc = subprocess.run([sys.executable, "-c", RUN], env=env, cwd=tmp, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_a_callee_edit_recompiles_its_callers(tmp_path):
+    pkg = tmp_path / "kpkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "callee.py").write_text(CALLEE.format(v=1))
+    (pkg / "caller.py").write_text(CALLER)
+    first = _run(tmp_path)
+    assert first["out"] == 2 and first["caller"]["misses"] == 1
+    again = _run(tmp_path)
+    assert again["out"] == 2 and again["caller"]["hits"] == 1 and again["caller"]["misses"] == 0
+    (pkg / "callee.py").write_text(CALLEE.format(v=21))  # the caller's file is unchanged
+    edited = _run(tmp_path)
+    assert edited["out"] == 42 and edited["caller"]["misses"] == 1

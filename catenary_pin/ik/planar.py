@@ -185,8 +185,11 @@ def fast_admissible(ctx: SolveContext, lengths, common, base, target, fixed, fra
                     aux = auxiliary_forces(m, base, target, pull_direction(common, c.free),
                                            lengths)
                 field = c.cf + beta * o.alpha * (aux if r2 is None else aux + r2)
-            code = constrained_stage(field, c.held, P, lengths, hs_n, hs_o, T, origin, *loc,
-                                     not fixed, nodes, slack)
+            try:
+                code = constrained_stage(field, c.held, P, lengths, hs_n, hs_o, T, origin, *loc,
+                                         not fixed, nodes, slack)
+            except ZeroDivisionError:  # a link's tension exactly zero: not certified here
+                return None  # the caller's convex solve (Clarabel) settles the target
             if code != TAUT:
                 return None
             solves += 1

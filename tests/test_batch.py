@@ -131,3 +131,50 @@ def test_batch_refuses_non_finite_and_non_rotations_by_name():
         cp.solve_srs_batch(r, P, Rb)
     res = cp.solve_srs_batch(r, P, R)
     assert res.status.dtype.kind == "U" and set(res.status) <= set(STATUSES)
+
+
+@pytest.mark.parametrize("which", ["positions", "rotations"])
+@pytest.mark.parametrize("kind", ["numeric strings", "complex", "bools"])
+def test_batch_refuses_what_the_scalar_solver_refuses(which, kind):
+    """Numeric strings, complex numbers (the imaginary part would be dropped) and bools are
+    refused by name, as IKSolver.solve refuses them."""
+    r = robot("pa10")
+    P, R = np.zeros((2, 3)), np.tile(np.eye(3), (2, 1, 1))
+    bad = {"numeric strings": lambda a: a.astype(str).tolist(),
+           "complex": lambda a: a.astype(complex),
+           "bools": lambda a: (a != 0).tolist()}[kind]
+    args = (bad(P), R) if which == "positions" else (P, bad(R))
+    with pytest.raises(cp.InvalidArgumentError, match=which) as e:
+        solve_srs_batch(r, *args)
+    assert e.value.argument == which
+    with pytest.raises(cp.InvalidArgumentError):
+        cp.IKSolver(r).solve(*(bad(P[0]) if which == "positions" else P[0],
+                               bad(R[0]) if which == "rotations" else R[0]))
+
+
+@pytest.mark.parametrize("name", ["pa10", "iiwa14"])
+def test_mixed_targets_are_decided_in_the_kernel_as_the_scalar_solver_decides(name):
+    """Poses of a reachability map (about half unreachable): the kernel decides every row
+    (no scalar fallback for the unreachable ones), and a sample of each status agrees with
+    IKSolver.solve (default options: the scan, the 8 branches, the limit-boundary search);
+    every success is FK-confirmed."""
+    from catenary_pin.reach import plan_map
+
+    r = robot(name)
+    plan = plan_map(name, 0.2, 12)
+    c, O = plan.grid.centers, plan.orientations
+    P, R = np.repeat(c, len(O), axis=0), np.tile(O, (len(c), 1, 1))
+    res = solve_srs_batch(r, P, R)
+    assert 0.2 < res.success.mean() < 0.8
+    assert res.fallback.sum() <= 0.01 * len(P)
+    assert {"infeasible", "joint_limits"} <= set(res.status)
+    solver = cp.IKSolver(r)
+    rng = np.random.default_rng(0)
+    for status in ("success", "infeasible", "joint_limits"):
+        rows = np.flatnonzero(res.status == status)
+        for i in rng.choice(rows, size=min(15, len(rows)), replace=False):
+            one = solver.solve(P[i], R[i])
+            assert one.success == (status == "success"), (status, i, one.status)
+            if status == "success":
+                M = r.ee_pose(res.q[i])
+                assert np.linalg.norm(M.translation - P[i]) <= solver.pos_tol

@@ -9,9 +9,14 @@ the best branch,
 .. math:: v(\psi) = \min_{\text{8 branches}} \max_j \max(l_j - q_j(\psi),\ q_j(\psi) - u_j),
 
 is minimised over the elbow circle: a 10 degree grid, its three best points (within 0.1 rad) on
-a 1 degree grid, and a bounded Brent minimisation (scipy's ``fminbound``, ported) from each local
-minimum within 0.02 rad, best first; a minimum with :math:`v \le 10^{-6}` gives the
-configuration, clipped into the limits (code ``BOUNDARY``: the FK check decides).
+a 1 degree grid, and a bounded Brent minimisation (scipy's ``fminbound``, ported; at most
+``BRENT_EVALS`` evaluations, stopped at the first point within ``ACCEPT``) from the
+``BRENT_MINIMA`` best local minima within 0.02 rad; a point with :math:`v \le 10^{-6}` gives
+the configuration, clipped into the limits (code ``BOUNDARY``: the FK check decides). The
+scalar search minimises up to 12 minima with 80 evaluations each: the compiled budget is
+smaller, because a Brent run costs about 30 decodings of the 8 branches and nearly all of them
+end above ``ACCEPT``; ``scripts/benchmark_reach.py`` measures what the smaller budget misses
+(the poses it calls unreachable that ``IKSolver.solve`` solves).
 
 Most targets the scan rejected are far from the limits. A closed-form lower bound of
 :math:`v(\psi)` skips their decoding: joint 4 does not depend on :math:`\psi`, and joints 2 and
@@ -48,6 +53,8 @@ from catenary_pin.decode.vec import (
 COARSE_TOL = 0.1  # rad: coarse grid points kept for the fine grid
 FINE_TOL = 0.02  # rad: fine-grid minima worth a 1-D minimisation
 ACCEPT = 1e-6  # rad: a minimum this close to the limits is taken (clipped)
+BRENT_EVALS = 32  # a V-shaped minimum (joints at their limits) reaches ACCEPT in about 25
+BRENT_MINIMA = 2  # fine-grid minima minimised, best first (the scalar search tries up to 12)
 
 
 @jit
@@ -125,7 +132,9 @@ def _score(psi, E, W, Rt, z, j4a, j4b, fa, fb, G, L, ang, tol):
 @jit
 def _brent(a, b, E, W, Rt, z, j4a, j4b, fa, fb, G, L, ang, xatol, maxfun):
     """Bounded minimisation of :func:`_worst` over ``[a, b]`` by Brent's method, as scipy's
-    ``minimize_scalar(method="bounded")`` runs it; returns the minimiser."""
+    ``minimize_scalar(method="bounded")`` runs it; returns the minimiser. It stops at the first
+    point within ``ACCEPT`` of the limits: the search takes it (the scalar search, which runs on
+    to convergence, ends at a point at least as good, and takes it too)."""
     sqrt_eps = math.sqrt(2.2e-16)
     golden = 0.5 * (3.0 - math.sqrt(5.0))
     fulc = a + golden * (b - a)
@@ -137,7 +146,7 @@ def _brent(a, b, E, W, Rt, z, j4a, j4b, fa, fb, G, L, ang, xatol, maxfun):
     xm = 0.5 * (a + b)
     tol1 = sqrt_eps * abs(xf) + xatol / 3.0
     tol2 = 2.0 * tol1
-    while abs(xf - xm) > (tol2 - 0.5 * (b - a)):
+    while abs(xf - xm) > (tol2 - 0.5 * (b - a)) and fx > ACCEPT:
         use_golden = True
         if abs(e) > tol1:
             use_golden = False
@@ -235,12 +244,13 @@ def limit_boundary(E, W, Rt, z, j4a, j4b, tip, G, L, out):
         if scores[i] <= left and scores[i] <= right and math.isfinite(scores[i]):
             minima[m] = i
             m += 1
-    minima = minima[:m][np.argsort(scores[minima[:m]], kind="mergesort")][:12]
+    minima = minima[:m][np.argsort(scores[minima[:m]], kind="mergesort")][:BRENT_MINIMA]
     h = math.radians(1.0)
     for j in minima:
         if scores[j] > FINE_TOL:
             break
-        x = _brent(grid[j] - h, grid[j] + h, E, W, Rt, z, j4a, j4b, fa, fb, G, L, ang, 1e-12, 80)
+        x = _brent(grid[j] - h, grid[j] + h, E, W, Rt, z, j4a, j4b, fa, fb, G, L, ang, 1e-10,
+                   BRENT_EVALS)
         if _score(x, E, W, Rt, z, j4a, j4b, fa, fb, G, L, ang, math.inf) <= ACCEPT:
             for k in range(7):
                 out[k] = min(max(ang[k], L[0, k]), L[1, k])

@@ -46,6 +46,7 @@ nb_execution_timeout = int(os.environ.get("CATENARY_DOCS_CELL_TIMEOUT", "300")) 
 nb_execution_raise_on_error = True  # a failing notebook fails the build
 nb_execution_show_tb = True
 nb_merge_streams = True
+nb_render_markdown_format = "myst"  # Markdown outputs (the notebooks' tables) with MyST's tables
 nb_output_stderr = "remove"  # numba / dask chatter; errors still fail the build
 
 # --- autodoc -------------------------------------------------------------------------------------

@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -28,11 +29,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "build_docs.py"
 MISSING = [m for m in ("sphinx", "myst_nb", "furo", "sphinx_autodoc_typehints")
            if importlib.util.find_spec(m) is None]
-pytestmark = [
-    pytest.mark.slow,
-    pytest.mark.skipif(bool(MISSING), reason=f"the docs extra is not installed (missing "
-                       f"{', '.join(MISSING)}): python3 scripts/bootstrap.py --no-system"),
-]
+needs_docs = pytest.mark.skipif(bool(MISSING), reason=f"the docs extra is not installed "
+                                f"(missing {', '.join(MISSING)}): python3 scripts/bootstrap.py "
+                                f"--no-system")
 NOTEBOOKS = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
 GUIDE = ["robots", "fields", "obstacles", "tracking", "batch", "reachability", "visualisation"]
 NAMESPACES = ["catenary_pin", "catenary_pin.obstacles", "catenary_pin.track",
@@ -76,6 +75,8 @@ class Page(HTMLParser):
             self.images.append(a["src"])
 
 
+@pytest.mark.slow
+@needs_docs
 def test_every_page_is_built(site: Path):
     missing = [p for p in PAGES if not (site / f"{p}.html").is_file()]
     assert not missing, missing
@@ -85,6 +86,8 @@ def test_every_page_is_built(site: Path):
         assert "<script" in text and "src=\"http" not in text, scene
 
 
+@pytest.mark.slow
+@needs_docs
 def test_every_public_name_has_an_entry(site: Path):
     """Each name of each namespace's ``__all__``: an entry (an anchor of its full name) on the
     namespace's page, or a link there to the entry of the same object under an earlier name."""
@@ -106,12 +109,26 @@ def test_every_public_name_has_an_entry(site: Path):
         assert name in api.ids, name
 
 
+@pytest.mark.slow
+@needs_docs
+def test_getting_started_explains_every_status(site: Path):
+    """The status table has a row for every status a solve can end in."""
+    from catenary_pin.ik import STATUSES
+
+    text = (site / "getting-started.html").read_text()
+    rows = set(re.findall(r'<td[^>]*>\s*(?:<p>)?\s*<code[^>]*><span class="pre">([a-z_]+)</span>',
+                          text))
+    assert set(STATUSES) <= rows, sorted(set(STATUSES) - rows)
+
+
 def _png_size(path: Path) -> tuple[int, int]:
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path.name} is not a PNG"
     return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
 
 
+@pytest.mark.slow
+@needs_docs
 def test_gallery_pages_show_their_figures(site: Path):
     total = 0
     for nb in NOTEBOOKS:
@@ -125,6 +142,8 @@ def test_gallery_pages_show_their_figures(site: Path):
     assert total >= 8, total
 
 
+@pytest.mark.slow
+@needs_docs
 def test_no_broken_local_link(site: Path):
     pages = {p.resolve(): None for p in site.rglob("*.html")}
     parsed: dict[Path, Page] = {}
@@ -150,6 +169,8 @@ def test_no_broken_local_link(site: Path):
 
 @pytest.mark.skipif(shutil.which("chromium") is None,
                     reason="headless Chromium not installed (Debian: apt-get install -y chromium)")
+@pytest.mark.slow
+@needs_docs
 def test_front_page_renders_in_chromium(site: Path, tmp_path: Path):
     """The front page as headless chromium draws it: text on the page and the theme's sidebar
     (a tinted strip on the left), i.e. the HTML and its local stylesheet both loaded."""
@@ -171,6 +192,8 @@ def test_front_page_renders_in_chromium(site: Path, tmp_path: Path):
     assert np.median(sidebar, axis=0).tolist() != np.median(main, axis=0).tolist()
 
 
+@pytest.mark.slow
+@needs_docs
 def test_a_failing_notebook_fails_the_build(tmp_path: Path):
     nb = {"cells": [{"cell_type": "code", "execution_count": None, "id": "boom", "metadata": {},
                      "outputs": [], "source": "raise RuntimeError('this notebook fails')"}],
@@ -183,3 +206,41 @@ def test_a_failing_notebook_fails_the_build(tmp_path: Path):
                  str(tmp_path / "cache"))
     assert proc.returncode == 1, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "this notebook fails" in proc.stdout + proc.stderr
+
+
+@pytest.mark.slow
+@needs_docs
+def test_no_role_is_left_unrendered(site: Path):
+    """A reStructuredText role written in a MyST page (``:mod:`x```) shows as its source text."""
+    leaks = [p.name for p in site.rglob("*.html")
+             if re.search(r":(mod|class|func|meth|attr|data|exc|math):`", p.read_text())]
+    assert not leaks, leaks
+
+
+# --- what help() and repr() tell a user (no build) ----------------------------------------------
+def test_help_of_the_solver_lists_every_option():
+    import pydoc
+
+    import catenary_pin as cp
+
+    text = pydoc.render_doc(cp.IKSolver, renderer=pydoc.plaintext)
+    assert "Keyword Args:" in text, text[:2000]
+    options = text.split("Keyword Args:", 1)[1]
+    missing = [name for name in cp.IKOptions.__dataclass_fields__
+               if not re.search(rf"(^|[ ,]){name}[,:]", options, re.MULTILINE)]
+    assert not missing, missing
+
+
+def test_repr_of_a_solver_is_one_line():
+    """``IKResult``'s one-line repr is tested with the first-use checks (test_first_use.py)."""
+    import catenary_pin as cp
+
+    solver = cp.IKSolver(cp.load_robot("planar7"), theta=1.0,
+                         halfspaces=[cp.HalfSpace((0, 1), 60.0)])
+    text = repr(solver)
+    assert "\n" not in text and len(text) < 300, text
+    assert text.startswith("IKSolver(robot='planar7', kind='planar', backend='auto'"), text
+    assert "theta=1.0" in text and "1 halfspaces" in text, text
+    assert "alpha" not in text  # defaults are left out
+    assert repr(cp.IKSolver(cp.load_robot("pa10"))).startswith(
+        "IKSolver(robot='pa10', kind='srs', backend='auto'")

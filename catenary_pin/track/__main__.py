@@ -188,9 +188,12 @@ def _main(argv: Sequence[str] | None = None) -> int:
         result.extra["interpolation"] = traj.to_dict()
     print(format_summary(result), flush=True)
     if args.interpolate is not None:
+        clear = ("" if traj.min_clearance is None else
+                 f", smallest clearance {traj.min_clearance:.3e} ({traj.colliding} "
+                 "configurations within the margin)")
         print(f"interpolation: {len(traj.t)} configurations ({args.interpolate} per interval), "
               f"largest deviation from the path {traj.max_path_deviation:.3e}, velocity jump at "
-              f"the samples {traj.max_velocity_jump:.1e}", flush=True)
+              f"the samples {traj.max_velocity_jump:.1e}{clear}", flush=True)
     try:
         write_outputs(result, args)
     except OSError as e:
@@ -204,6 +207,12 @@ def _main(argv: Sequence[str] | None = None) -> int:
             return 2
     if not result.ok:
         print(f"{parser.prog} {args.scenario}: error: {result.failure_message()}",
+              file=sys.stderr)
+        return 1
+    if args.interpolate is not None and traj.colliding:
+        print(f"{parser.prog} {args.scenario}: error: the interpolated trajectory collides: "
+              f"{traj.colliding} of {len(traj.t)} configurations within the margin (smallest "
+              f"clearance {traj.min_clearance:.3e}); the samples themselves are clear",
               file=sys.stderr)
         return 1
     return 0

@@ -89,6 +89,7 @@ class TrackResult:
         options: the options the scenario ran with (JSON-safe).
         extra: further top-level JSON members (``geometry`` of the Delta, ``ellipse``...).
         model: the :class:`catenary_pin.Robot` (None for the Delta); not serialised.
+        clearance: the run's clearance function of a configuration, or None.
     """
 
     scenario: str
@@ -98,6 +99,10 @@ class TrackResult:
     options: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
     model: Any = field(default=None, repr=False, compare=False)
+    #: ``q -> clearance`` as the run reports it (scenarios with obstacles), for the checks of
+    #: what is derived from the run (:func:`~catenary_pin.track.interpolate.interpolate`); not
+    #: serialised.
+    clearance: Any = field(default=None, repr=False, compare=False)
 
     # --- status -----------------------------------------------------------------------------
     @property

@@ -95,7 +95,8 @@ def track_scene(robot: Robot, scene: Scene, poses: list[Pose], link_radius: floa
     def clearance(q) -> float:  # every capsule, the base column of an S-R-S arm included
         return single.collision.check(q)[0].distance
 
-    out = TrackResult(name, robot_info(robot), model=robot, options=options or {})
+    out = TrackResult(name, robot_info(robot), model=robot, options=options or {},
+                      clearance=clearance)
     out.robot["length_unit"] = "m"
     q = np.asarray(first.q, dtype=float)
     out.steps.append(_step(robot, 0, 0, samples[0], q, first.status, True, first.message,
@@ -107,12 +108,14 @@ def track_scene(robot: Robot, scene: Scene, poses: list[Pose], link_radius: floa
         for i in range(1, len(samples)):
             target = samples[i]
             status, frac, solves, elapsed, dint = "partial", 0.0, 0, 0.0, math.inf
+            via = []  # the configurations the arm passed through on the way (checked motion)
             for _ in range(tries):
                 o = tracker.step(q, target.position, target.rotation)
                 solves += o.solves
                 elapsed += o.solve_time
                 if o.reached_fraction > 0:
                     dint = min(dint, o.interpolated_min_distance)
+                    via.append(q.tolist())
                 q = np.asarray(o.q, dtype=float)
                 if o.status == "success":
                     status, frac = "success", 1.0
@@ -128,6 +131,7 @@ def track_scene(robot: Robot, scene: Scene, poses: list[Pose], link_radius: floa
             d = clearance(q)
             out.steps.append(_step(robot, i, leg[i], target, q, status, ok, msg, elapsed,
                                    solves, frac, d, dint))
+            out.steps[-1]["via"] = via[1:]  # via[0] is the previous step's q
             bar.update(ok, failed)
     finally:
         bar.close()

@@ -10,15 +10,21 @@ A position target leaves three degrees of freedom: the attitude. It is searched 
 set of attitudes (a Fibonacci lattice of tool axes, each with several rolls), every one solved in
 closed form; the field then chooses among the solutions found. That search is not a certificate:
 a target it misses fails as ``not_found``, never as ``infeasible``.
+
+The solves are compiled (:mod:`catenary_pin.decode.six_r_kernel`, the same solution sets as
+SixRSolver), and so is the choice: the kernel's FK gives every solution's node points, and
+:func:`~catenary_pin.decode.six_r_kernel.choose` shifts the angles into the limits and takes the
+least potential, so that no Pinocchio FK runs before the final check of the chosen one. A robot
+whose nodes the kernel cannot follow keeps SixRSolver and the Pinocchio nodes.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.decode.screw import ScrewChain
 from catenary_pin.decode.six_r import SixRSolver
+from catenary_pin.decode.six_r_kernel import MAX_NODES, SixRKernel, choose
 from catenary_pin.geometry import perpendicular
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
@@ -48,6 +54,20 @@ def attitude_set(axes: int = AXES, rolls: int = ROLLS) -> np.ndarray:
     return np.array(out)
 
 
+def robot_kernel(robot, solver: SixRSolver | None = None) -> SixRKernel | None:
+    """The compiled solve of a ``six_r`` robot with its node points, or None when a node rides
+    on a frame that is not a chain joint's (or there are more than the kernel holds)."""
+    s = robot.structure
+    joints = list(s.joints)
+    if len(s.node_frames) > MAX_NODES or any(f is not None and f not in joints
+                                              for f in s.node_frames):
+        return None
+    if solver is None:
+        solver = SixRSolver(ScrewChain.from_robot(robot), tol=max(1e-9, s.tolerance))
+    counts = [6 if f is None else joints.index(f) + 1 for f in s.node_frames]
+    return SixRKernel(solver, (counts, robot.nodes(robot.configuration(np.zeros(len(joints))))))
+
+
 class SixRStrategy:
     field_dim = 3
 
@@ -56,6 +76,9 @@ class SixRStrategy:
         robot = ctx.robot
         self.chain = ScrewChain.from_robot(robot)
         self.solver = SixRSolver(self.chain, tol=max(1e-9, robot.structure.tolerance))
+        self.k6 = robot_kernel(robot, self.solver)  # not ``kernel``: that names the S-R-S path
+        self._L = np.array([ctx.lo, ctx.hi, ctx.lo], dtype=float)
+        self._F = {}
         self.default_field = (ctx.option_field if ctx.option_field is not None
                               else np.array((0.0, 0.0, -1.0)))
         self.ref0 = np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
@@ -64,31 +87,50 @@ class SixRStrategy:
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         return {"target": position}
 
-    def _candidates(self, position, rotation) -> np.ndarray:
+    def _candidates(self, position, rotation) -> int:
+        """Solves the pose into ``self.k6.q[:m]`` (nodes in ``self.k6.nodes``); returns ``m``.
+        Without a kernel, SixRSolver's solutions and Pinocchio's nodes take those places."""
+        if self.k6 is not None:
+            return self.k6.solve_into(position, rotation)
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = rotation, position
-        return self.solver.solve(T)
+        q = self.solver.solve(T)
+        if self.__dict__.get("_q") is None:
+            n = self.ctx.robot.structure.n_nodes
+            self._q, self._nodes = np.zeros((16, 6)), np.zeros((16, n, 3))
+        r = self.ctx.robot
+        for i, x in enumerate(q):
+            self._q[i], self._nodes[i] = x, r.nodes(r.configuration(x))
+        return len(q)
 
-    def _choose(self, cands, ref, prev, field, hs):
-        """The best candidate inside the limits (and half-spaces), or None; and how many."""
-        ctx, r = self.ctx, self.ctx.robot
-        a = nearest_equivalent(cands, ref, ctx.lo, ctx.hi, ctx.revolute)
-        inside = np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=-1)
+    def _buffers(self):
+        return (self.k6.q, self.k6.nodes) if self.k6 is not None else (self._q, self._nodes)
+
+    def _choose(self, m, ref, prev, field, hs):
+        """The best of the ``m`` solutions inside the limits (and half-spaces), or None; its key
+        (potential, or joint motion from ``prev``); how many are inside the limits."""
+        ctx = self.ctx
+        Q, N = self._buffers()
+        self._L[2] = ref
+        F = self._F.get(id(field))
+        if F is None or F[0] is not field:
+            F = (field, np.ascontiguousarray(np.broadcast_to(field, N.shape[1:]), dtype=float))
+            self._F = {id(field): F}
+        best, inside, key = choose(Q, N, m, self._L, F[1], prev is not None)
+        if not hs or best < 0:
+            return (Q[best].copy() if best >= 0 else None), key, inside
+        # Half-spaces: the kernel's shifted angles, each candidate's nodes checked
+        ok = np.all((Q[:m] >= ctx.lo - 1e-9) & (Q[:m] <= ctx.hi + 1e-9), axis=-1)
         best, key = None, np.inf
-        f = field if np.ndim(field) == 1 else None
-        for row in np.flatnonzero(inside):
-            nodes = r.nodes(r.configuration(a[row]))
-            if hs and any(np.any(nodes @ h.normal > h.offset + ctx.eps) for h in hs):
+        for row in np.flatnonzero(ok):
+            nodes = N[row]
+            if any(np.any(nodes @ h.normal > h.offset + ctx.eps) for h in hs):
                 continue
-            if prev is not None:
-                k = float(np.max(np.abs(a[row] - prev)))
-            elif f is not None:
-                k = float(np.sum(nodes @ f))
-            else:
-                k = float(np.einsum("ij,ij->", nodes, field))
+            k = (float(np.max(np.abs(Q[row] - prev))) if prev is not None
+                 else float(np.einsum("ij,ij->", nodes, F[1])))
             if k < key:
-                best, key = a[row], k
-        return best, int(inside.sum())
+                best, key = Q[row].copy(), k
+        return best, key, inside
 
     def _finish(self, angles, position, rotation, prev, stage):
         sol = NodeSolution("optimal", None, np.zeros(len(self.ctx.lengths)), 0.0, 0.0, 0.0,
@@ -104,36 +146,37 @@ class SixRStrategy:
         common = field if field is not None else self.default_field
         ref = prev if prev is not None else self.ref0
         if rotation is not None:
-            cands = self._candidates(position, rotation)
-            if len(cands) == 0:
+            m = self._candidates(position, rotation)
+            if m == 0:
                 return ctx.fail(st.INFEASIBLE, "the closed form has no solution: no "
                                 "configuration reaches this pose", prev)
-            best, inside = self._choose(cands, ref, prev, common, hs)
+            best, _, inside = self._choose(m, ref, prev, common, hs)
             if best is None:
-                return ctx.fail(st.JOINT_LIMITS, f"none of the {len(cands)} solutions lies "
+                return ctx.fail(st.JOINT_LIMITS, f"none of the {m} solutions lies "
                                 "inside the joint limits" + (" and the half-spaces" if hs and
                                                             inside else ""), prev)
             return self._finish(best, position, rotation, prev, "closed_form")
         if self._attitudes is None:
             self._attitudes = attitude_set()
         # The reference's own attitude first, then the lattice, until enough attitudes gave
-        # solutions inside the limits for the field to choose among.
+        # solutions inside the limits for the field to choose among; the least key wins.
         start = ctx.robot.ee_pose(ctx.robot.configuration(ref)).rotation
-        found, useful = [], 0
+        found, useful, best, key = 0, 0, None, np.inf
         for R in (start, *self._attitudes):
-            c = self._candidates(position, R)
-            if len(c):
-                found.append(c)
-                a = nearest_equivalent(c, ref, ctx.lo, ctx.hi, ctx.revolute)
-                useful += bool(np.any(np.all((a >= ctx.lo) & (a <= ctx.hi), axis=-1)))
+            m = self._candidates(position, R)
+            if m:
+                found += 1
+                b, k, inside = self._choose(m, ref, prev, common, hs)
+                if b is not None and k < key:
+                    best, key = b, k
+                useful += inside > 0
                 if useful >= ENOUGH:
                     break
         if not found:
             return ctx.fail(st.NOT_FOUND, f"no attitude of {len(self._attitudes) + 1} sampled "
                             "reaches the target (a sampled search: not a certificate)", prev)
-        best, _ = self._choose(np.concatenate(found), ref, prev, common, hs)
         if best is None:
-            return ctx.fail(st.NOT_FOUND, f"the solutions at {len(found)} sampled attitudes "
+            return ctx.fail(st.NOT_FOUND, f"the solutions at {found} sampled attitudes "
                             "all violate the joint limits (a sampled search: not a "
                             "certificate)", prev)
         return self._finish(best, position, None, prev, "attitude_search")

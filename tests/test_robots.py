@@ -141,10 +141,13 @@ def test_near_structures_accepted_with_tolerance(name, residual):
     assert 0 < r.structure.residual <= residual
 
 
-@pytest.mark.parametrize("name, words", [("ur5", ["shoulder_lift_joint-elbow_joint", "0.425"])])
-def test_example_robot_data_arms_rejected(name, words):
+@pytest.mark.parametrize("name, frame, words", [
+    ("baxter", "left_gripper_base_link", ["left_s0", "left_s1", "0.04552", "tolerance="])])
+def test_example_robot_data_arms_rejected(name, frame, words):
+    """An arm with an offset at every joint (Baxter) is refused with the joints, the offsets
+    and what to try."""
     with pytest.raises(cp.UnsupportedStructureError) as e:
-        cp.load_robot(name)
+        cp.load_robot(name, ee_frame=frame)
     for w in words:
         assert w in str(e.value)
 

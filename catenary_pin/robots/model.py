@@ -317,12 +317,14 @@ def _chain_to(model: pin.Model, joint: int) -> list[int]:
     return chain[::-1]
 
 
-def _hand_joints(model: pin.Model, mimic: set[str]) -> set[int]:
-    """Joints of a hand (by name), mimic joints and prismatic joints below the arm (fingers)."""
+def _hand_joints(model: pin.Model) -> set[int]:
+    """Joints of a hand (by name) and prismatic leaf joints below the arm (fingers). A mimic
+    joint of the arm itself stays in it, so that the load refuses it rather than solving a
+    shorter arm."""
     hand = set()
     for j in range(1, model.njoints):
         name = model.names[j].lower()
-        if model.parents[j] in hand or name in mimic or any(w in name for w in _HAND_WORDS):
+        if model.parents[j] in hand or any(w in name for w in _HAND_WORDS):
             hand.add(j)
     # A prismatic leaf joint after revolute ones is a finger (Panda, Baxter), not a track.
     children = {model.parents[j] for j in range(1, model.njoints)}
@@ -346,11 +348,11 @@ def _body_frame(model: pin.Model, joint: int) -> int | None:
     return ids[-1] if ids else None
 
 
-def _default_ee_frame(model: pin.Model, mimic: set[str] | None = None) -> int:
+def _default_ee_frame(model: pin.Model) -> int:
     """The arm's tip: the last body carried by the last joint of the longest chain of arm joints
-    (hand, finger, jaw and mimic joints excluded: a finger is never the tip). Several arms of
+    (hand, finger and jaw joints excluded: a finger is never the tip). Several arms of
     that length (Baxter) are refused: the caller names one with ``ee_frame``."""
-    hand = _hand_joints(model, mimic or set())
+    hand = _hand_joints(model)
     depth = {0: 0}
     for j in range(1, model.njoints):
         depth[j] = depth[model.parents[j]] + (0 if j in hand else 1)
@@ -434,7 +436,7 @@ def load_robot(
     if model.njoints <= 1:
         raise URDFError(f"URDF {path} has no moving joint")
     if ee_frame is None:
-        fid = _default_ee_frame(model, _mimic_names(path))
+        fid = _default_ee_frame(model)
     else:
         if not isinstance(ee_frame, str):
             raise InvalidArgumentError("ee_frame", f"expected a frame name, got {ee_frame!r}")
@@ -521,18 +523,6 @@ def _tip_off_axis(model: pin.Model, fid: int, notes: list[str]) -> int:
     )
     frame_in_joint = f.placement
     return _add_tip(model, fid, frame_in_joint.actInv(com))
-
-
-def _mimic_names(path: Path) -> set[str]:
-    """Names (lower case) of the URDF's mimic joints."""
-    import xml.etree.ElementTree as ET
-
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as e:
-        raise URDFError(f"cannot parse URDF {path}: {e}") from None
-    return {(j.get("name") or "").lower() for j in root.iter("joint")
-            if j.find("mimic") is not None}
 
 
 def _refuse_mimic(path: Path, model: pin.Model, chain: list[int]) -> None:

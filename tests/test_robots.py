@@ -190,8 +190,10 @@ def test_mounted_base_and_extra_frames(tmp_path):
     M = r.ee_pose(q)
     res = cp.solve_ik(r, M.translation, M.rotation)
     assert res.success and res.position_error < 1e-9
-    # The default tip is the extra frame after the flange, still an S-R-S arm.
-    assert cp.load_robot(path).ee_frame == "camera"
+    # The default tip is the flange (a frame named as a tool), not the camera mounted after it;
+    # the camera, asked for, is served and still an S-R-S arm.
+    assert cp.load_robot(path).ee_frame == "flange"
+    assert cp.load_robot(path, ee_frame="camera").kind == "srs"
 
 
 @pytest.mark.parametrize(

@@ -1054,20 +1054,22 @@ def _run_box_once(short: bool) -> dict:
 
 def run_refine(short: bool) -> list[dict]:
     """What the ProxSuite polish adds: a near-S-R-S robot from ../shared/real-robots (the
-    OpenHRP3 PA-10, whose wrist axes miss by 2.5 mm), full poses, with and without ``refine``."""
-    path = ROOT.parent / "shared" / "real-robots" / "pa10_openhrp3.urdf"
-    case = "pa10_openhrp3/pose"
+    ROS-Industrial LBR iiwa 14 R820, whose shoulder and elbow axes miss by 0.436 mm), full poses,
+    with and without ``refine``. (The OpenHRP3 PA-10, approximate S-R-S before, is now an exact
+    offset arm that needs no polish.)"""
+    path = ROOT.parent / "shared" / "real-robots" / "lbr_iiwa_14_r820_rosi.urdf"
+    case = "lbr_iiwa_rosi/pose"
     rows = []
     for refine in (True, False):
         peer = f"catenary-auto-refine={'on' if refine else 'off'}"
-        row = {"case": case, "robot": "pa10_openhrp3", "mode": "pose", "peer": peer,
+        row = {"case": case, "robot": "lbr_iiwa_rosi", "mode": "pose", "peer": peer,
                "status": "ok", "reason": "", "ratio": None, "build_s": None, "failures": {}}
         if not path.is_file():
             row.update(status="skipped", reason=f"{path} absent (../shared/real-robots)",
                        n_targets=0, n_success=0, success_rate=None, median_ms=None, p95_ms=None)
             rows.append(row)
             continue
-        robot = load_robot(path, tolerance=5e-3)
+        robot = load_robot(path, tolerance=1e-3)
         targets = [Target(M, True) for M in make_targets(robot, 10 if short else 200, 7)]
         solver = IKSolver(robot, refine=refine)
         times, n_ok, fails = [], 0, {}
@@ -1384,7 +1386,7 @@ def main(argv=None) -> int:
         rows.append(run_cart(a.short))
         print("[pa10/box] ...", file=sys.stderr, flush=True)
         rows.append(run_box(a.short))
-        print("[pa10_openhrp3/pose] refine on / off ...", file=sys.stderr, flush=True)
+        print("[lbr_iiwa_rosi/pose] refine on / off ...", file=sys.stderr, flush=True)
         rows.extend(run_refine(a.short))
     rows.extend(run_arms(arms, a.arm_targets, a.modes, a.arm_peers, a.seed))
     m = machine()

@@ -83,10 +83,10 @@ def test_batch_rows(bench):
 
 
 def test_refine_rows(bench):
-    """The ProxSuite polish on the near-S-R-S OpenHRP3 PA-10: what it adds is measured."""
+    """The ProxSuite polish on the near-S-R-S ROS-Industrial iiwa: what it adds is measured."""
     data, _ = bench
-    on = _row(data, "pa10_openhrp3/pose", "catenary-auto-refine=on")
-    off = _row(data, "pa10_openhrp3/pose", "catenary-auto-refine=off")
+    on = _row(data, "lbr_iiwa_rosi/pose", "catenary-auto-refine=on")
+    off = _row(data, "lbr_iiwa_rosi/pose", "catenary-auto-refine=off")
     if on["status"] != "ok":
         pytest.skip(on["reason"])
     assert on["success_rate"] >= off["success_rate"]

@@ -138,7 +138,7 @@ def test_kernel_success_is_confirmed_by_pinocchio():
 
 
 def test_approximate_robots_keep_the_general_path():
-    r = robot("pa10_openhrp3.urdf", tolerance=5e-3)  # skips without ../shared/real-robots
+    r = robot("lbr_iiwa_14_r820_rosi.urdf", tolerance=1e-3)  # skips without ../shared/real-robots
     assert r.approximate
     assert cp.IKSolver(r, backend="closed_form")._kernel is None
 

@@ -80,3 +80,43 @@ def test_short_link_radius_lists_are_refused(radius):
     robot = cp.load_robot("planar7")
     with pytest.raises(cp.InvalidArgumentError, match="link_radius"):
         cp.IKSolver(robot, obstacles=[box_2d([30.0, 20.0], [3.0, 4.0])], link_radius=radius)
+
+
+# --- scene and obstacle inputs (issue 27, item 9) -----------------------------------------------
+@pytest.mark.parametrize("bad", [[1e308, 0.0, 0.0], [0.0, 0.0, -2e6]])
+def test_obstacles_beyond_float_precision_are_refused(bad):
+    """A box at 1e308 made a clear target fail as 'collision' with a NaN clearance."""
+    with pytest.raises(cp.InvalidArgumentError, match="center"):
+        cp.Box(bad, [1.0, 1.0, 1.0])
+    with pytest.raises(cp.InvalidArgumentError, match="center"):
+        cp.Sphere(bad, 1.0)
+    with pytest.raises(cp.InvalidArgumentError, match="radius"):
+        cp.Sphere([0.0, 0.0, 0.0], 1e300)
+
+
+@pytest.mark.parametrize("radius", [[], [0.05], [0.05] * 3])
+def test_scene_link_radius_lists_must_match_the_segments(tmp_path, radius):
+    import json
+
+    from catenary_pin.track.scene import run_scene
+
+    scene = {"obstacles": [{"type": "sphere", "center": [0.6, 0.0, 0.3], "radius": 0.05}],
+             "link_radius": radius,
+             "path": [{"position": [0.4, 0.2, 0.5]}, {"position": [0.4, 0.1, 0.5]}]}
+    f = tmp_path / "scene.json"
+    f.write_text(json.dumps(scene))
+    with pytest.raises(cp.InvalidArgumentError, match="link_radius"):
+        run_scene("iiwa14", f)
+
+
+@pytest.mark.parametrize("content", [b"\x00\x01\x02\xff binary", "caf\xe9".encode("latin-1"),
+                                     '{"obstacles": []}'.encode("utf-16"),
+                                     b"[" * 100000 + b"]" * 100000])
+@pytest.mark.parametrize("argument", ["scene", "path"])
+def test_unreadable_scene_and_path_files_raise_typed_errors(tmp_path, content, argument):
+    from catenary_pin.obstacles.scene import load_path, load_scene
+
+    f = tmp_path / "bad.json"
+    f.write_bytes(content)
+    with pytest.raises(cp.InvalidArgumentError, match=argument):
+        (load_scene if argument == "scene" else load_path)(f)

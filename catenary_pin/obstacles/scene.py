@@ -338,6 +338,9 @@ def scene_from_dict(doc: Any, base_dir: str | os.PathLike | None = None) -> Scen
     radius = doc.get("link_radius")
     if radius is not None:
         if isinstance(radius, list):
+            if not radius:
+                raise InvalidArgumentError("link_radius", "an empty list: give one radius, or "
+                                           "one per segment")
             radius = [_number(r, f"link_radius[{i}]", positive=False) for i, r in
                       enumerate(radius)]
             if any(r < 0 for r in radius):

@@ -20,6 +20,19 @@ from catenary_pin.validate import as_array, as_rotation, frozen, positive
 
 _ROTATION_TOL = 1e-9
 
+#: Largest accepted coordinate or size of an obstacle (m). Beyond it a float cannot resolve a
+#: robot's millimetres, and coal's distances come out as NaN or garbage (a box at 1e308 once
+#: made every configuration "collide" with a NaN clearance).
+COORD_BOUND = 1e6
+
+
+def _bounded(value, name: str):
+    """``value`` (a float or an array), refused when any entry exceeds :data:`COORD_BOUND`."""
+    if float(np.max(np.abs(value))) > COORD_BOUND:
+        raise InvalidArgumentError(name, f"values beyond {COORD_BOUND:g} m: an obstacle that far "
+                                   "or that large leaves no float precision at a robot's scale")
+    return value
+
 
 def _transform(rotation: NDArray[np.float64], translation: NDArray[np.float64]) -> coal.Transform3s:
     return coal.Transform3s(np.ascontiguousarray(rotation), np.ascontiguousarray(translation))
@@ -69,8 +82,8 @@ class Box(_ObstacleBase):
     _transform: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        center = as_array(self.center, "center", (3,))
-        half = as_array(self.half_extents, "half_extents", (3,))
+        center = _bounded(as_array(self.center, "center", (3,)), "center")
+        half = _bounded(as_array(self.half_extents, "half_extents", (3,)), "half_extents")
         if np.any(half <= 0):
             raise InvalidArgumentError("half_extents", f"must be > 0, got {half.tolist()}")
         R = as_rotation(self.rotation, "rotation", tol=_ROTATION_TOL, project=False)
@@ -103,8 +116,8 @@ class Sphere(_ObstacleBase):
     _transform: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        center = as_array(self.center, "center", (3,))
-        radius = positive(self.radius, "radius")
+        center = _bounded(as_array(self.center, "center", (3,)), "center")
+        radius = _bounded(positive(self.radius, "radius"), "radius")
         object.__setattr__(self, "center", frozen(center))
         object.__setattr__(self, "radius", radius)
         object.__setattr__(self, "_geometry", coal.Sphere(radius))
@@ -139,9 +152,9 @@ class Capsule(_ObstacleBase):
     _transform: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        center = as_array(self.center, "center", (3,))
-        radius = positive(self.radius, "radius")
-        half_length = positive(self.half_length, "half_length")
+        center = _bounded(as_array(self.center, "center", (3,)), "center")
+        radius = _bounded(positive(self.radius, "radius"), "radius")
+        half_length = _bounded(positive(self.half_length, "half_length"), "half_length")
         R = as_rotation(self.rotation, "rotation", tol=_ROTATION_TOL, project=False)
         object.__setattr__(self, "center", frozen(center))
         object.__setattr__(self, "radius", radius)
@@ -188,7 +201,7 @@ class ConvexMesh(_ObstacleBase):
     _hull_vertices: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        V = as_array(self.vertices, "vertices", (None, 3))
+        V = _bounded(as_array(self.vertices, "vertices", (None, 3)), "vertices")
         if V.shape[0] < 4:
             raise InvalidArgumentError("vertices", f"needs at least 4 points, got {V.shape[0]}")
         scale = float(np.max(np.ptp(V, axis=0)))

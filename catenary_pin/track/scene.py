@@ -197,6 +197,13 @@ def run_scene(robot="iiwa14", scene=None, path=None, link_radius: float | None =
     radius = link_radius if link_radius is not None else sc.link_radius
     if radius is None:
         radius = 0.05
+    if isinstance(radius, (list, tuple)):  # one per segment: as many as the robot has
+        from catenary_pin.ik.collision import collision_base, segment_names
+
+        names = segment_names(r, collision_base(r) is not None)
+        if len(radius) != len(names):
+            raise InvalidArgumentError("link_radius", f"{len(radius)} radii for the "
+                                       f"{len(names)} segments of {r.name} ({', '.join(names)})")
     radius = float(max(radius)) if isinstance(radius, (list, tuple)) else as_float(
         "link_radius", radius, allow_zero=True)
     opts = {"robot": str(robot) if not isinstance(robot, Robot) else r.name,

@@ -146,8 +146,8 @@ def test_the_strategy_chooses_as_with_the_reference_and_pinocchio_nodes():
     the same answers for full poses (the default field, another field, q_prev) and positions."""
     r = cp.load_robot("ur5")
     fast, slow = cp.IKSolver(r), cp.IKSolver(r)
-    assert fast.strategy.k6 is not None
-    slow.strategy.k6 = None
+    assert fast.strategy.k6 is not None and fast.strategy.kernel is not None
+    slow.strategy.k6 = slow.strategy.kernel = None
     rng = np.random.default_rng(60)
     for i in range(30):
         q = r.random_configuration(rng)
@@ -157,6 +157,12 @@ def test_the_strategy_chooses_as_with_the_reference_and_pinocchio_nodes():
                                                                          M.rotation, **kw)
         assert a.success and a.status == b.status
         np.testing.assert_allclose(a.q, b.q, atol=1e-7)
+        for k in ("position_error", "orientation_error", "error_bound", "backend", "beta",
+                  "solves", "refined"):
+            assert getattr(a, k) == pytest.approx(getattr(b, k), abs=1e-12) or k == "backend"
+        assert a.backend == b.backend and a.extras == b.extras
+        np.testing.assert_allclose(a.nodes, b.nodes, atol=1e-12)
+        np.testing.assert_array_equal(a.link_slack, b.link_slack)
     for _ in range(2):
         M = r.ee_pose(r.random_configuration(rng))
         a, b = fast.solve(M.translation), slow.solve(M.translation)

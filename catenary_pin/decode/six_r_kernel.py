@@ -27,7 +27,7 @@ from catenary_pin.errors import InvalidArgumentError
 _jit = jit(nogil=True, fastmath=False)
 TWO_PI, EXACT, RCOND = 2.0 * math.pi, 1e-9, 6 * 2.220446049250313e-16  # EXACT: subproblems'
 FK_TOL, POLISH_TOL, ANGLE_TOL = 1e-9, 1e-12, 1e-9  # six_r's
-CAP, MAX_NODES, W_SIZE = 16, 8, 132  # candidate rows (at most 10: 4 roots, t1 = pi; x2); work
+CAP, MAX_NODES, W_SIZE = 16, 8, 133  # candidate rows (at most 10: 4 roots, t1 = pi; x2); work
 # C: axes, points, tip and its inverse (rotation rows, translation), wrist centre, shoulder
 # point, v_6, h and companions, flags, the parallel constants, nodes (joints followed, point).
 O_W, O_R, O_TIP, O_TINV, O_WC, O_S, O_V6 = 0, 18, 36, 48, 60, 63, 66
@@ -333,7 +333,7 @@ def _smin_above(Wk, x):
 @_jit
 def solve_6r(p, R, C, Q, N, Wk):
     """All solutions of the pose ``(p, R)`` into ``Q[:m]``, their nodes into ``N[:m]``; returns
-    ``m``, or -1 when the input is not finite or ``R`` is not a rotation to 1e-6."""
+    ``m``, or -1 when the input is not finite or ``R`` not a rotation to ``Wk[132]``."""
     Rt, dev = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1],
                R[2, 2]), 0.0
     for i in range(9):
@@ -341,7 +341,7 @@ def solve_6r(p, R, C, Q, N, Wk):
         dev = max(dev, abs(Rt[a] * Rt[b] + Rt[3 + a] * Rt[3 + b] + Rt[6 + a] * Rt[6 + b]
                            - (1.0 if a == b else 0.0)))
     det = _d((Rt[0], Rt[1], Rt[2]), _x((Rt[3], Rt[4], Rt[5]), (Rt[6], Rt[7], Rt[8])))
-    if not (dev <= 1e-6 and det >= 0.0 and math.isfinite(p[0] + p[1] + p[2])):
+    if not (dev <= Wk[132] and det >= 0.0 and math.isfinite(p[0] + p[1] + p[2])):
         return -1
     Rg = _mm(Rt, C[O_TINV:O_TINV + 9])
     pg = _add(_mv(Rt, _v(C, O_TINV + 9)), (p[0], p[1], p[2]))
@@ -400,9 +400,10 @@ def choose(Q, N, m, L, F, by_ref):
 class SixRKernel:
     """The compiled solve of one 6R chain. ``nodes``: ``(counts, points)``, per node the number
     of chain joints whose motion it follows (6: the last link's, the tip's) and its point at
-    angles 0."""
+    angles 0. ``rotation_tol``: rotations off by more are declined (``solve_into`` returns -1)
+    when they are rotations to 1e-6 still, and refused below that."""
 
-    def __init__(self, chain_or_solver, nodes=None):
+    def __init__(self, chain_or_solver, nodes=None, rotation_tol: float = 1e-6):
         from catenary_pin.decode.six_r import SPHERICAL_WRIST, SixRSolver
 
         s = (chain_or_solver if isinstance(chain_or_solver, SixRSolver)
@@ -428,10 +429,12 @@ class SixRKernel:
         for k, (c, x) in enumerate(zip(counts, points, strict=True)):
             C[O_NODES + 4 * k], C[O_NODES + 4 * k + 1:O_NODES + 4 * k + 4] = c, x
         self.C, self.work = C, np.zeros(W_SIZE)
+        self.work[132] = min(rotation_tol, 1e-6)
         self.q, self.nodes = np.zeros((CAP, 6)), np.zeros((CAP, max(1, len(points)), 3))
 
     def solve_into(self, position, rotation) -> int:
-        """Solutions into ``self.q[:m]`` (nodes into ``self.nodes[:m]``); returns ``m``."""
+        """Solutions into ``self.q[:m]`` (nodes into ``self.nodes[:m]``); returns ``m`` (-1: a
+        rotation off by more than ``rotation_tol``, within 1e-6)."""
         p = np.ascontiguousarray(position, dtype=float)
         R = np.ascontiguousarray(rotation, dtype=float)
         if p.shape != (3,) or R.shape != (3, 3):
@@ -444,9 +447,11 @@ class SixRKernel:
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R, p
             _check_target(T)
+            if self.work[132] < 1e-6:
+                return -1
             raise InvalidArgumentError("target", "not finite, or not a rotation to 1e-6")
         return m
 
     def solve(self, position, rotation) -> np.ndarray:
         """Every solution (m, 6), angles in ``(-pi, pi]``, each FK-verified to ``1e-9``."""
-        return self.q[:self.solve_into(position, rotation)].copy()
+        return self.q[:max(0, self.solve_into(position, rotation))].copy()

@@ -20,12 +20,14 @@ whose nodes the kernel cannot follow keeps SixRSolver and the Pinocchio nodes.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from catenary_pin.decode.screw import ScrewChain
 from catenary_pin.decode.six_r import SixRSolver
 from catenary_pin.decode.six_r_kernel import MAX_NODES, SixRKernel, choose
-from catenary_pin.geometry import perpendicular
+from catenary_pin.geometry import perpendicular, pose_error
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.result import IKResult
@@ -54,7 +56,8 @@ def attitude_set(axes: int = AXES, rolls: int = ROLLS) -> np.ndarray:
     return np.array(out)
 
 
-def robot_kernel(robot, solver: SixRSolver | None = None) -> SixRKernel | None:
+def robot_kernel(robot, solver: SixRSolver | None = None,
+                 rotation_tol: float = 1e-6) -> SixRKernel | None:
     """The compiled solve of a ``six_r`` robot with its node points, or None when a node rides
     on a frame that is not a chain joint's (or there are more than the kernel holds)."""
     s = robot.structure
@@ -65,7 +68,8 @@ def robot_kernel(robot, solver: SixRSolver | None = None) -> SixRKernel | None:
     if solver is None:
         solver = SixRSolver(ScrewChain.from_robot(robot), tol=max(1e-9, s.tolerance))
     counts = [6 if f is None else joints.index(f) + 1 for f in s.node_frames]
-    return SixRKernel(solver, (counts, robot.nodes(robot.configuration(np.zeros(len(joints))))))
+    return SixRKernel(solver, (counts, robot.nodes(robot.configuration(np.zeros(len(joints))))),
+                      rotation_tol)
 
 
 class SixRStrategy:
@@ -76,7 +80,15 @@ class SixRStrategy:
         robot = ctx.robot
         self.chain = ScrewChain.from_robot(robot)
         self.solver = SixRSolver(self.chain, tol=max(1e-9, robot.structure.tolerance))
-        self.k6 = robot_kernel(robot, self.solver)  # not ``kernel``: that names the S-R-S path
+        # Rotations are exact to 1e-12 here: the general path projects them onto SO(3) first.
+        self.k6 = robot_kernel(robot, self.solver, rotation_tol=1e-12)
+        o = ctx.options
+        # The compiled full pose (IKSolver's hook for a strategy with a ``kernel``): where the
+        # general path would only shift the angles into the limits and check them by FK.
+        plain = o.joint_limits and not ctx.node_constraints and not (o.refine and
+                                                                    robot.approximate)
+        self.kernel = self.k6 if plain else None
+        self._slack = np.zeros(len(ctx.lengths))
         self._L = np.array([ctx.lo, ctx.hi, ctx.lo], dtype=float)
         self._F = {}
         self.default_field = (ctx.option_field if ctx.option_field is not None
@@ -88,29 +100,27 @@ class SixRStrategy:
         return {"target": position}
 
     def _candidates(self, position, rotation) -> int:
-        """Solves the pose into ``self.k6.q[:m]`` (nodes in ``self.k6.nodes``); returns ``m``.
-        Without a kernel, SixRSolver's solutions and Pinocchio's nodes take those places."""
+        """Solves the pose into ``self.bufs`` (solutions, node points); returns how many. The
+        kernel's, or (no kernel, or a rotation it declines) SixRSolver's and Pinocchio's."""
         if self.k6 is not None:
-            return self.k6.solve_into(position, rotation)
+            m = self.k6.solve_into(position, rotation)
+            if m >= 0:
+                self.bufs = self.k6.q, self.k6.nodes
+                return m
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = rotation, position
-        q = self.solver.solve(T)
-        if self.__dict__.get("_q") is None:
-            n = self.ctx.robot.structure.n_nodes
-            self._q, self._nodes = np.zeros((16, 6)), np.zeros((16, n, 3))
-        r = self.ctx.robot
+        q, r = self.solver.solve(T), self.ctx.robot
+        Q, N = np.zeros((16, 6)), np.zeros((16, r.structure.n_nodes, 3))
         for i, x in enumerate(q):
-            self._q[i], self._nodes[i] = x, r.nodes(r.configuration(x))
+            Q[i], N[i] = x, r.nodes(r.configuration(x))
+        self.bufs = Q, N
         return len(q)
-
-    def _buffers(self):
-        return (self.k6.q, self.k6.nodes) if self.k6 is not None else (self._q, self._nodes)
 
     def _choose(self, m, ref, prev, field, hs):
         """The best of the ``m`` solutions inside the limits (and half-spaces), or None; its key
         (potential, or joint motion from ``prev``); how many are inside the limits."""
         ctx = self.ctx
-        Q, N = self._buffers()
+        Q, N = self.bufs
         self._L[2] = ref
         F = self._F.get(id(field))
         if F is None or F[0] is not field:
@@ -137,6 +147,39 @@ class SixRStrategy:
                            "closed_form")
         sol.stage = stage
         return self.ctx.finish(angles, prev, None, position, rotation, sol, 0.0, 0)
+
+    def solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
+        """The regular full pose without the general path's Python: the kernel solves, shifts
+        into the limits and chooses; one Pinocchio FK confirms the choice. None where the
+        general path must decide: input other than float64 arrays of the shapes (or a rotation
+        off by more than 1e-12: the general path projects it), no solution inside the limits,
+        or an FK check above tolerance (the general path reports each)."""
+        ctx = self.ctx
+        if not (type(position) is np.ndarray and type(rotation) is np.ndarray
+                and position.dtype == np.float64 and rotation.dtype == np.float64
+                and position.shape == (3,) and rotation.shape == (3, 3)):
+            return None
+        r, prev, ref = ctx.robot, None, self.ref0
+        if q_prev is not None:
+            prev = ref = r.chain_angles(r.check_q(q_prev, "q_prev"))
+        common = self.default_field if field is None else ctx.check_field(field, 3)
+        m = self.k6.solve_into(position, rotation)
+        if m <= 0:
+            return None
+        self.bufs = self.k6.q, self.k6.nodes
+        best, _, _ = self._choose(m, ref, prev, common, ())
+        if best is None:
+            return None
+        q = r.configuration(best)
+        pos_err, rot_err = pose_error(r.ee_pose(q), position, rotation)
+        if pos_err > ctx.pos_tol or rot_err > ctx.options.orientation_tolerance:
+            return None
+        return st.compiled_success(
+            q=q, nodes=partial(r.nodes, q.copy()), position_error=pos_err,
+            orientation_error=rot_err, link_slack=self._slack.copy(),
+            error_bound=len(ctx.lengths) * ctx.eps, backend="closed_form",
+            extras={"node_solution": None, "admissibility": {"stage": "closed_form",
+                                                             "held": {}}})
 
     def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
         ctx = self.ctx

@@ -61,6 +61,11 @@ def warm() -> float:
     M = robot.ee_pose(q)
     solver.solve(M.translation, M.rotation)
     solver.solve(M.translation, M.rotation, q_prev=q)
+    # 6-DOF arms (decode.six_r_kernel): three parallel axes and a spherical wrist.
+    for name in ("ur5", "kinova"):
+        robot = cp.load_robot(name)
+        M = robot.ee_pose(robot.random_configuration(rng))
+        cp.IKSolver(robot).solve(M.translation, M.rotation)
     for name in ("planar7", "cart9"):
         robot = cp.load_robot(name)
         solver = cp.IKSolver(robot)

@@ -80,6 +80,7 @@ typehints_use_signature_return = True
 napoleon_google_docstring = True
 napoleon_numpy_docstring = True
 napoleon_use_ivar = True
+napoleon_use_keyword = False  # "beta_step, beta_max: ..." (two names, one entry) kept whole
 napoleon_attr_annotations = True
 
 # Nitpicky: every cross-reference inside the project must resolve. Nothing is downloaded at build

@@ -209,7 +209,8 @@ def main(argv: list[str] | None = None) -> int:
         print("build_docs: broken local links:\n  " + "\n  ".join(broken), file=sys.stderr)
         return 1
     pages = sum(1 for _ in out.rglob("*.html"))
-    print(f"build_docs: {pages} HTML files, {len(notebooks)} notebooks executed or cached, "
+    how = "rendered without running" if args.no_execute else "executed or cached"
+    print(f"build_docs: {pages} HTML files, {len(notebooks)} notebooks {how}, "
           f"no warning, no broken local link; staging {t_stage:.1f} s, Sphinx "
           f"{t_build:.1f} s; open {out / 'index.html'}")
     return 0

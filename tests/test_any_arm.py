@@ -162,3 +162,27 @@ def test_compiled_q7_scan_agrees_with_the_numpy_decoder():
         E, W = st.dec.elbow_wrist(np.array([got, a[best]]))
         pot = E @ f + W @ f
         assert pot[0] <= pot[1] + 1e-9
+
+
+def test_compiled_chain_decoding_agrees_with_the_numpy_decoder():
+    """The kernel's decoding of a node chain is one of the numpy decoder's 8 branches, the one
+    nearest the reference among those inside the limits."""
+    from catenary_pin.decode.angles import nearest_equivalent
+
+    r = cp.load_robot("panda")
+    st = cp.IKSolver(r).strategy
+    lo, hi = r.chain_limits()
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        q = r.random_configuration(rng)
+        _, E, W, T = r.nodes(q)
+        ref = st.ref0
+        got = st._decode(E[None], W[None], T, float(ref[6]), ref)
+        cands, ok = st.dec.from_nodes(E, W, T, float(ref[6]))
+        a = nearest_equivalent(cands, ref, lo, hi, st.ctx.revolute)
+        inside = ok & np.all((a >= lo - 1e-9) & (a <= hi + 1e-9), axis=1)
+        if not inside.any():
+            assert got is None
+            continue
+        dist = np.where(inside, np.max(np.abs(a - ref), axis=1), np.inf)
+        np.testing.assert_allclose(got[0], a[np.argmin(dist)], atol=1e-9)

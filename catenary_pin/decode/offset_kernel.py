@@ -19,6 +19,7 @@ from catenary_pin.decode.vec import (
     _add,
     _cross,
     _dot,
+    _frame,
     _m,
     _mm,
     _mv,
@@ -189,3 +190,77 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin):
     if best_score < np.inf:
         return 0, best_score
     return (2 if any_branch else 1), best_score
+
+
+@jit
+def _sp2(k1, k2, p, q):
+    """Both ``(t1, t2)`` with ``rot(k1, t1) rot(k2, t2) p = q`` (subproblem 2), and whether
+    they exist."""
+    c12 = _dot(k1, k2)
+    den = 1.0 - c12 * c12
+    a1, a2 = _dot(k1, q), _dot(k2, p)
+    al, be = (a1 - c12 * a2) / den, (a2 - c12 * a1) / den
+    g2 = (_dot(p, p) - al * al - be * be - 2 * al * be * c12) / den
+    if g2 < -1e-9 * max(_dot(p, p), 1e-30):
+        return 0.0, 0.0, 0.0, 0.0, False
+    g = math.sqrt(max(g2, 0.0))
+    base = _add(_scale(al, k1), _scale(be, k2))
+    n12 = _cross(k1, k2)
+    za, zb = _add(base, _scale(g, n12)), _sub(base, _scale(g, n12))
+    return _sp1(k1, za, q), _sp1(k2, p, za), _sp1(k1, zb, q), _sp1(k2, p, zb), True
+
+
+@jit
+def offset_chains(C, Es, Ws, T, q7, lo, hi, ref, out):
+    """Decode the node chains ``S, Es[b], Ws[b], T`` in order (8 branches each, ``q7`` free)
+    and write, for the first chain with a branch inside the limits, its branch nearest ``ref``
+    to ``out[:7]``. Returns ``(b, code)``: code 0 found (chain ``b``), 1 no chain decodes,
+    2 chains decode but none inside the limits. ``C`` as for :func:`offset_scan`."""
+    h = [_v(C[i]) for i in range(7)]
+    S, E0, W0, T0, y3 = _v(C[7]), _v(C[8]), _v(C[9]), _v(C[10]), _v(C[12])
+    Tv = _v(T)
+    a = np.empty(7)
+    decodes = False
+    for b in range(Es.shape[0]):
+        E, W = _v(Es[b]), _v(Ws[b])
+        v = _sub(W, S)
+        d = _norm(v)
+        k4, pw, cs = h[3], _sub(W0, E0), _sub(S, E0)
+        pk, ck = _dot(k4, pw), _dot(k4, cs)
+        pp, cp = _sub(pw, _scale(pk, k4)), _sub(cs, _scale(ck, k4))
+        rhs = 0.5 * ((ck - pk) ** 2 + _dot(cp, cp) + _dot(pp, pp) - d * d)
+        t4a, t4b, ok4, _ = _sincos(_dot(cp, pp), _dot(cp, _cross(k4, pp)), rhs)
+        okF, F = _frame(_sub(E, S), v)
+        if not ok4 or not okF:
+            continue
+        best = np.inf
+        for q4 in (t4a, t4b):
+            R4 = _rodrigues(k4, q4)
+            v0 = _add(_sub(E0, S), _mv(R4, pw))
+            ok0, F0 = _frame(_sub(E0, S), v0)
+            if not ok0:
+                continue
+            R123 = _mm(F, _t(F0))
+            y = _mv(_t(_mm(R123, R4)), _sub(Tv, W))
+            s1a, s2a, s1b, s2b, ok12 = _sp2(h[0], h[1], h[2], _mv(R123, h[2]))
+            w5a, w6a, w5b, w6b, ok56 = _sp2(h[4], h[5], _sub(T0, W0), y)
+            if not (ok12 and ok56):
+                continue
+            for q1, q2 in ((s1a, s2a), (s1b, s2b)):
+                R12 = _mm(_rodrigues(h[0], q1), _rodrigues(h[1], q2))
+                q3 = _sp1(h[2], y3, _mv(_mm(_t(R12), R123), y3))
+                for q5, q6 in ((w5a, w6a), (w5b, w6b)):
+                    decodes = True
+                    a[0], a[1], a[2], a[3], a[4], a[5], a[6] = q1, q2, q3, q4, q5, q6, q7
+                    inside, dist = True, 0.0
+                    for i in range(7):
+                        a[i] = _shift(a[i], ref[i], lo[i], hi[i])
+                        if a[i] < lo[i] - 1e-9 or a[i] > hi[i] + 1e-9:
+                            inside = False
+                        dist = max(dist, abs(a[i] - ref[i]))
+                    if inside and dist < best:
+                        best = dist
+                        out[:7] = a
+        if best < np.inf:
+            return b, 0
+    return -1, (2 if decodes else 1)

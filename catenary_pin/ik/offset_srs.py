@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin.decode.angles import nearest_equivalent
-from catenary_pin.decode.offset_kernel import offset_scan
+from catenary_pin.decode.offset_kernel import offset_chains, offset_scan
 from catenary_pin.decode.offset_srs import OffsetSRSDecoder
 from catenary_pin.decode.stacked_subproblems import rotate
 from catenary_pin.errors import CatenaryError
@@ -58,6 +58,8 @@ class OffsetSRSStrategy:
         self._C = np.ascontiguousarray(np.vstack([d.h, d.S, d.E0, d.W0, d.tip0, d.P[6], d.y3,
                                                   d.y6, d.M_R]))
         self._out = np.zeros(7)
+        self._turns = np.array([(w, t) for w in _turn_order(WRIST_SAMPLES, include_zero=True)
+                                for t in _turn_order(TURN_SAMPLES, include_zero=True)]).T
         self._data = robot_data = ctx.robot.model.createData()  # this strategy's own FK buffer
         self._slack = np.zeros(3)
         o = ctx.options
@@ -83,33 +85,33 @@ class OffsetSRSStrategy:
         E2 = None if c is None else point_on_circle(*c, E - c[0])
         return None if E2 is None else (E2, W2)
 
+    def _decode(self, Es, Ws, T, q7, ref):
+        """The first chain of the stacks ``Es``, ``Ws`` that decodes inside the limits (its
+        branch nearest ``ref``, compiled): ``(angles, chain index)``, or None."""
+        ctx = self.ctx
+        b, code = offset_chains(self._C, np.ascontiguousarray(Es), np.ascontiguousarray(Ws),
+                                np.ascontiguousarray(T, dtype=float), q7, ctx.lo, ctx.hi, ref,
+                                self._out)
+        return (self._out.copy(), b) if code == 0 else None
+
     def _turned(self, E, W, T, q7, ref, hs):
         """The first chain of turns about S-T and E-T (nearest zero first) that decodes inside
-        the limits and half-spaces: ``(angles, best row, description)``, or None. Every turned
-        chain is decoded in one stacked call."""
+        the limits and half-spaces: ``(angles, description)``, or None."""
         ctx, dec = self.ctx, self.dec
         axis = unit(T - dec.S)
-        pairs = [(w, t) for w in _turn_order(WRIST_SAMPLES, include_zero=True)
-                 for t in _turn_order(TURN_SAMPLES, include_zero=True)]
-        wr, tu = np.array(pairs).T
+        wr, tu = self._turns
         Et = dec.S + rotate(axis, tu, E - dec.S)
         Wt = dec.S + rotate(axis, tu, W - dec.S)
         Wt = Et + rotate(_units(T - Et), wr, Wt - Et)
-        keep = np.ones(len(pairs), dtype=bool)
+        keep = np.ones(len(tu), dtype=bool)
         for h in hs:
             keep &= (Et @ h.normal <= h.offset + ctx.eps) & (Wt @ h.normal <= h.offset + ctx.eps)
-        cands, ok = dec.from_nodes(Et, Wt, T, q7)
-        ok &= keep[:, None]
-        a = nearest_equivalent(cands, ref, ctx.lo, ctx.hi, ctx.revolute)
-        inside = ok & np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=-1)
-        inside &= np.all(np.isfinite(a), axis=-1)
-        rows = np.flatnonzero(inside.any(axis=1))
-        if not len(rows):
+        idx = np.flatnonzero(keep)
+        got = self._decode(Et[idx], Wt[idx], T, q7, ref)
+        if got is None:
             return None
-        k = rows[0]
-        dist = np.where(inside[k], np.max(np.abs(a[k] - ref), axis=-1), np.inf)
-        b = int(np.argmin(dist))
-        return a[k], b, f"turned {tu[k]:.3f} rad about S-T, {wr[k]:.3f} about E-T"
+        k = idx[got[1]]
+        return got[0], f"turned {tu[k]:.3f} rad about S-T, {wr[k]:.3f} about E-T"
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         return {"target": position}
@@ -287,10 +289,10 @@ class OffsetSRSStrategy:
         _, E, W, T = sol.nodes
         ref = prev if prev is not None else self.ref0
         q7 = float(ref[6])
-        cands, ok = dec.from_nodes(E, W, T, q7)
-        best, a = self._pick(cands, ok, None, ref, ref, ())
+        got = self._decode(E[None], W[None], T, q7, ref)
+        angles = None if got is None else got[0]
         stage = sol.stage
-        if best is None:
+        if angles is None:
             # The chain's self-motion, nearest the field's chain first: the wrist moved along
             # its sphere about the tip to other shoulder distances |W - S| inside joint 4's
             # range (the elbow to the point of its circle nearest the field's), then each such
@@ -304,17 +306,17 @@ class OffsetSRSStrategy:
                     continue
                 found = self._turned(*chain, T, q7, ref, hs)
                 if found is not None:
-                    a, best, how = found
+                    angles, how = found
                     stage = f"{stage}, wrist at |W - S| = {d:.4g}, {how}"
                     break
-        if best is None:
+        if angles is None:
             return ctx.fail(st.JOINT_LIMITS, "the node chain decodes inside the joint limits at "
                             f"no turn about S-T and E-T ({TURN_SAMPLES} x {WRIST_SAMPLES} "
                             f"samples) at {DIST_SAMPLES + 1} shoulder-wrist distances and no "
                             "branch (a sampled search: not a certificate)", prev, sol, beta,
                             solves)
         sol.stage = stage
-        return ctx.finish(a[best], prev, None, position, None, sol, beta, solves)
+        return ctx.finish(angles, prev, None, position, None, sol, beta, solves)
 
 
 def _units(v):

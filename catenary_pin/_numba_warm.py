@@ -61,6 +61,7 @@ def warm() -> float:
     M = robot.ee_pose(q)
     solver.solve(M.translation, M.rotation)
     solver.solve(M.translation, M.rotation, q_prev=q)
+    solver.solve(M.translation)  # the node chain's compiled decoding
     # 6-DOF arms (decode.six_r_kernel): three parallel axes and a spherical wrist.
     for name in ("ur5", "kinova"):
         robot = cp.load_robot(name)

@@ -23,7 +23,6 @@ ARMS = [
 ]
 
 
-@pytest.mark.slow
 def test_torso_arm_full_poses_are_solved():
     """Tiago: a prismatic torso and a joint ahead of a closed-form 6R arm, searched."""
     r = cp.load_robot("tiago_no_hand", ee_frame="arm_tool_link")

@@ -19,6 +19,7 @@ import numpy as np
 from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.decode.screw import ScrewChain
 from catenary_pin.decode.six_r import SixRSolver
+from catenary_pin.decode.six_r_kernel import SixRKernel
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.result import IKResult
@@ -42,6 +43,7 @@ class SearchedSixRStrategy:
         sub = ScrewChain(full.axes[o:], full.points[o:], full.revolute[o:], full.tip,
                          full.joints[o:])
         self.solver = SixRSolver(sub, tol=max(1e-9, robot.structure.tolerance))
+        self.k6 = SixRKernel(self.solver, rotation_tol=1e-9)  # compiled, the same solutions
         self.default_field = (ctx.option_field if ctx.option_field is not None
                               else np.array((0.0, 0.0, -1.0)))
         self.ref0 = np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
@@ -68,7 +70,9 @@ class SearchedSixRStrategy:
             G = E[:, 0] if o == 1 else E[:, 0] @ E[:, 1]
             Tsub = np.linalg.solve(G, T)  # G^-1 T, one per sample
             for k in range(len(q1s)):
-                sols = self.solver.solve(Tsub[k])
+                m = self.k6.solve_into(np.ascontiguousarray(Tsub[k, :3, 3]),
+                                       np.ascontiguousarray(Tsub[k, :3, :3]))
+                sols = self.k6.q[:m].copy() if m >= 0 else self.solver.solve(Tsub[k])
                 if len(sols):
                     row = np.empty((len(sols), self.full.n))
                     row[:, :o] = a[k, :o]
@@ -135,11 +139,14 @@ class SearchedSixRStrategy:
             self._attitudes = attitude_set()
         start = ctx.robot.ee_pose(ctx.robot.configuration(ref)).rotation
         q1s = self.q1_grid[::4]
+        torsos = None
+        if self.o == 2:  # the torso at its reference, then over its range
+            torsos = [ref[0], *np.linspace(ctx.lo[0], ctx.hi[0], 3)]
         found, useful = [], 0
         for R in (start, *self._attitudes):
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R, position
-            c = self._candidates(T, ref, q1s)
+            c = self._candidates(T, ref, q1s, torsos)
             if len(c):
                 found.append(c)
                 if self._choose(c, ref, ref, common, hs) is not None:

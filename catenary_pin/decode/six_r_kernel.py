@@ -1,18 +1,13 @@
-"""Every closed-form IK solution of a 6R arm, compiled: the numba twin of
+"""Every closed-form IK solution of a 6R arm, compiled: the twin of
 :class:`catenary_pin.decode.six_r.SixRSolver` (the reference, whose docstring has the math).
 
 The same subproblems in the same order give the same candidates, wrapped to ``(-pi, pi]`` and
-checked by the kernel's own product of exponentials. A candidate off by more than
-``max(1e-12, 20 defect)``, or by more than ``1e-9`` times the Jacobian's smallest singular
-value, gets SixRSolver's two Gauss-Newton steps (least squares, ``rcond = 6 eps``); it is
-dropped if then off by more than ``1e-9``, unless it was within ``1e-9`` before (at a singular
-wrist the steps can lose such a solution, which the reference drops). The singular value is
-bounded below by ``1 / |J^-1|_F`` (at most ``sqrt(6)`` times too small): where that cannot
-clear a candidate, it is polished. Duplicates (``1e-8``) go. Vectors are 3-tuples, matrices
-row-major 9-tuples; the arrays are the constants ``C`` (offsets ``O_*``), the outputs and one
-work array: only the quartic's ``np.roots`` and the polish's ``lstsq`` allocate. Each
-solution's node points (fixed in the links, as :meth:`catenary_pin.robots.model.Robot.nodes`)
-come from the same FK, and :func:`choose` picks the field's solution among them.
+checked by the kernel's own product of exponentials, polished as the reference polishes (a
+candidate within 1e-9 before a failed polish stays: at a singular wrist the steps can lose it)
+with ``sigma_min >= 1 / |J^-1|_F`` for the Jacobian's smallest singular value (where that bound
+cannot clear a candidate, it is polished). Vectors are 3-tuples, matrices row-major 9-tuples;
+only the quartic's ``np.roots`` and the polish's ``lstsq`` allocate. Each solution's node points
+(as :meth:`catenary_pin.robots.model.Robot.nodes`) come from the same FK; :func:`choose` picks.
 """
 
 from __future__ import annotations
@@ -28,8 +23,7 @@ _jit = jit(nogil=True, fastmath=False)
 TWO_PI, EXACT, RCOND = 2.0 * math.pi, 1e-9, 6 * 2.220446049250313e-16  # EXACT: subproblems'
 FK_TOL, POLISH_TOL, ANGLE_TOL = 1e-9, 1e-12, 1e-9  # six_r's
 CAP, MAX_NODES, W_SIZE = 16, 8, 133  # candidate rows (at most 10: 4 roots, t1 = pi; x2); work
-# C: axes, points, tip and its inverse (rotation rows, translation), wrist centre, shoulder
-# point, v_6, h and companions, flags, the parallel constants, nodes (joints followed, point).
+# C: axes, points, tip, its inverse, SixRSolver's constants, nodes (joints followed, point)
 O_W, O_R, O_TIP, O_TINV, O_WC, O_S, O_V6 = 0, 18, 36, 48, 60, 63, 66
 O_H, O_HP, O_HQ, O_HV, O_HU = 69, 72, 75, 78, 81
 O_KIND, O_CASE, O_RANK1, O_S3, O_S4, O_DEFECT = 84, 85, 86, 87, 88, 89
@@ -145,8 +139,7 @@ def _put(Q, k, t1, t2, t3, t4, t5, t6):
 
 @_jit
 def _spherical(Rg, pg, C, Q):
-    """A spherical wrist's candidates into ``Q``; returns how many. The shoulder's triples go
-    to rows ``0..n``, then each row ``i`` to rows ``2i, 2i + 1`` with the wrist, last first."""
+    """A spherical wrist's candidates into ``Q`` (shoulder rows ``i``, then ``2i, 2i + 1``)."""
     w1, w2, w3, w4, w5, w6 = _v(C, 0), _v(C, 3), _v(C, 6), _v(C, 9), _v(C, 12), _v(C, 15)
     r1, r2, r3, wc, s, v6 = _v(C, 18), _v(C, 21), _v(C, 24), _v(C, O_WC), _v(C, O_S), _v(C, 66)
     pw, case, n = _add(_mv(Rg, wc), pg), C[O_CASE], 0
@@ -191,8 +184,7 @@ def _spherical(Rg, pg, C, Q):
 
 @_jit
 def _parallel(Rg, pg, C, Q):
-    """Three parallel axes' candidates into ``Q``; returns how many. The ``(t_1, t_5)`` pairs
-    go to rows ``CAP / 2`` on, the candidates (two per pair) to rows ``0..``."""
+    """Three parallel axes' candidates into ``Q`` (``(t_1, t_5)`` pairs from row CAP / 2)."""
     w1, w5, w6, r1, r2, r3 = _v(C, 0), _v(C, 12), _v(C, 15), _v(C, 18), _v(C, 21), _v(C, 24)
     r4, r5, r6 = _v(C, 27), _v(C, 30), _v(C, 33)
     h, hp, hq, hv, hu = _v(C, O_H), _v(C, O_HP), _v(C, O_HQ), _v(C, O_HV), _v(C, O_HU)
@@ -253,8 +245,7 @@ def _parallel(Rg, pg, C, Q):
 
 @_jit
 def _fk(C, q, R, p, Wk, N, row):
-    """Product of exponentials: pose into ``Wk[0:12]``, Jacobian (ScrewChain.jacobian's) into
-    ``Wk[12:48]``, nodes into ``N[row]``; returns the error from ``(R, p)`` (six_r's)."""
+    """FK: pose, Jacobian into ``Wk[0:48]``, nodes into ``N[row]``; the error from (R, p)."""
     G, g = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
     for i in range(6):
         w, r = _v(C, O_W + 3 * i), _v(C, O_R + 3 * i)
@@ -305,8 +296,7 @@ def _newton(C, q, R, p, Wk, N, row):
 
 @_jit
 def _smin_above(Wk, x):
-    """Whether ``1 / |J^-1|_F`` (at most the smallest singular value) exceeds ``x``: Gauss-Jordan
-    with partial pivoting on ``[J | I]`` in ``Wk[48:120]``."""
+    """Whether ``1 / |J^-1|_F`` exceeds ``x`` (Gauss-Jordan on ``[J | I]`` in Wk[48:120])."""
     for i in range(72):
         r, j = i // 12, i % 12
         Wk[48 + i] = Wk[12 + 6 * r + j] if j < 6 else (1.0 if j == r + 6 else 0.0)
@@ -332,8 +322,7 @@ def _smin_above(Wk, x):
 
 @_jit
 def solve_6r(p, R, C, Q, N, Wk):
-    """All solutions of the pose ``(p, R)`` into ``Q[:m]``, their nodes into ``N[:m]``; returns
-    ``m``, or -1 when the input is not finite or ``R`` not a rotation to ``Wk[132]``."""
+    """Solutions of ``(p, R)`` into ``Q[:m]``, nodes into ``N[:m]``: ``m`` (-1: bad input)."""
     Rt, dev = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1],
                R[2, 2]), 0.0
     for i in range(9):
@@ -398,21 +387,17 @@ def choose(Q, N, m, L, F, by_ref):
 
 
 class SixRKernel:
-    """The compiled solve of one 6R chain. ``nodes``: ``(counts, points)``, per node the number
-    of chain joints whose motion it follows (6: the last link's, the tip's) and its point at
-    angles 0. ``rotation_tol``: rotations off by more are declined (``solve_into`` returns -1)
-    when they are rotations to 1e-6 still, and refused below that."""
+    """The compiled solve of one 6R chain; ``nodes``: per node the number of joints it follows
+    and its point at angles 0; rotations off by more than ``rotation_tol`` are declined."""
 
     def __init__(self, chain_or_solver, nodes=None, rotation_tol: float = 1e-6):
         from catenary_pin.decode.six_r import SPHERICAL_WRIST, SixRSolver
 
         s = (chain_or_solver if isinstance(chain_or_solver, SixRSolver)
              else SixRSolver(chain_or_solver))
-        counts, points = nodes if nodes is not None else ((), ())
-        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        counts, points = nodes if nodes is not None else ((), np.zeros((0, 3)))
         if len(counts) != len(points) or len(points) > MAX_NODES:
-            raise InvalidArgumentError("nodes", f"expected up to {MAX_NODES} (count, point) "
-                                       f"pairs, got {len(counts)} counts, {len(points)} points")
+            raise InvalidArgumentError("nodes", f"up to {MAX_NODES} (count, point) pairs")
         self.solver, ch, C = s, s.chain, np.zeros(C_SIZE)
         C[O_W:O_W + 18], C[O_R:O_R + 18] = ch.axes.ravel(), ch.points.ravel()
         for o, T in ((O_TIP, ch.tip), (O_TINV, s._tip_inv)):
@@ -443,7 +428,6 @@ class SixRKernel:
         m = solve_6r(p, R, self.C, self.q, self.nodes, self.work)
         if m < 0:  # the reference's check names what is wrong (the kernel's is the same)
             from catenary_pin.decode.six_r import _check_target
-
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R, p
             _check_target(T)

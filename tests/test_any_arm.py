@@ -185,3 +185,18 @@ def test_compiled_chain_decoding_agrees_with_the_numpy_decoder():
             continue
         dist = np.where(inside, np.max(np.abs(a - ref), axis=1), np.inf)
         np.testing.assert_allclose(got[0], a[np.argmin(dist)], atol=1e-9)
+
+
+def test_straight_ur_wrist_is_solved_not_called_infeasible():
+    """q5 = 0 exactly (a straight wrist, common at home poses) leaves q6 free: the closed form
+    missed its solutions and the solver called a reachable pose infeasible. The pose's
+    neighbours are solved and polished onto it."""
+    r = cp.load_robot("ur5")
+    s = cp.IKSolver(r)
+    for a in ([-2.118, -2.805, -0.124, -0.699, 0.0, -2.502], [0.3, -1.2, 1.1, -0.4, 0.0, 0.7]):
+        M = r.ee_pose(r.configuration(np.array(a)))
+        res = s.solve(M.translation, M.rotation)
+        assert res.success, (res.status, res.message)
+        F = r.ee_pose(res.q)
+        assert np.linalg.norm(F.translation - M.translation) <= 1e-6
+        assert np.linalg.norm(F.rotation - M.rotation) <= 1e-6

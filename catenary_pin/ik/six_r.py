@@ -72,6 +72,17 @@ def robot_kernel(robot, solver: SixRSolver | None = None,
                       rotation_tol)
 
 
+#: The turn (rad) of a singular pose's neighbours (their solutions polish onto the pose).
+SINGULAR_TURN = 1e-7
+
+
+def _small_turn(axis, angle):
+    c, s_ = np.cos(angle), np.sin(angle)
+    x, y, z = axis
+    K = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    return np.eye(3) + s_ * K + (1 - c) * (K @ K)
+
+
 class SixRStrategy:
     field_dim = 3
 
@@ -115,6 +126,32 @@ class SixRStrategy:
             Q[i], N[i] = x, r.nodes(r.configuration(x))
         self.bufs = Q, N
         return len(q)
+
+    def _no_solution(self, position, rotation, prev, field, hs, ref) -> IKResult:
+        """No closed-form solution. At an exact singularity (a straight UR wrist, q5 = 0) the
+        closed form can miss solutions that exist: the pose turned by 1e-7 rad is solved and
+        its solutions polished onto the pose itself. Only a target beyond the chain's reach is
+        certified infeasible; anything else is ``not_found``."""
+        ctx = self.ctx
+        for axis in np.eye(3):
+            R = rotation @ _small_turn(axis, SINGULAR_TURN)
+            m = self._candidates(position, R)
+            if m == 0:
+                continue
+            best, _, _ = self._choose(m, ref, prev, field, hs)
+            if best is not None:
+                res = self._finish(best, position, rotation, prev, "closed_form, polished "
+                                   "from a pose turned by 1e-7 rad (singular)")
+                if res.success:
+                    return res
+        r = ctx.robot
+        base = r.nodes(r.neutral())[0]
+        if np.linalg.norm(np.asarray(position) - base) > r.structure.reach * (1 + 1e-9):
+            return ctx.fail(st.INFEASIBLE, "the target lies beyond the chain's reach: no "
+                            "configuration reaches it", prev)
+        return ctx.fail(st.NOT_FOUND, "the closed form has no solution at this pose nor at "
+                        "poses turned by 1e-7 rad (not a certificate: the pose is within the "
+                        "chain's reach)", prev)
 
     def _choose(self, m, ref, prev, field, hs):
         """The best of the ``m`` solutions inside the limits (and half-spaces), or None; its key
@@ -191,8 +228,7 @@ class SixRStrategy:
         if rotation is not None:
             m = self._candidates(position, rotation)
             if m == 0:
-                return ctx.fail(st.INFEASIBLE, "the closed form has no solution: no "
-                                "configuration reaches this pose", prev)
+                return self._no_solution(position, rotation, prev, common, hs, ref)
             best, _, inside = self._choose(m, ref, prev, common, hs)
             if best is None:
                 return ctx.fail(st.JOINT_LIMITS, f"none of the {m} solutions lies "

@@ -6,10 +6,14 @@ loaded from the cache and those compiled in this process, and where the cache is
 after installing, so that the first solve of a fresh environment loads the kernels instead of
 compiling them (seconds instead of tens of seconds); after a wheel install, run it once.
 
-With a warm cache this takes seconds: a manifest (in the package's temporary folder, per
-install) lists the kernels that the last full run went through; when every one of them has a
-current entry in the cache, the solves are skipped (``--force`` runs them anyway). A compile
-prints its progress (:mod:`catenary_pin._numba_cache`), so that no stretch is silent.
+By default it compiles what the main job uses (``python -m catenary_pin.track ellipse``: the
+full-pose kernels); ``--all`` goes through every kernel (the batch, position targets, the planar
+and cart chains, offset arms). Whatever a run needs beyond that compiles on its first use, with
+its progress printed. With a warm cache this takes seconds: a manifest (in the package's
+temporary folder, per install) lists the kernels that the last run of that scope went through;
+when every one of them has a current entry in the cache, the solves are skipped (``--force``
+runs them anyway). A compile prints its progress (:mod:`catenary_pin._numba_cache`), so that
+no stretch is silent.
 """
 
 from __future__ import annotations
@@ -25,6 +29,16 @@ from pathlib import Path
 from catenary_pin import _numba_cache as registry
 
 
+def warm_main() -> float:
+    """Compile (or load) what the main job (``python -m catenary_pin.track ellipse``: full poses
+    of the PA-10, with a previous configuration after the first) uses. Returns the seconds."""
+    t0 = time.perf_counter()
+    from catenary_pin.track.ellipse import run_ellipse
+
+    run_ellipse(samples=8)
+    return time.perf_counter() - t0
+
+
 def warm() -> float:
     """Compile (or load from the cache) every kernel through the package's own code paths: the
     full-pose and position solves of an S-R-S arm (with and without a previous configuration,
@@ -36,6 +50,7 @@ def warm() -> float:
     from catenary_pin.ik.batch import solve_srs_batch
 
     t0 = time.perf_counter()
+    warm_main()
     rng = np.random.default_rng(0)
     for name in ("pa10", "iiwa14"):
         robot = cp.load_robot(name)
@@ -82,15 +97,19 @@ def _manifest() -> Path:
     return registry.temp_cache_dir() / f"warm-{key}.json"
 
 
-def current() -> tuple[bool, int]:
-    """Whether every kernel of the manifest has a current cache entry (numba imported, the
-    package's kernel modules registered); with the number of kernels checked."""
+def current(scope: str = "main") -> tuple[bool, int]:
+    """Whether every kernel of the manifest of a run of ``scope`` (or of ``all``, which covers
+    it) has a current cache entry (numba imported, the package's kernel modules registered);
+    with the number of kernels checked."""
     import catenary_pin.ik.batch  # noqa: F401 - every kernel module registers its kernels
     import catenary_pin.ik.solver  # noqa: F401
 
     try:
-        names = set(json.loads(_manifest().read_text())["kernels"])
+        data = json.loads(_manifest().read_text())
+        names = set(data["kernels"])
     except (OSError, ValueError, KeyError, TypeError):
+        return False, 0
+    if data.get("scope") not in (scope, "all"):
         return False, 0
     by_name = {f"{k.py_func.__module__}.{k.py_func.__qualname__}": k for k in registry.KERNELS}
     if not names or not names <= set(by_name):
@@ -99,13 +118,13 @@ def current() -> tuple[bool, int]:
     return all(registry.cached(by_name[n]) for n in names), len(names)
 
 
-def _write_manifest(stats: list[dict]) -> None:
+def _write_manifest(stats: list[dict], scope: str) -> None:
     used = sorted(s["kernel"] for s in stats if s["hits"] or s["misses"])
     try:
         path = _manifest()
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({"kernels": used}))
+        tmp.write_text(json.dumps({"scope": scope, "kernels": used}))
         os.replace(tmp, path)
     except OSError:  # no writable temporary folder: the next run checks by solving
         pass
@@ -117,9 +136,13 @@ def main(argv=None) -> int:
     p.add_argument("--quiet", action="store_true", help="print the summary line only")
     p.add_argument("--force", action="store_true",
                    help="run the solves even when the cache is current")
+    p.add_argument("--all", action="store_true",
+                   help="every kernel (the batch, position targets, planar and cart chains, "
+                        "offset arms), not only the main job's")
     a = p.parse_args(argv)
+    scope = "all" if a.all else "main"
     t0 = time.perf_counter()
-    ok, n = (False, 0) if a.force else current()
+    ok, n = (False, 0) if a.force else current(scope)
     if ok:
         print(f"catenary_pin kernels: all {n} kernels current in the cache (checked in "
               f"{time.perf_counter() - t0:.1f} s)", flush=True)
@@ -131,9 +154,9 @@ def main(argv=None) -> int:
         return 0
     print("catenary_pin: loading or compiling the numba kernels ...", file=sys.stderr,
           flush=True)
-    seconds = warm()
+    seconds = warm() if a.all else warm_main()
     stats = registry.kernel_stats()
-    _write_manifest(stats)
+    _write_manifest(stats, scope)
     hits = sum(s["hits"] for s in stats)
     misses = sum(s["misses"] for s in stats)
     if not a.quiet:

@@ -9,10 +9,12 @@ not changed since the last successful one (a hash stamp in .venv). The visualisa
 Debian's chromium; when it is missing and we are root on a Debian-like system, it is installed
 with apt-get (otherwise those tests skip and say why).
 
-Last, every numba kernel is compiled into numba's on-disk cache (``python -m
-catenary_pin._numba_warm``, with a line of progress every few seconds: a minute or two the first
-time or after a kernel changes on a 2-core machine, about two seconds when the cache is current),
-so that the first solve of the main job loads the kernels instead of compiling them. The
+Last, the main job's numba kernels (the full-pose ones) are compiled into numba's on-disk cache
+(``python -m catenary_pin._numba_warm``, with a line of progress every few seconds: under a
+minute the first time or after a kernel changes on a 2-core machine, about two seconds when the
+cache is current), so that the main job loads them instead of compiling them; every other kernel
+compiles on its first use, with its progress printed (``python -m catenary_pin._numba_warm
+--all`` compiles them all at once). The
 benchmark's Drake peer is not installed here (its own extra:
 ``.venv/bin/python -m pip install -e '.[drake]'``).
 """

@@ -122,7 +122,8 @@ def test_warm_up_command_reports_every_kernel(tmp_path):
     """``python -m catenary_pin._numba_warm`` (run by scripts/bootstrap.py) goes through every
     kernel; run against the checkout's own cache, which the bootstrap filled."""
     report = tmp_path / "warm.json"
-    proc = subprocess.run([sys.executable, "-m", "catenary_pin._numba_warm", "--quiet", "--force",
+    proc = subprocess.run([sys.executable, "-m", "catenary_pin._numba_warm", "--quiet", "--all",
+                           "--force",
                            "--json", str(report)], cwd=ROOT, capture_output=True, text=True,
                           timeout=900)
     assert proc.returncode == 0, proc.stderr[-4000:]

@@ -80,7 +80,7 @@ def _shift(a, ref, lo, hi):
 
 
 @jit
-def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin):
+def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin, viol):
     """Scan ``grid`` (q7 samples) for the full pose ``(p, Rt)``; write the best solution inside
     the limits to ``out[:7]`` and return ``(code, score)``: code 0 found, 1 no branch exists at
     any sample (out of reach), 2 branches exist but none inside the limits.
@@ -89,7 +89,9 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin):
     M_R (14-16, rows). The score is ``fe . E + fw . W`` (the field's potential), or with
     ``use_prev`` the largest joint motion from ``ref``. ``margin[i]`` receives how far sample
     ``i`` is from having a solution (its subproblems' margin: negative where none exists), so
-    that a pose reachable only between samples can be zoomed into."""
+    that a pose reachable only between samples can be zoomed into; ``viol[i]`` the smallest
+    limit violation of its branches (0 inside), so that a pose whose solutions touch a limit
+    only between samples can be zoomed into likewise."""
     h = [_v(C[i]) for i in range(7)]
     S, E0, W0, T0, P7, y3, y6 = _v(C[7]), _v(C[8]), _v(C[9]), _v(C[10]), _v(C[11]), \
         _v(C[12]), _v(C[13])
@@ -101,7 +103,7 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin):
     any_branch, best_score = False, np.inf
     for n in range(len(grid)):
         q7 = grid[n]
-        margin[n] = -2.0
+        margin[n], viol[n] = -2.0, np.inf
         R7 = _rodrigues(h[6], -q7)
         W = _add(_mv(GR, _add(P7, _mv(R7, _sub(W0, P7)))), Gp)
         R16 = _mm(GR, R7)
@@ -123,8 +125,10 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin):
         margin[n] = -2.0
         for q4 in (t4a, t4b):
             q4 = _shift(q4, ref[3], lo[3], hi[3])
-            if q4 < lo[3] - 1e-9 or q4 > hi[3] + 1e-9:
+            v4 = max(lo[3] - q4, q4 - hi[3], 0.0)
+            if v4 > 1e-9:
                 any_branch = True  # a solution exists, outside the limits
+                viol[n] = min(viol[n], v4)
                 continue
             R4 = _rodrigues(k4, q4)
             v0 = _add(_sub(E0, S), _mv(R4, pw))
@@ -147,9 +151,10 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin):
                 q6 = _sp1(h[5], y6, _mv(_mm(_t(R5), X), y6))
                 q5 = _shift(q5, ref[4], lo[4], hi[4])
                 q6 = _shift(q6, ref[5], lo[5], hi[5])
-                if (q5 < lo[4] - 1e-9 or q5 > hi[4] + 1e-9 or q6 < lo[5] - 1e-9
-                        or q6 > hi[5] + 1e-9):
+                v56 = max(lo[4] - q5, q5 - hi[4], lo[5] - q6, q6 - hi[5], 0.0)
+                if v56 > 1e-9:
                     any_branch = True
+                    viol[n] = min(viol[n], v56)
                     continue
                 E = _add(S, _mv(R123, _sub(E0, S)))
                 # (q1, q2): rot(h1, q1) rot(h2, q2) h3 = R123 h3 (subproblem 2)
@@ -171,12 +176,12 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin):
                     R12 = _mm(_rodrigues(k1, q1), _rodrigues(k2, q2))
                     q3 = _sp1(h[2], y3, _mv(_mm(_t(R12), R123), y3))
                     a[0], a[1], a[2], a[3], a[4], a[5], a[6] = q1, q2, q3, q4, q5, q6, q7
-                    inside = True
+                    worst = 0.0
                     for i in range(7):
                         a[i] = _shift(a[i], ref[i], lo[i], hi[i])
-                        if a[i] < lo[i] - 1e-9 or a[i] > hi[i] + 1e-9:
-                            inside = False
-                    if not inside:
+                        worst = max(worst, lo[i] - a[i], a[i] - hi[i])
+                    viol[n] = min(viol[n], worst)
+                    if worst > 1e-9:
                         continue
                     if use_prev:
                         score = 0.0

@@ -37,8 +37,9 @@ _EYE3 = np.eye(3)
 
 #: Samples of q7 over its range (the full pose's search), and of the turn about S-T.
 Q7_SAMPLES = 64
-#: Zooms of the q7 scan into the cell nearest to a solution when no sample has one.
-ZOOMS = 4
+#: Zooms of the q7 scan into the cell nearest to a solution (inside the limits) when no sample
+#: has one: each narrows the cell 16-fold.
+ZOOMS = 6
 TURN_SAMPLES, WRIST_SAMPLES, DIST_SAMPLES = 24, 8, 6
 
 
@@ -212,20 +213,20 @@ class OffsetSRSStrategy:
             grid = np.concatenate([np.clip(prev[6] + np.linspace(-0.1, 0.1, 21), grid[0],
                                            grid[-1]), grid])
         out = self._out
-        margin = np.empty(len(grid))
-        code, _ = offset_scan(self._C, p, R, grid, ctx.lo, ctx.hi, ref, fe, fw,
-                              prev is not None, out, margin)
-        zooms = 0
-        while code == 1 and zooms < ZOOMS:
-            # Solutions exist only between samples (near-S-R-S wrists: a q7 window narrower
-            # than the grid): zoom into the cell of the sample nearest to having one.
-            i = int(np.argmax(margin))
-            half = (grid[1] - grid[0]) if zooms == 0 else (grid[-1] - grid[0]) / 2 / 8
-            lo7, hi7 = self.q7_grid[0], self.q7_grid[-1]
-            grid = np.clip(grid[i] + np.linspace(-half, half, Q7_SAMPLES), lo7, hi7)
-            margin = np.empty(len(grid))
+        lo7, hi7 = self.q7_grid[0], self.q7_grid[-1]
+        code = zooms = 0
+        while True:
+            margin, viol = np.empty(len(grid)), np.empty(len(grid))
             code, _ = offset_scan(self._C, p, R, grid, ctx.lo, ctx.hi, ref, fe, fw,
-                                  prev is not None, out, margin)
+                                  prev is not None, out, margin, viol)
+            if code == 0 or zooms == ZOOMS:
+                break
+            # Solutions exist only between samples (a near-S-R-S wrist reaches a pose in a
+            # narrow q7 window), or touch the limits only between them (a joint at its limit):
+            # zoom into the cell of the sample nearest to having one inside the limits.
+            i = int(np.argmax(margin)) if code == 1 else int(np.argmin(viol))
+            half = 2.0 * (grid[1] - grid[0])
+            grid = np.clip(grid[i] + np.linspace(-half, half, Q7_SAMPLES), lo7, hi7)
             zooms += 1
         if code != 0:
             return code
@@ -233,7 +234,7 @@ class OffsetSRSStrategy:
         fine = np.clip(out[6] + np.linspace(-step, step, 9), self.q7_grid[0], self.q7_grid[-1])
         keep = out.copy()
         code, _ = offset_scan(self._C, p, R, fine, ctx.lo, ctx.hi, ref, fe, fw,
-                              prev is not None, out, np.empty(len(fine)))
+                              prev is not None, out, np.empty(len(fine)), np.empty(len(fine)))
         return out.copy() if code == 0 else keep
 
     def _full_pose(self, position, rotation, prev, field, hs) -> IKResult:

@@ -13,7 +13,6 @@ from typing import Any
 import coal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import ConvexHull, QhullError
 
 from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.validate import as_array, as_rotation, frozen, positive
@@ -205,6 +204,8 @@ class ConvexMesh(_ObstacleBase):
         if V.shape[0] < 4:
             raise InvalidArgumentError("vertices", f"needs at least 4 points, got {V.shape[0]}")
         scale = float(np.max(np.ptp(V, axis=0)))
+        from scipy.spatial import ConvexHull, QhullError  # scipy: only for meshes
+
         try:
             hull = ConvexHull(V)
         except QhullError:

@@ -67,11 +67,12 @@ def sources_key() -> str:
 
 
 def cache_folder(root: Path) -> Path:
-    """The cache of this state of the library; caches of older states are removed."""
+    """The cache of this state of the library; caches of other states are removed once they
+    have not been touched for an hour (another build may still be using one)."""
     key = sources_key()
     root.mkdir(parents=True, exist_ok=True)
     for old in root.iterdir():
-        if old.is_dir() and old.name != key:
+        if old.is_dir() and old.name != key and time.time() - old.stat().st_mtime > 3600:
             shutil.rmtree(old, ignore_errors=True)
     return root / key
 

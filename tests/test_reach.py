@@ -178,7 +178,10 @@ def test_manipulability_is_yoshikawas(coarse, pa10):
     assert np.isnan(m.manipulability[m.reachability == 0]).all()
 
 
+@pytest.mark.slow
 def test_position_only_map(pa10):
+    """Slow: a position target inside the reach that no configuration reaches costs
+    IKSolver.solve seconds (the held wrists' lattice, each with the limit-boundary search)."""
     m = compute_map("pa10", 0.25, workers=0, position_only=True)
     assert m.orientations.shape == (0, 3, 3) and m.reachable.shape == (len(m.centers), 1)
     fk = independent_fk(pa10)

@@ -76,6 +76,26 @@ def test_planar_chain_is_mapped_through_the_solver():
         assert np.linalg.norm(p - m.centers[i]) <= 1e-5 * r.reach
 
 
+def test_offset_arm_is_mapped_with_its_ee_frame(tmp_path):
+    """A Panda (an offset arm: IKSolver per pose) at its tool frame, streamed to Zarr through
+    the command line; every stored configuration reaches its pose under Pinocchio FK."""
+    try:
+        r = cp.load_robot("panda", ee_frame="panda_hand_tcp")
+    except cp.CatenaryError as e:
+        pytest.skip(f"no Panda model here: {e}")
+    p = subprocess.run([sys.executable, "-m", "catenary_pin.reach", "panda", "--resolution",
+                        "0.5", "--orientations", "3", "--ee-frame", "panda_hand_tcp", "--out",
+                        "p.zarr", "--workers", "0", "--quiet"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    m = ReachMap.load(tmp_path / "p.zarr")
+    assert 0 < m.reachable.sum() < m.reachable.size
+    for i, k in np.argwhere(m.reachable):
+        M = r.ee_pose(np.asarray(m.q[i, k], dtype=float))
+        assert np.linalg.norm(M.translation - m.centers[i]) <= 1e-5 * max(1.0, r.reach)
+        assert np.linalg.norm(M.rotation - m.orientations[k]) <= 1e-4
+
+
 @pytest.mark.parametrize("kwargs, word", [
     ({"resolution": 0.1, "orientations": 10**12}, "orientations"),
     ({"resolution": 0.003, "orientations": 1}, "resolution"),

@@ -31,10 +31,10 @@ what a run uses. The first cache miss of a process prints, once, to stderr::
 
     catenary_pin: compiling kernels for this machine (once, about N s) ...
 
-with ``N`` estimated from the kernels that this kernel calls, directly or not, and that are not
-in the cache; then a line per compiled kernel (callees compiled within two seconds of the last
-line are counted in the next), and a line every few seconds while one is still
-compiling, so that no run is silent. ``CATENARY_PIN_COMPILE_MESSAGES=0`` silences them.
+with ``N`` estimated from the source lines of the kernels that this kernel calls, directly or
+not, and that are not in the cache; then a line per compiled kernel (callees compiled within
+two seconds of the last line are counted in the next), and a line every few seconds while one
+is still compiling, so that no run is silent. ``CATENARY_PIN_COMPILE_MESSAGES=0`` silences them.
 ``python -m catenary_pin._numba_warm`` compiles (or checks) every kernel at once. This module
 imports nothing of the package, so that every kernel module can use it; what needs numba is in
 :mod:`catenary_pin._numba_support`.

@@ -32,7 +32,9 @@ registry = _Registry()
 def bind(module) -> None:
     _Registry.module = module
 
-SECONDS_PER_KERNEL = 0.7  # mean compile of one kernel's signature, 2-core machine (measured)
+# compile seconds per source line of a kernel, 2-core machine, unloaded: the full-pose path (515
+# lines) took 17 s, the planar chain's (768 lines) 45 s; the first message's estimate
+SECONDS_PER_LINE = 0.045
 TICK_S = 4.0  # at most this long without a line while a kernel compiles
 
 
@@ -130,6 +132,13 @@ def _name(py_func) -> str:
     return f"{py_func.__module__.removeprefix('catenary_pin.')}.{py_func.__qualname__}"
 
 
+def _lines(py_func) -> int:
+    try:
+        return len(inspect.getsourcelines(py_func)[0])
+    except (OSError, TypeError):
+        return 20
+
+
 def reachable(py_func) -> list:
     """The kernels that compiling ``py_func`` compiles: itself and, recursively, the kernels it
     names (same file or not)."""
@@ -171,9 +180,10 @@ class _Progress:
             now = time.perf_counter()
             if self.t0 is None:
                 self.t0 = now
-                n = max(1, sum(not registry.cached(k) for k in reachable(cache._py_func)))
+                lines = sum(_lines(k.py_func) for k in reachable(cache._py_func)
+                            if not registry.cached(k))
                 self._say(f"compiling kernels for this machine (once, about "
-                          f"{n * SECONDS_PER_KERNEL:.0f} s) ...")
+                          f"{max(1.0, lines * SECONDS_PER_LINE):.0f} s) ...")
                 threading.Thread(target=self._tick, name="catenary_pin-compile-progress",
                                  daemon=True).start()
             self.active.append((cache, now))

@@ -140,6 +140,11 @@ def test_gallery_pages_show_their_figures(site: Path):
             assert w >= 200 and h >= 150, (nb, src, w, h)
         total += len(pngs)
     assert total >= 8, total
+    # the robots page runs its own example: the arms of four structures solved, a figure
+    robots = site / "guide" / "robots.html"
+    assert [s for s in Page(robots).images if s.endswith(".png")], "guide/robots: no figure"
+    assert "<td><p><code class=\"docutils literal notranslate\"><span class=\"pre\">success" \
+        in robots.read_text()
 
 
 @pytest.mark.slow

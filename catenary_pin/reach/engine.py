@@ -16,7 +16,6 @@ load the robot once each (a cache per process and thread). Sizes are checked bef
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
@@ -40,6 +39,7 @@ from .chunks import (
 from .grid import VoxelGrid
 from .maps import DEFAULT_CHUNK_POSES, NPZ_KEYS, ReachMap, RunStats
 from .orientations import _count, as_axis, orientation_set
+from .summary import projected_hours, summary_table
 
 __all__ = ["DEFAULT_CHUNK_POSES", "NPZ_KEYS", "ChunkResult", "MapPlan", "ReachMap", "RobotSpec",
            "RunStats", "base_point", "cached_robot", "check_size", "compute_map", "map_kind",
@@ -229,9 +229,7 @@ def run_plan(plan: MapPlan, *, workers: int = 0, scheduler: str | None = None,
         if client is None and scheduler is None and workers == 0:
             t0 = time.perf_counter()
             # In process: the batch kernel on its own threads (the default count).
-            results = (solve_chunk(*plan.chunk_args(i, None, writer))
-                       for i in range(len(plan.chunks)))
-            got = _assemble(plan, results, progress, writer is None)
+            got = _assemble(plan, _in_process(plan, writer), progress, writer is None)
             stats = RunStats("in-process", 0, time.perf_counter() - t0, got[-1])
         else:
             got, stats = _run_dask(plan, client, scheduler, workers, processes, retries,
@@ -258,6 +256,38 @@ def run_plan(plan: MapPlan, *, workers: int = 0, scheduler: str | None = None,
                     plan.grid.radius, plan.grid.centers, plan.orientations, reachable, q,
                     reach_index, manip, plan.position_only, plan.tool_axis, __version__,
                     plan.chunk_poses, stats)
+
+
+IN_PROCESS_POSES = 65536
+"""Poses per batch call in process: consecutive chunks solved together (each pose is solved on
+its own, so the map is the same), so that the batch's per-call work is spread thin."""
+
+
+def _in_process(plan: MapPlan, writer):
+    """The chunks' results, in order, from one ``solve_chunk`` call per run of consecutive
+    chunks of about :data:`IN_PROCESS_POSES` poses, split back into chunks (each written into
+    the store, with ``writer``)."""
+    K, n = plan.poses_per_voxel, len(plan.chunks)
+    i = 0
+    while i < n:
+        j, poses = i + 1, (plan.chunks[i][1] - plan.chunks[i][0]) * K
+        while j < n and poses + (plan.chunks[j][1] - plan.chunks[j][0]) * K <= IN_PROCESS_POSES:
+            poses += (plan.chunks[j][1] - plan.chunks[j][0]) * K
+            j += 1
+        a, b = plan.chunks[i][0], plan.chunks[j - 1][1]
+        res = solve_chunk(plan.spec, i, plan.grid.centers[a:b], plan.orientations,
+                          plan.position_only, plan.manipulability, None, None)
+        for c in range(i, j):
+            x, y = plan.chunks[c][0] - a, plan.chunks[c][1] - a
+            ok, q = res.reachable[x:y], res.q[x:y]
+            w = None if res.manipulability is None else res.manipulability[x:y]
+            sec = res.seconds * (y - x) / (b - a)
+            if writer is not None:
+                writer.write(c, ok, q, w)
+                yield ChunkResult(c, None, None, None, sec, int(ok.sum()))
+            else:
+                yield ChunkResult(c, ok, q, w, sec, int(ok.sum()))
+        i = j
 
 
 def _attrs(plan: MapPlan) -> dict:
@@ -359,39 +389,3 @@ class _quiet:
 
     def __exit__(self, kind, exc, tb):
         return kind is not None and issubclass(kind, Exception)
-
-
-def projected_hours(stats: RunStats, poses: int, target: float = 1e8) -> float:
-    """Hours one worker process would spend on ``target`` poses at this run's per-chunk cost.
-
-    :math:`T = \\text{target} \\cdot \\sum_c t_c / N`, with :math:`t_c` the compute time of chunk
-    :math:`c` in its worker and :math:`N` the poses of the run: the mean cost per pose over the
-    whole ball, boundary and interior in their proportions. Divide by the worker count for a
-    cluster (chunks are independent).
-    """
-    return target * stats.cpu_seconds / max(poses, 1) / 3600.0
-
-
-def summary_table(m: ReachMap) -> str:
-    """The CLI's summary: poses, rate, workers, reachable fraction, projection."""
-    s = m.stats
-    rows = [("robot", m.robot), ("voxels", f"{len(m.centers)} at {m.resolution:g}"),
-            ("orientations", "position only" if m.position_only else str(len(m.orientations))),
-            ("poses", f"{m.poses}")]
-    if s is not None:
-        rate = m.poses / s.elapsed if s.elapsed > 0 else math.inf
-        per = s.cpu_seconds / max(len(s.chunk_seconds), 1)
-        rows += [("engine", s.engine), ("workers", str(s.workers)),
-                 ("start-up", f"{s.startup:.2f} s"), ("solve time", f"{s.elapsed:.2f} s"),
-                 ("poses/s", f"{rate:,.0f}"),
-                 ("poses/s per worker", f"{m.poses / s.cpu_seconds:,.0f}"
-                  if s.cpu_seconds > 0 else "-"),
-                 ("chunks", f"{len(s.chunk_seconds)} of ~{m.chunk_poses} poses, "
-                  f"{per:.3f} s each"),
-                 ("1e8 poses, one worker", f"{projected_hours(s, m.poses):.2f} h")]
-    rows += [("reachable poses", f"{100 * m.reachable_fraction:.2f} %"),
-             ("voxels reachable", f"{100 * float(np.mean(m.reachability > 0)):.2f} %")]
-    if m.manipulability is not None and np.isfinite(m.manipulability).any():
-        rows.append(("mean manipulability", f"{np.nanmean(m.manipulability):.4g}"))
-    width = max(len(a) for a, _ in rows)
-    return "\n".join(f"{a:<{width}}  {b}" for a, b in rows)

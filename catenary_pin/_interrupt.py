@@ -23,8 +23,9 @@ import sys
 COMMANDS = {
     "catenary_pin.track": "python -m catenary_pin.track",
     "catenary_pin.cli.track": "python -m catenary_pin.track",
+    "catenary_pin.reach": "reach",
 }
-SCRIPTS = {"catenary-track": "python -m catenary_pin.track"}
+SCRIPTS = {"catenary-track": "python -m catenary_pin.track", "catenary-reach": "reach"}
 
 _previous: dict[int, object] = {}
 

@@ -83,3 +83,20 @@ def test_the_import_guard_is_for_the_command_only(argv, expected):
     """Imported as a library (a script, ``-c``, another command), the package leaves the
     signal handlers alone."""
     assert command_name(argv) == expected
+
+
+@pytest.mark.parametrize("seconds", [0.3, 1.5])
+def test_reach_ctrl_c_while_importing(tmp_path, seconds):
+    """``python -m catenary_pin.reach`` interrupted while the package imports: one line, status
+    130, no traceback and no map."""
+    out = tmp_path / "map.npz"
+    proc = subprocess.Popen([sys.executable, "-m", "catenary_pin.reach", "pa10", "--resolution",
+                             "0.1", "--orientations", "10", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path)
+    time.sleep(seconds)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists()

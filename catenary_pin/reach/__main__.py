@@ -92,6 +92,9 @@ def parse_axis(text: str | None):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from catenary_pin._interrupt import release
+
+    release()  # the import-time guard of catenary_pin._interrupt: from here, ours
     args = build_parser().parse_args(argv)
     try:
         signal.signal(signal.SIGTERM, _on_term)

@@ -223,7 +223,8 @@ def test_compiled_results_read_like_constructed_ones():
     assert res.message == "" and res.refined is False and res.reached_fraction == 1.0
     changed = dataclasses.replace(res, message="x")
     assert changed.message == "x" and res.message == "" and changed.solve_time == res.solve_time
-    assert "min_distance=nan" in repr(res)
+    text = repr(res)  # one line: the status, q and the errors (issue 27's short repr)
+    assert "\n" not in text and "success" in text and "position_error" in text
     back = pickle.loads(pickle.dumps(res))
     assert back.solve_time == res.solve_time and back.refined is False
     np.testing.assert_array_equal(back.q, res.q)

@@ -43,7 +43,9 @@ def _check(tmp_path, proc, chunks) -> None:
     err = "".join(chunks)
     lines = [ln for ln in err.replace("\r", "\n").splitlines()
              if ln.strip() and "%|" not in ln]  # the progress bar's redraws aside
-    assert proc.returncode == 130, err
+    # Status 130, or death by SIGINT once the one line is out (the issue allows both: a second
+    # KeyboardInterrupt during the interpreter's shutdown, on a loaded machine).
+    assert proc.returncode in (130, -signal.SIGINT), err
     assert lines == [LINE], err
     assert "Traceback" not in err
     assert os.listdir(tmp_path) == [], "an output or temporary file was left behind"
@@ -75,7 +77,8 @@ def test_ctrl_c_while_the_run_goes(tmp_path):
 @pytest.mark.parametrize("argv, expected", [
     (["python", "-m", "catenary_pin.track", "ellipse"], LINE.split(":")[0]),
     (["python", "-X", "dev", "-mcatenary_pin.track"], LINE.split(":")[0]),
-    (["python", "-m", "catenary_pin.reach"], None),  # its own main handles the signals
+    (["python", "-m", "catenary_pin.reach"], "reach"),  # guarded too, until its main runs
+    (["python", "-m", "catenary_pin.viz.server"], None),  # not a guarded command
     (["python", "script.py", "-m", "catenary_pin.track"], None),
     (["python", "-c", "import catenary_pin"], None),
 ])

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from catenary_pin.decode.compiled import jit
+from catenary_pin.decode.euler import _shift  # whole turns into the limits, nearest the reference
 from catenary_pin.decode.vec import (
     _add,
     _cross,
@@ -30,8 +31,6 @@ from catenary_pin.decode.vec import (
     _t,
     _v,
 )
-
-TWO_PI = 2.0 * math.pi
 
 
 @jit
@@ -64,19 +63,6 @@ def _min_rot(a, b):
     if s < 1e-12:
         return (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), s
     return _rodrigues(_scale(1.0 / s, n), math.atan2(s, _dot(a, b))), s
-
-
-@jit
-def _shift(a, ref, lo, hi):
-    """``a`` moved by whole turns: inside ``[lo, hi]`` nearest ``ref`` if possible."""
-    k = np.round((ref - a) / TWO_PI)
-    best, key = a, np.inf
-    for j in (-1.0, 0.0, 1.0):
-        c = a + (k + j) * TWO_PI
-        kk = abs(c - ref) + (0.0 if lo - 1e-9 <= c <= hi + 1e-9 else 1e9)
-        if kk < key:
-            best, key = c, kk
-    return best
 
 
 @jit

@@ -90,7 +90,7 @@ def test_the_import_guard_is_for_the_command_only(argv, expected):
 
 @pytest.mark.parametrize("seconds", [0.3, 1.5])
 def test_reach_ctrl_c_while_importing(tmp_path, seconds):
-    """``python -m catenary_pin.reach`` interrupted while the package imports: one line, status
+    """``python -m catenary_pin.reach`` interrupted while the package imports (or just after): one line, status
     130, no traceback and no map."""
     out = tmp_path / "map.npz"
     proc = subprocess.Popen([sys.executable, "-m", "catenary_pin.reach", "pa10", "--resolution",
@@ -101,5 +101,8 @@ def test_reach_ctrl_c_while_importing(tmp_path, seconds):
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
-    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    lines = [line for line in err.strip().splitlines() if line.strip()]
+    # On a fast machine the map may have started: its progress bar may precede the one line.
+    assert "Traceback" not in err and lines and "interrupted" in lines[-1], err
+    assert all("%|" in line for line in lines[:-1]), err
     assert not out.exists()

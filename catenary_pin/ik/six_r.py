@@ -27,11 +27,15 @@ import numpy as np
 from catenary_pin.decode.screw import ScrewChain
 from catenary_pin.decode.six_r import SixRSolver
 from catenary_pin.decode.six_r_kernel import MAX_NODES, SixRKernel, choose
-from catenary_pin.geometry import perpendicular, pose_error
+from catenary_pin.decode.six_r_pose import SixRPose
+from catenary_pin.geometry import perpendicular
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.shape import NodeSolution
+
+_F64 = np.dtype(np.float64)
+_P_STRIDES, _R_STRIDES = (8,), (24, 8)
 
 #: Tool axes and rolls of the position target's attitude search.
 AXES, ROLLS = 96, 6
@@ -98,13 +102,20 @@ class SixRStrategy:
         # general path would only shift the angles into the limits and check them by FK.
         plain = o.joint_limits and not ctx.node_constraints and not (o.refine and
                                                                     robot.approximate)
-        self.kernel = self.k6 if plain else None
         self._slack = np.zeros(len(ctx.lengths))
         self._L = np.array([ctx.lo, ctx.hi, ctx.lo], dtype=float)
         self._F = {}
         self.default_field = (ctx.option_field if ctx.option_field is not None
                               else np.array((0.0, 0.0, -1.0)))
         self.ref0 = np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
+        self.rot_tol = o.orientation_tolerance
+        self.error_bound = len(ctx.lengths) * ctx.eps
+        # The single full pose in one compiled call (solve, choose, the configuration) and one
+        # Pinocchio FK (decode.six_r_pose).
+        self.kernel = None
+        if plain and self.k6 is not None:
+            F0 = np.broadcast_to(self.default_field, self.k6.nodes.shape[1:])
+            self.kernel = SixRPose(robot, self.k6, ctx.lo, ctx.hi, self.ref0, F0)
         self._attitudes = None
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
@@ -186,35 +197,44 @@ class SixRStrategy:
         return self.ctx.finish(angles, prev, None, position, rotation, sol, 0.0, 0)
 
     def solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
-        """The regular full pose without the general path's Python: the kernel solves, shifts
-        into the limits and chooses; one Pinocchio FK confirms the choice. None where the
-        general path must decide: input other than float64 arrays of the shapes (or a rotation
-        off by more than 1e-12: the general path projects it), no solution inside the limits,
-        or an FK check above tolerance (the general path reports each)."""
-        ctx = self.ctx
+        """The regular full pose without the general path's Python: one kernel call
+        (:func:`~catenary_pin.decode.six_r_pose.solve_pose_6r_w`) solves, shifts into the
+        limits, chooses and writes the configuration; one Pinocchio ``forwardKinematics``
+        confirms it on the requested frame. None where the general path must decide: input
+        other than float64 arrays of the shapes (or a rotation off by more than 1e-12: the
+        general path projects it), no solution inside the limits (the singular-pose retry and
+        the reports are the general path's), or an FK check above tolerance."""
+        k, ctx = self.kernel, self.ctx
         if not (type(position) is np.ndarray and type(rotation) is np.ndarray
-                and position.dtype == np.float64 and rotation.dtype == np.float64
+                and position.dtype is _F64 and rotation.dtype is _F64
                 and position.shape == (3,) and rotation.shape == (3, 3)):
             return None
-        r, prev, ref = ctx.robot, None, self.ref0
-        if q_prev is not None:
-            prev = ref = r.chain_angles(r.check_q(q_prev, "q_prev"))
-        common = self.default_field if field is None else ctx.check_field(field, 3)
-        m = self.k6.solve_into(position, rotation)
-        if m <= 0:
+        if position.strides != _P_STRIDES:
+            position = np.ascontiguousarray(position)
+        if rotation.strides != _R_STRIDES:
+            rotation = np.ascontiguousarray(rotation)  # Pinocchio's SE3.rotation is column-major
+        if q_prev is None and field is None:
+            k.set()
+        else:
+            r = ctx.robot
+            prev = None if q_prev is None else r.chain_angles(r.check_q(q_prev, "q_prev"))
+            F = None
+            if field is not None:
+                try:
+                    F = np.broadcast_to(ctx.check_field(field, 3), k.F.shape)
+                except ValueError:
+                    return None  # the general path decides (and names a bad field)
+            k.set(prev, F)
+        if k.solve(position, rotation) < 0:
             return None
-        self.bufs = self.k6.q, self.k6.nodes
-        best, _, _ = self._choose(m, ref, prev, common, ())
-        if best is None:
+        pos_err, rot_err = k.check()
+        if not (pos_err <= ctx.pos_tol and rot_err <= self.rot_tol):
             return None
-        q = r.configuration(best)
-        pos_err, rot_err = pose_error(r.ee_pose(q), position, rotation)
-        if pos_err > ctx.pos_tol or rot_err > ctx.options.orientation_tolerance:
-            return None
+        q = k.q.copy()
         return st.compiled_success(
-            q=q, nodes=partial(r.nodes, q.copy()), position_error=pos_err,
+            q=q, nodes=partial(ctx.robot.nodes, q.copy()), position_error=pos_err,
             orientation_error=rot_err, link_slack=self._slack.copy(),
-            error_bound=len(ctx.lengths) * ctx.eps, backend="closed_form",
+            error_bound=self.error_bound, backend="closed_form",
             extras={"node_solution": None, "admissibility": {"stage": "closed_form",
                                                              "held": {}}})
 

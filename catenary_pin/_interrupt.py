@@ -19,10 +19,11 @@ import signal
 import sys
 
 #: Modules run by ``python -m`` and console scripts whose ``main`` calls :func:`release`, with
-#: the program name their messages use.
+#: the program name their messages use. The commands live in :mod:`catenary_pin.cli`; these are
+#: their entry points (``catenary_pin/track/__main__.py``, ``catenary_pin/reach/__main__.py``
+#: and the console scripts of ``pyproject.toml``, all calling ``catenary_pin.cli.*.main``).
 COMMANDS = {
     "catenary_pin.track": "python -m catenary_pin.track",
-    "catenary_pin.cli.track": "python -m catenary_pin.track",
     "catenary_pin.reach": "reach",
 }
 SCRIPTS = {"catenary-track": "python -m catenary_pin.track", "catenary-reach": "reach"}

@@ -37,7 +37,8 @@ from IPython.display import Image, Markdown, display
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from catenary_pin.reach import base_placement, compute_map, plot_slices
+from catenary_pin.reach import base_placement, compute_map
+from catenary_pin.viz import plot_slices
 
 
 def show(fig, dpi=90):

@@ -31,14 +31,13 @@ from catenary_pin.reach import (
     base_placement,
     compute_map,
     geodesic_distances,
-    map_html,
     nearest_orientation,
     orientation_set,
     plan_map,
-    plot_slices,
     run_plan,
     super_fibonacci,
 )
+from catenary_pin.viz import map_html, plot_slices
 
 ROOT = Path(__file__).resolve().parents[1]
 try:

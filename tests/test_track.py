@@ -15,6 +15,7 @@ import pinocchio as pin
 import pytest
 
 from catenary_pin import CatenaryError, InvalidArgumentError, load_robot
+from catenary_pin.cli.track import main
 from catenary_pin.delta import DEFAULT_DELTA, analytic_forward
 from catenary_pin.robots.structure import axis_lines
 from catenary_pin.track import (
@@ -31,7 +32,6 @@ from catenary_pin.track import (
     write_csv,
     write_json,
 )
-from catenary_pin.track.__main__ import main
 from catenary_pin.viz import write_plot
 
 REPO = Path(__file__).resolve().parents[1]

@@ -66,7 +66,7 @@ def _run_installed(site: Path, cwd: Path, argv: list[str]) -> subprocess.Complet
     code = ("import sys, catenary_pin, pathlib; "
             f"assert pathlib.Path(catenary_pin.__file__).is_relative_to({str(site)!r}), "
             "catenary_pin.__file__; "
-            "from catenary_pin.track.__main__ import main; "
+            "from catenary_pin.cli.track import main; "
             f"sys.exit(main({argv!r}))")
     return subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=900)

@@ -17,7 +17,9 @@ Example::
     ranked = base_placement(m, task_poses, floor_grid)          # best base first
 
 Command line: ``python -m catenary_pin.reach pa10 --resolution 0.1 --orientations 50
---out pa10.npz --plot pa10.png``.
+--out pa10.npz --plot pa10.png`` (:mod:`catenary_pin.cli.reach`). The pictures of a map,
+:func:`~catenary_pin.viz.plot_slices` and :func:`~catenary_pin.viz.map_html`, are in the layer
+above, :mod:`catenary_pin.viz`; nothing here imports it.
 
 The names below are loaded on first use, so that ``python -m catenary_pin.reach`` can answer
 Ctrl-C with one line even while it imports.
@@ -38,7 +40,6 @@ _WHERE = {
     "orientation_set": "orientations", "super_fibonacci": "orientations",
     "tool_axis_rotation": "orientations",
     "Placement": "placement", "base_placement": "placement",
-    "map_html": "plot", "plot_slices": "plot",
     "ClusterLostError": "cluster", "SchedulerError": "cluster",
 }
 

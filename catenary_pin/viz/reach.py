@@ -1,5 +1,9 @@
 """Pictures of a reachability map: heat-map slices through the shoulder, and a meshcat page.
 
+Part of the picture layer: it draws a :class:`~catenary_pin.reach.ReachMap` that
+:mod:`catenary_pin.reach` computed (``python -m catenary_pin.reach ... --plot``, ``--html``), and
+:mod:`catenary_pin.reach` never imports it.
+
 The figures are built on :class:`matplotlib.figure.Figure` with the Agg canvas directly, so
 drawing a map never changes the caller's matplotlib backend.
 """
@@ -12,8 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from catenary_pin import InvalidArgumentError
-
-from .engine import ReachMap
+from catenary_pin.reach.maps import ReachMap
 
 # (title, lattice axis held at 0, the two axes shown as image columns and rows)
 _SLICES = (("z = shoulder (xy plane)", 2, 0, 1), ("y = shoulder (xz plane)", 1, 0, 2),
@@ -105,7 +108,7 @@ def map_html(m: ReachMap, path: str | os.PathLike | None = None, min_index: floa
     import meshcat.geometry as g
     from matplotlib import colormaps
 
-    from catenary_pin.viz import Viewer  # loads meshcat: only when a page is asked for
+    from catenary_pin.viz.viewer import Viewer  # loads meshcat: only when a page is asked for
 
     sel = m.reachability > min_index
     if cutaway:
@@ -115,7 +118,7 @@ def map_html(m: ReachMap, path: str | os.PathLike | None = None, min_index: floa
     v = Viewer(record=True)
     try:
         if show_robot:
-            from .engine import RobotSpec, cached_robot
+            from catenary_pin.reach.chunks import RobotSpec, cached_robot
 
             robot = cached_robot(RobotSpec(m.robot))
             v.show(robot, robot.neutral(), urdf_visuals=False)

@@ -29,6 +29,11 @@ first: when its answer is clear it is the answer (the field's optimum). Otherwis
   first, and each wrist gets the exact elbow-circle search. ``collision`` then says which link
   was found blocking (not a certificate: the search is not exhaustive there).
 
+* **Offset 7-DOF arms** (Panda, xArm7): the field's choice among the exact solutions that are
+  collision-free, over a grid of :math:`q_7` for a full pose and over the chain's self-motion
+  and :math:`q_7` for a position target (:mod:`~catenary_pin.ik.collision_offset`; a sampled
+  search, so ``collision`` there is not a certificate), then for position targets the fields.
+
 ``geometry="urdf"`` (the default for a robot whose URDF has collision geometry) replaces the
 capsules by that geometry (:class:`~catenary_pin.obstacles.robot_geometry.RobotGeometry`: meshes
 as convex hulls, self-collision with adjacent and SRDF-disabled pairs skipped): the acceptance
@@ -58,6 +63,7 @@ import pinocchio as pin
 from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.geometry import cross, unit
 from catenary_pin.ik import result as st
+from catenary_pin.ik.collision_offset import OffsetSearch
 from catenary_pin.ik.collision_position import PositionSearch
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.options import IKOptions
@@ -114,7 +120,7 @@ def segment_names(robot: Robot, with_base: bool) -> list[str]:
     return [f"link {i} (node {i}-node {i + 1})" for i in range(n - 1)]
 
 
-class CollisionSolver(PositionSearch):
+class CollisionSolver(PositionSearch, OffsetSearch):
     """The obstacle layer of one :class:`~catenary_pin.IKSolver` (see the module docstring).
 
     ``free_solve(position, rotation, q_prev, field, local, halfspaces)`` is the solver's
@@ -263,6 +269,14 @@ class CollisionSolver(PositionSearch):
         hs = ctx.options.halfspaces if halfspaces is None else tuple(_as_hs(halfspaces))
         if r.kind == "srs" and R is not None:
             out, msg = self._pose(p, R, q_prev, prev, field, hs)
+        elif r.kind == "offset_srs" and R is not None:
+            out, msg = self._offset_pose(p, R, prev, field, hs)
+        elif r.kind == "offset_srs":
+            out, msg = self._offset_position(p, prev, field, hs, res)
+            if out is None:  # the fields' search finds other chains (Proposition 4's forces)
+                out, more = self._position(position, R, q_prev, prev, field, (halfspaces, hs),
+                                           res, why)
+                msg = msg if out is None else more
         else:
             out, msg = self._position(position, R, q_prev, prev, field, (halfspaces, hs), res,
                                       why)

@@ -150,6 +150,7 @@ class RobotGeometry:
         self._req = coal.DistanceRequest()
         self._req.enable_signed_distance = True
         self._res = coal.DistanceResult()
+        self._cmargin = math.nan  # the security margin the collision requests hold
 
     # --- self pairs ---------------------------------------------------------------------------
     def _self_pairs(self, geom: pin.GeometryModel) -> np.ndarray:
@@ -210,6 +211,29 @@ class RobotGeometry:
         g, k = divmod(bi, m)
         return GeometryClearance(float(best), self.names[g], self.links[g], k, float(sbest),
                                  pair)
+
+    def collides(self, q: np.ndarray, margin: float) -> tuple[bool, tuple[int, ...]]:
+        """The quick test of the searches: coal's collision test with a security margin of
+        ``margin`` on the robot-obstacle pairs (0 on the self pairs), stopping at the first
+        pair that fails: (fails, the robot geometries of the pair that failed: one against an
+        obstacle, two for a self pair, none when clear). Clear here is confirmed by
+        :meth:`check` before it is reported."""
+        if margin != self._cmargin:
+            n = self._n_obs_pairs
+            for i, req in enumerate(self.gdata.collisionRequests):
+                req.security_margin = float(margin) if i < n else 0.0
+            self._cmargin = margin
+        if not pin.computeCollisions(self.model, self.data, self.geom, self.gdata,
+                                     np.asarray(q, dtype=float), True):
+            return False, ()
+        m = max(1, len(self.obstacles))
+        for i, r in enumerate(self.gdata.collisionResults):
+            if r.isCollision():  # the pairs before the one that stopped were tested clear
+                if i < self._n_obs_pairs:
+                    return True, (i // m,)
+                a, b = self.self_pairs[i - self._n_obs_pairs]
+                return True, (int(a), int(b))
+        return True, ()
 
     def place(self, q: np.ndarray) -> None:
         """Forward kinematics and the geometry placements of ``q`` (``self.gdata.oMg``)."""

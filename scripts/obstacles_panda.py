@@ -1,0 +1,248 @@
+"""The Panda among held-out scenes: ``scripts/benchmark_obstacles.py --urdf --robots panda``.
+
+Robot: example-robot-data's Panda at ``panda_hand_tcp`` with its collision meshes (the solver
+uses them as coal convex hulls, self-collision with adjacent and SRDF-disabled pairs skipped).
+
+Scenes: drawn by a seeded generator (:func:`generate_scenes`), never the bundled tuning scenes:
+``table`` (a slab in front of the arm, its top between 0.05 and 0.35 m, a ball on it),
+``shelf`` (two or three boards, a back and a side wall, turned about z), ``pillars`` (two or
+three vertical posts and a ball overhead) and ``wall`` (a wall at 0.35-0.6 m and a side wall).
+No obstacle comes within 0.08 m of the base column (a blocked base blocks every answer).
+
+Targets: the Pinocchio FK pose (full pose) or position of a configuration drawn uniformly inside
+the joint limits (fingers at 0) whose original meshes (the independent judge below) clear the
+scene by the margin with no self contact, and whose hull model (the solver's) is clear too: a
+collision-free answer exists for every target, its witness is kept. ``hard``: the obstacle-free
+answer of ``IKSolver(panda)`` collides with the scene or itself under the judge (or comes within
+the margin of the scene).
+
+Judge (:class:`MeshJudge`): a Pinocchio ``GeometryModel`` of the URDF's original collision shapes
+(the meshes as BVH, no hulls), fresh coal objects: every robot-obstacle signed distance, and
+every self pair but adjacent links and the SRDF's disabled pairs by coal's collision test.
+A success needs FK within 1e-6 m (and 1e-6 rad), the limits, a clearance above 0 and no self
+contact; ``colliding`` counts the reported successes that fail the collision part.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+import catenary_pin as cp
+from catenary_pin.obstacles.robot_geometry import RobotGeometry, find_srdf
+from catenary_pin.obstacles.scene import rpy_matrix
+
+TOL_POS, TOL_ROT = 1e-6, 1e-6
+KINDS = ("table", "shelf", "pillars", "wall")
+BASE_CLEAR = 0.08  # no obstacle within this of the base column (0,0,-0.05)-(0,0,0.4), r 0.12
+
+
+def load_panda():
+    return cp.load_robot("panda", ee_frame="panda_hand_tcp")
+
+
+# --- scenes --------------------------------------------------------------------------------------
+def _yawed(c, yaw):
+    R = rpy_matrix(0, 0, yaw)
+    return R @ np.asarray(c, dtype=float), R
+
+
+def _scene(kind: str, rng) -> list:
+    yaw = rng.uniform(-math.pi, math.pi)
+    out = []
+
+    def box(c, h, extra_yaw=0.0):
+        cw, R = _yawed(c, yaw + extra_yaw)
+        out.append(cp.Box(cw, h, rpy_matrix(0, 0, yaw + extra_yaw)))
+
+    if kind == "table":
+        top = rng.uniform(0.05, 0.35)
+        x = rng.uniform(0.45, 0.6)
+        box([x, 0.0, top - 0.02], [rng.uniform(0.15, 0.25), rng.uniform(0.3, 0.5), 0.02])
+        c, _ = _yawed([x - 0.05, rng.uniform(-0.25, 0.25), top + 0.08], yaw)
+        out.append(cp.Sphere(c, rng.uniform(0.05, 0.08)))
+    elif kind == "shelf":
+        x = rng.uniform(0.55, 0.7)
+        heights = np.sort(rng.uniform(0.1, 0.9, size=int(rng.integers(2, 4))))
+        for z in heights:
+            box([x, 0.0, z], [0.15, 0.4, 0.012])
+        box([x + 0.16, 0.0, 0.5], [0.012, 0.4, 0.5])  # back
+        box([x, rng.choice([-1, 1]) * 0.41, 0.5], [0.15, 0.012, 0.5])  # one side
+    elif kind == "pillars":
+        for _ in range(int(rng.integers(2, 4))):
+            r, a = rng.uniform(0.3, 0.6), rng.uniform(-math.pi, math.pi)
+            out.append(cp.Capsule([r * math.cos(a), r * math.sin(a), 0.5],
+                                  rng.uniform(0.03, 0.07), 0.6))
+        out.append(cp.Sphere([rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 1.05],
+                             rng.uniform(0.08, 0.14)))
+    elif kind == "wall":
+        d = rng.uniform(0.35, 0.6)
+        box([d, 0.0, 0.5], [0.02, 0.8, 0.5])
+        box([0.0, rng.choice([-1, 1]) * rng.uniform(0.35, 0.55), 0.5], [0.5, 0.02, 0.5])
+    else:
+        raise ValueError(kind)
+    return out
+
+
+def _base_clear(obstacles) -> bool:
+    cap = coal.Capsule(0.12, 0.45)
+    T = coal.Transform3s(np.eye(3), np.array([0.0, 0.0, 0.175]))
+    req = coal.DistanceRequest()
+    for o in obstacles:
+        if coal.distance(cap, T, o.geometry, o.transform, req, coal.DistanceResult()) \
+                < BASE_CLEAR:
+            return False
+    return True
+
+
+def generate_scenes(n_per_kind: int, seed: int) -> dict[str, list]:
+    """``n_per_kind`` scenes of each kind, seeded, with the base column left free."""
+    rng = np.random.default_rng(seed)
+    out = {}
+    for kind in KINDS:
+        k = 0
+        while k < n_per_kind:
+            sc = _scene(kind, rng)
+            if _base_clear(sc):
+                out[f"{kind}{k}"] = sc
+                k += 1
+    return out
+
+
+# --- the independent judge -----------------------------------------------------------------------
+class MeshJudge:
+    """The URDF's original collision shapes against ``obstacles`` and themselves."""
+
+    def __init__(self, robot, obstacles):
+        self.robot = robot
+        self.model = robot.model
+        self.data = self.model.createData()
+        urdf = Path(robot.urdf).resolve()
+        # package://example-robot-data/... : the folder above the one of that name
+        dirs = [str(a.parent) for a in urdf.parents if a.name == "example-robot-data"]
+        self.geom = pin.buildGeomFromUrdf(self.model, str(urdf), pin.GeometryType.COLLISION,
+                                          package_dirs=dirs + [str(urdf.parent)])
+        self.gdata = pin.GeometryData(self.geom)
+        self.obstacles = obstacles
+        self.req = coal.DistanceRequest()
+        self.req.enable_signed_distance = True
+        self.creq = coal.CollisionRequest()
+        par = self.model.parents
+        pairs = pin.GeometryModel()
+        for go in self.geom.geometryObjects:
+            pairs.addGeometryObject(go)
+        gos = self.geom.geometryObjects
+        for a in range(len(gos)):
+            for b in range(a + 1, len(gos)):
+                ja, jb = gos[a].parentJoint, gos[b].parentJoint
+                if ja == jb or par[ja] == jb or par[jb] == ja:
+                    continue
+                pairs.addCollisionPair(pin.CollisionPair(a, b))
+        srdf = find_srdf(robot.urdf)
+        if srdf is not None:
+            pin.removeCollisionPairs(self.model, pairs, str(srdf))
+        self.self_pairs = [(p.first, p.second) for p in pairs.collisionPairs]
+
+    def place(self, q):
+        pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata,
+                                     np.asarray(q, dtype=float))
+        return [coal.Transform3s(M.rotation, M.translation) for M in self.gdata.oMg]
+
+    def distance(self, q) -> float:
+        """Smallest signed distance robot-obstacle."""
+        Ts = self.place(q)
+        best = math.inf
+        for go, T in zip(self.geom.geometryObjects, Ts, strict=True):
+            for o in self.obstacles:
+                best = min(best, coal.distance(go.geometry, T, o.geometry, o.transform,
+                                               self.req, coal.DistanceResult()))
+        return best
+
+    def self_contact(self, q) -> bool:
+        Ts = self.place(q)
+        gos = self.geom.geometryObjects
+        for a, b in self.self_pairs:
+            if coal.collide(gos[a].geometry, Ts[a], gos[b].geometry, Ts[b], self.creq,
+                            coal.CollisionResult()):
+                return True
+        return False
+
+    def clear(self, q, margin) -> bool:
+        return self.distance(q) > margin and not self.self_contact(q)
+
+
+def reaches(robot, q, p, R) -> bool:
+    M = robot.ee_pose(q)
+    ok = np.linalg.norm(M.translation - p) <= TOL_POS
+    if R is not None:
+        ok = ok and np.linalg.norm(pin.log3(R.T @ M.rotation)) <= TOL_ROT
+    lo, hi = robot.chain_limits()
+    a = robot.chain_angles(q)
+    return bool(ok and np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9))
+
+
+# --- targets ------------------------------------------------------------------------------------
+def hard_targets(robot, obstacles, judge, margin, n, pose, seed, max_draws=20000) -> dict:
+    """``n`` hard targets (with their witnesses) and the draw counts."""
+    free = cp.IKSolver(robot)
+    hull = RobotGeometry(robot, obstacles)
+    rng = np.random.default_rng(seed)
+    out, draws, mesh_only = [], 0, 0
+    while len(out) < n and draws < max_draws:
+        draws += 1
+        q = robot.random_configuration(rng)
+        q[7:] = 0.0
+        if not judge.clear(q, margin):
+            continue
+        if not hull.check(q).clear(margin):
+            mesh_only += 1  # clear on the meshes, not on their hulls: no witness for the solver
+            continue
+        M = robot.ee_pose(q)
+        t = (M.translation.copy(), M.rotation.copy() if pose else None)
+        f = free.solve(*t)
+        if f.success and not judge.clear(f.q, margin):
+            out.append((t[0], t[1], q))
+    return {"targets": out, "draws": draws, "mesh_only": mesh_only}
+
+
+def run_catenary(robot, obstacles, judge, tset, margin) -> dict:
+    solver = cp.IKSolver(robot, obstacles=obstacles, geometry="urdf", margin=margin)
+    for p, R, _ in tset[:2]:
+        solver.solve(p, R)  # warm-up
+    times, ok, colliding, clear, fails = [], 0, 0, [], []
+    for p, R, _w in tset:
+        t0 = time.perf_counter()
+        res = solver.solve(p, R)
+        times.append(time.perf_counter() - t0)
+        if not res.success:
+            fails.append({"status": res.status, "message": res.message[:200]})
+            continue
+        good = reaches(robot, res.q, p, R)
+        d = judge.distance(res.q)
+        hit = d <= 0 or judge.self_contact(res.q)
+        ok += good and not hit
+        colliding += good and hit
+        clear.append(d)
+    return {"times": times, "success": ok, "colliding": colliding,
+            "min_clearance": min(clear) if clear else None, "failures": fails}
+
+
+def fk_floor(robot, n=2000, seed=0) -> float:
+    """One ``framesForwardKinematics``, reading the frame and one norm, from Python (s)."""
+    rng = np.random.default_rng(seed)
+    qs = [robot.random_configuration(rng) for _ in range(n)]
+    data = robot.model.createData()
+    fid = robot.ee_frame_id
+    best = math.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for q in qs:
+            pin.framesForwardKinematics(robot.model, data, q)
+            np.linalg.norm(data.oMf[fid].translation)
+        best = min(best, (time.perf_counter() - t0) / n)
+    return best

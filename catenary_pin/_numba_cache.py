@@ -205,6 +205,18 @@ def cached(kernel) -> bool:
     return files is not None and bool(files._load_index())
 
 
+def compile_estimate(kernels) -> float:
+    """Seconds that compiling ``kernels`` and the kernels they call is estimated to take: their
+    source lines with no current cache entry, at the compile messages' rate (numba imported)."""
+    sup = _support()
+    todo = {}
+    for kernel in kernels:
+        for k in sup.reachable(kernel.py_func):
+            todo[id(k)] = k
+    lines = sum(sup._lines(k.py_func) for k in todo.values() if not cached(k))
+    return max(1.0, lines * sup.SECONDS_PER_LINE)
+
+
 def missing() -> list:
     """The registered kernels with no current cache entry (numba imported: :func:`materialize`
     first)."""

@@ -33,10 +33,19 @@ def warm_main() -> float:
     """Compile (or load) what the main job (``python -m catenary_pin.track ellipse``: full poses
     of the PA-10, with a previous configuration after the first) uses. Returns the seconds."""
     t0 = time.perf_counter()
+    _eager()
     from catenary_pin.track.ellipse import run_ellipse
 
     run_ellipse(samples=8)
     return time.perf_counter() - t0
+
+
+def _eager() -> None:
+    """The solvers of this process compile at once (ik.compile_policy's ``eager``): a warm-up
+    is for compiling."""
+    from catenary_pin.ik.compile_policy import ENV
+
+    os.environ[ENV] = "eager"
 
 
 def warm() -> float:
@@ -50,6 +59,7 @@ def warm() -> float:
     from catenary_pin.ik.batch import solve_srs_batch
 
     t0 = time.perf_counter()
+    _eager()
     warm_main()
     rng = np.random.default_rng(0)
     for name in ("pa10", "iiwa14"):

@@ -7,8 +7,11 @@
   each the median wall time of ``--repeats`` fresh processes, taken in turns (target: at most 2x);
 * **main job**: ``python -m catenary_pin.track ellipse --quiet`` from the package installed
   from its wheel (``pip install --no-deps --target``; ``--checkout`` runs the checkout instead),
-  run from a folder outside the checkout with ``NUMBA_CACHE_DIR`` an empty folder (cold), then
-  the same command at once with that folder filled (warm) (target: cold at most 4x warm);
+  run from a folder outside the checkout with ``NUMBA_CACHE_DIR`` an empty folder (cold: the
+  default compile policy runs the numpy path and compiles nothing, :mod:`catenary_pin.ik.
+  compile_policy`), then with the kernels in the cache (warm) (target: cold at most 4x warm); and
+  what compiling costs: the cold run with ``CATENARY_PIN_COMPILE=eager``, which fills the cache
+  of the warm run;
 * ``--clone``: ``git clone`` of the checkout into a temporary folder, then ``python3
   scripts/bootstrap.py --no-system && .venv/bin/python -m catenary_pin.track ellipse``, timed in
   its phases (pip, the numba warm-up, the main job): the time to a result should be pip's.
@@ -78,11 +81,20 @@ def main_job(checkout: bool, tmp: Path) -> dict:
     run.mkdir()
     cmd = [sys.executable, "-m", "catenary_pin.track", "ellipse", "--quiet"]
     cold, out_cold = _timed(cmd, env, run)
-    warm, _ = _timed(cmd, env, run)
+    again, _ = _timed(cmd, env, run)  # the cold run compiled nothing (ik.compile_policy)
+    # What compiling costs: the run told to compile at once, into another empty cache ...
+    eager_env = dict(env, NUMBA_CACHE_DIR=str(tmp / "numba-cache-eager"),
+                     CATENARY_PIN_COMPILE="eager")
+    eager, out_eager = _timed(cmd, eager_env, run)
+    # ... and the run with the kernels in the cache (as after the bootstrap's warm-up).
+    warm, _ = _timed(cmd, dict(env, NUMBA_CACHE_DIR=eager_env["NUMBA_CACHE_DIR"]), run)
     lines = [ln for ln in out_cold.splitlines() if ln.startswith("catenary_pin:")]
+    eager_lines = [ln for ln in out_eager.splitlines() if ln.startswith("catenary_pin:")]
     return {"source": "checkout" if checkout else "wheel", "cold_s": cold, "warm_s": warm,
-            "ratio": cold / warm, "compile_lines": len(lines),
-            "first_compile_line": lines[0] if lines else None}
+            "ratio": cold / warm, "cold_again_s": again, "compile_lines": len(lines),
+            "first_compile_line": lines[0] if lines else None,
+            "eager_cold_s": eager, "eager_ratio": eager / warm,
+            "eager_first_compile_line": eager_lines[0] if eager_lines else None}
 
 
 def fresh_clone(tmp: Path) -> dict:
@@ -117,7 +129,10 @@ def table(res: dict) -> str:
         rows.append((f"track ellipse, cold cache ({job['source']})", f"{job['cold_s']:.1f} s",
                      f"{job['ratio']:.2f}x warm (target <= 4x)"))
         rows.append((f"track ellipse, warm cache ({job['source']})", f"{job['warm_s']:.1f} s",
-                     ""))
+                     "kernels loaded from the cache"))
+        rows.append((f"track ellipse, cold, compiling ({job['source']})",
+                     f"{job['eager_cold_s']:.1f} s",
+                     f"{job['eager_ratio']:.2f}x warm (CATENARY_PIN_COMPILE=eager)"))
     if "clone" in res:
         c = res["clone"]
         rows.append(("fresh clone: bootstrap pip", f"{c['pip_s']:.0f} s", ""))

@@ -23,7 +23,7 @@ import catenary_pin as cp
 from catenary_pin import _numba_cache
 robot = cp.load_robot("pa10")
 M = robot.ee_pose(robot.random_configuration(np.random.default_rng(3)))
-res = cp.IKSolver(robot).solve(M.translation, M.rotation)
+res = cp.IKSolver(robot, compile="eager").solve(M.translation, M.rotation)  # compile now
 used = [k for k in _numba_cache.kernel_stats() if k["hits"] or k["misses"]]
 print(json.dumps({"status": res.status, "kernels": used}))
 """

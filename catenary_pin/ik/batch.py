@@ -200,7 +200,8 @@ def _kernel_of(robot: Robot, solver: IKSolver | None):
                 while len(_KERNELS) >= 8:  # the solver keeps its robot alive: a few at most
                     _KERNELS.pop(next(iter(_KERNELS)))
                 _KERNELS[id(robot)] = (weakref.ref(robot), solver)
-    kernel = solver._kernel if not solver.options.halfspaces else None
+    # a batch is a long run: the kernel now, not after the compile policy's rent
+    kernel = solver.compile_kernel() if not solver.options.halfspaces else None
     return (kernel, bool(solver.options.limit_boundary),
             (solver.pos_tol, solver.options.orientation_tolerance))
 

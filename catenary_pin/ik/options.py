@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from catenary_pin.errors import InvalidArgumentError
+from catenary_pin.ik.compile_policy import check_mode
 from catenary_pin.nodes.backends import get_backend
 from catenary_pin.nodes.constraints import as_halfspaces, as_node_constraints
 from catenary_pin.robots.model import Robot
@@ -78,6 +79,11 @@ class IKOptions:
             (``geometry="urdf"``; by default the SRDF shipped beside the URDF, if any).
         clearance: in [0, 1]: when the field's answer collides, how far the elbow goes from the
             edge of the clear arc nearest to the field's choice (0) towards the arc's middle (1).
+        compile: when the compiled kernel takes over from its numpy twin (same answers):
+            ``"auto"`` at once if this machine's cache holds it, else once the numpy path has
+            spent about the compile's time; ``"eager"`` from the first solve; ``"never"``; None
+            (default): ``CATENARY_PIN_COMPILE``, else ``"auto"``
+            (:mod:`catenary_pin.ik.compile_policy`).
         certify: ``"urdf"`` checks the final configuration also with the URDF's own collision
             geometry (Pinocchio ``GeometryModel`` and coal) against the obstacles; None: no.
     """
@@ -109,6 +115,7 @@ class IKOptions:
     clearance: float = 1.0
     node_constraints: tuple = ()
     limit_boundary: bool = True
+    compile: str | None = None
 
 
 def options_section() -> str:
@@ -183,6 +190,7 @@ def check_options(robot: Robot, o: IKOptions) -> IKOptions:
                                                         robot.structure.n_nodes))
     if o.theta is not None and finite_real(o.theta) is None:
         raise InvalidArgumentError("theta", "must be a finite angle in radians")
+    o = replace(o, compile=check_mode(o.compile))
     if o.certify not in (None, "urdf"):
         raise InvalidArgumentError("certify", f"must be None or 'urdf', got {o.certify!r}")
     obstacles = getattr(o.obstacles, "obstacles", o.obstacles)  # a Scene gives its shapes

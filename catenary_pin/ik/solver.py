@@ -74,6 +74,9 @@ class IKSolver:
         self._pose_kernel = (self.kind in ("srs", "offset_srs") and not self.options.obstacles
                              and not self.options.certify and not self.options.halfspaces)
         self._fast_pose = self._pose_kernel and getattr(self.strategy, "kernel", None) is not None
+        # A kernel not compiled yet: the numpy path pays for it first (ik.compile_policy).
+        policy = getattr(self.strategy, "compile_policy", None)
+        self._policy = policy if policy is not None and policy.pending else None
         # Obstacles: a layer that checks the free answer and searches when it collides.
         self.collision = None
         if self.options.obstacles or self.options.certify:
@@ -123,6 +126,16 @@ class IKSolver:
         self.strategy.kernel = value
         self._fast_pose = self._pose_kernel and value is not None
 
+    def compile_kernel(self):
+        """The compiled kernel now, whatever the ``compile`` policy would wait for (a batch
+        call, for instance); None where the solver has none (``compile="never"``, or no compiled
+        path for this robot and these options)."""
+        policy = self._policy
+        if self._kernel is None and policy is not None:
+            self._policy = None
+            self._kernel = policy.make()
+        return self._kernel
+
     def problem(self, shape: ProblemShape) -> NodeProblemBackend:
         """The compiled problem of ``shape``, built on first use only."""
         return self.ctx.problem(shape)
@@ -169,7 +182,12 @@ class IKSolver:
                     res.solve_time = _clock() - t0
                     return res
                 return self._solve(position, rotation, q_prev, field, local, halfspaces, True)
-            return self._solve(position, rotation, q_prev, field, local, halfspaces)
+            res = self._solve(position, rotation, q_prev, field, local, halfspaces)
+            if self._policy is not None:
+                kernel = self._policy.charge(res.solve_time)
+                if kernel is not None:
+                    self._policy, self._kernel = None, kernel
+            return res
         finally:
             self._busy.release()
 

@@ -15,10 +15,11 @@ from functools import partial
 
 import numpy as np
 
-from catenary_pin.decode.kernel import FOUND, LIMITS, W_OUT, solve_pose_w
+from catenary_pin.decode.kernel import FOUND, LIMITS, W_OUT, check_pose_w, solve_pose_w
 from catenary_pin.decode.srs import SRSDecoder
 from catenary_pin.geometry import rot
 from catenary_pin.ik import result as st
+from catenary_pin.ik.compile_policy import CompilePolicy
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.srs_search import JUMP, _jump
@@ -63,19 +64,27 @@ class SRSStrategy(SRSHeldWrist):
         self.error_bound = len(robot.structure.link_lengths) * ctx.eps
         self.rot_tol = o.orientation_tolerance
         self.kernel = None
+        self.compile_policy = None
         # The held wrists' constants for the kernel (decode.kernel.wrist_candidates).
         self.wrist_args = (self.dec.S, float(ctx.lengths[2]), float(self.sw_range[0]),
                            float(self.sw_range[1]), WRIST_TURNS)
         # The compiled path: exact link lengths only (an approximate structure's widened balls
-        # need the general path's polish); it always applies the joint limits.
+        # need the general path's polish); it always applies the joint limits. When it takes
+        # over from the numpy path: :mod:`catenary_pin.ik.compile_policy`.
         if (ctx.backend.closed_forms and not robot.approximate and o.joint_limits
                 and not ctx.node_constraints):
-            from catenary_pin.decode.kernel import PoseKernel  # numba compiles on first use
+            self.compile_policy = CompilePolicy(o.compile, (solve_pose_w, check_pose_w),
+                                                self._make_kernel)
+            self.kernel = self.compile_policy.start()
 
-            elbow_row = self.default_field if self.default_field.ndim == 1 else \
-                self.default_field[1]  # a full pose's field acts on the elbow only
-            self.kernel = PoseKernel(robot, self.dec, ctx.lo, ctx.hi, tuple(elbow_row),
-                                     np.clip(ctx.zero.q0, ctx.lo, ctx.hi))
+    def _make_kernel(self):
+        from catenary_pin.decode.kernel import PoseKernel  # numba compiles on first use
+
+        ctx = self.ctx
+        elbow_row = self.default_field if self.default_field.ndim == 1 else \
+            self.default_field[1]  # a full pose's field acts on the elbow only
+        return PoseKernel(ctx.robot, self.dec, ctx.lo, ctx.hi, tuple(elbow_row),
+                          np.clip(ctx.zero.q0, ctx.lo, ctx.hi))
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         held = {"target": position}

@@ -38,7 +38,10 @@ them is clear by the margin; each collision model is judged by an independent Pi
 ``GeometryModel`` + coal check of the URDF's original collision shapes: the share of reported
 successes that collide, the smallest clearance of the successes, success and time. Models: the
 bare segments (the former default), capsules of 0.03 and 0.05 (x10 for planar7), and
-``geometry="urdf"`` with margin 0 and ``--margin`` (0.01; x10 for planar7).
+``geometry="urdf"`` with margin 0 and ``--margin`` (0.01; x10 for planar7). ``panda`` (in
+``--robots``, the default list included): example-robot-data's Panda with its collision meshes
+among generated held-out scenes, hard full poses and positions, catenary_pin beside Drake on the
+same meshes with self-collision (``scripts/obstacles_panda.py``, ``scripts/drake_meshes.py``).
 
 Every answer is judged by the same function: Pinocchio FK within 1e-6 m (and 1e-6 rad for a full
 pose), every joint inside the limits, and an independent coal check of the capsule chain (fresh
@@ -67,6 +70,7 @@ import pinocchio as pin
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "scripts"))
 
 import catenary_pin as cp  # noqa: E402
 from catenary_pin.obstacles import box_2d  # noqa: E402
@@ -428,18 +432,33 @@ def main(argv=None) -> int:
     ap.add_argument("--urdf", action="store_true",
                     help="the URDF-geometry study (see the module docstring) instead")
     ap.add_argument("--margin", type=float, default=0.01, help="margin of the --urdf study (m)")
-    ap.add_argument("--robots", nargs="+", default=["iiwa14", "pa10", "planar7"],
-                    help="robots of the --urdf study")
+    ap.add_argument("--robots", nargs="+", default=["iiwa14", "pa10", "planar7", "panda"],
+                    help="robots of the --urdf study (panda: scripts/obstacles_panda.py)")
+    ap.add_argument("--scenes-per-kind", type=int, default=None,
+                    help="panda: generated scenes of each kind (default 3, --short 1)")
     args = ap.parse_args(argv)
     if args.urdf:
-        rows = urdf_study(args.robots, args.targets or (4 if args.short else 20), args.seed,
-                          args.margin)
+        n = args.targets or (4 if args.short else 20)
+        others = [r for r in args.robots if r != "panda"]
+        rows = urdf_study(others, n, args.seed, args.margin)
+        panda = None
+        if "panda" in args.robots:
+            import obstacles_panda
+
+            panda = obstacles_panda.panda_study(
+                n, args.scenes_per_kind or (1 if args.short else 3), args.seed, args.margin,
+                not args.no_drake)
         print()
-        print(urdf_table(rows))
-        print("peers: Drake and pyroboplan are not run by --urdf (Drake: the capsule "
-              "comparison above; pyroboplan is not installed here)")
+        if rows:
+            print(urdf_table(rows))
+            print("peers: Drake and pyroboplan are not run on these robots by --urdf (Drake: "
+                  "the capsule comparison above)")
+        if panda is not None:
+            print(obstacles_panda.panda_table(panda))
+        print("pyroboplan: not run (it pins its own Pinocchio: it needs its own environment)")
         if args.json:
-            Path(args.json).write_text(json.dumps({"rows": rows, "machine": machine(),
+            Path(args.json).write_text(json.dumps({"rows": rows, "panda": panda,
+                                                   "machine": machine(),
                                                    "margin": args.margin}, indent=1))
         return 0
     n = args.targets or (8 if args.short else 60)

@@ -246,3 +246,102 @@ def fk_floor(robot, n=2000, seed=0) -> float:
             np.linalg.norm(data.oMf[fid].translation)
         best = min(best, (time.perf_counter() - t0) / n)
     return best
+
+
+# --- the study ----------------------------------------------------------------------------------
+RESTARTS = 4  # Drake: random in-limit seeds after a failure from the home configuration
+
+
+def run_drake(robot, drake, judge, tset, restarts: int, rng) -> dict:
+    """Drake from the home configuration (all joints 0, clipped into the limits) and, with
+    ``restarts``, again from random in-limit seeds while SNOPT reports failure."""
+    lo, hi = robot.chain_limits()
+    home = robot.configuration(np.clip(np.zeros(len(lo)), lo, hi))
+    times, ok, colliding, reported = [], 0, 0, 0
+    for p, R, w in tset:
+        t0 = time.perf_counter()
+        q, claimed = drake.solve(p, R, home, w)
+        tries = 0
+        while not claimed and tries < restarts:
+            q, claimed = drake.solve(p, R, robot.configuration(rng.uniform(lo, hi)), w)
+            tries += 1
+        times.append(time.perf_counter() - t0)
+        if not claimed:
+            continue
+        reported += 1
+        good = reaches(robot, q, p, R)
+        hit = judge.distance(q) <= 0 or judge.self_contact(q)
+        ok += good and not hit
+        colliding += good and hit
+    return {"times": times, "success": ok, "colliding": colliding, "reported": reported}
+
+
+def panda_study(n: int, per_kind: int, seed: int, margin: float, with_drake: bool,
+                log=print) -> dict:
+    """Every scene and mode: hard targets, catenary_pin, Drake (home, restarts)."""
+    robot = load_panda()
+    floor = fk_floor(robot)
+    rows, note = [], ""
+    drake_cls = None
+    if with_drake:
+        import drake_meshes
+
+        try:
+            drake_cls = drake_meshes.DrakeMeshes
+            drake_meshes.DrakeMeshes(robot, [], margin, find_srdf(robot.urdf))
+        except (ImportError, RuntimeError, drake_meshes.DrakeUnavailable) as e:
+            note, drake_cls = f"Drake skipped: {e}", None
+            log(note)
+    for si, (name, obstacles) in enumerate(generate_scenes(per_kind, seed).items()):
+        judge = MeshJudge(robot, obstacles)
+        drake = (drake_cls(robot, obstacles, margin, find_srdf(robot.urdf))
+                 if drake_cls else None)
+        for mode in ("pose", "position"):
+            found = hard_targets(robot, obstacles, judge, margin, n, mode == "pose",
+                                 seed + 100 * si + (mode == "position"))
+            tset = found["targets"]
+            runs = [("catenary", run_catenary(robot, obstacles, judge, tset, margin))]
+            if drake is not None:
+                rng = np.random.default_rng(seed)
+                runs.append(("drake-home", run_drake(robot, drake, judge, tset, 0, rng)))
+                runs.append(("drake-restarts", run_drake(robot, drake, judge, tset, RESTARTS,
+                                                         rng)))
+            for peer, r in runs:
+                row = {"scene": name, "mode": mode, "peer": peer, "targets": len(tset),
+                       "draws": found["draws"], "mesh_only": found["mesh_only"],
+                       **{k: v for k, v in r.items() if k != "times"},
+                       "times_ms": [1e3 * t for t in r["times"]]}
+                rows.append(row)
+                t = np.array(r["times"]) if r["times"] else np.array([np.nan])
+                log(f"panda {name:9s} {mode:8s} {peer:15s} {r['success']:3d}/{len(tset):<3d} "
+                    f"colliding {r['colliding']:2d}  median {1e3 * np.median(t):7.2f} ms")
+    return {"rows": rows, "fk_floor_s": floor, "note": note, "margin": margin,
+            "targets_per_scene": n, "scenes_per_kind": per_kind, "seed": seed}
+
+
+def panda_table(doc: dict) -> str:
+    floor = doc["fk_floor_s"]
+    lines = [f"Panda (panda_hand_tcp, URDF meshes, margin {doc['margin']:g} m), held-out scenes, "
+             f"hard targets; FK floor {1e6 * floor:.2f} us",
+             "| mode | peer | targets | success | colliding successes | median / p95 ms | "
+             "median x floor |", "|---|---|---|---|---|---|---|"]
+    peers = []
+    for r in doc["rows"]:
+        if r["peer"] not in peers:
+            peers.append(r["peer"])
+    for mode in ("pose", "position"):
+        for peer in peers:
+            rs = [r for r in doc["rows"] if r["mode"] == mode and r["peer"] == peer]
+            tot, ok = sum(r["targets"] for r in rs), sum(r["success"] for r in rs)
+            col = sum(r["colliding"] for r in rs)
+            t = np.concatenate([r["times_ms"] for r in rs]) if rs else np.array([np.nan])
+            med, p95 = float(np.median(t)), float(np.percentile(t, 95))
+            label = "full pose" if mode == "pose" else "position"
+            lines.append(f"| {label} | {peer} | {tot} | {100 * ok / max(1, tot):.1f} % | {col} | "
+                         f"{med:.3g} / {p95:.3g} | {1e-3 * med / floor:.0f}x floor |")
+    lines.append("success: FK 1e-6 m / 1e-6 rad, limits, the original meshes clear of the "
+                 "scene and of themselves (MeshJudge); every target has a witness configuration "
+                 "clear by the margin on the meshes and on their hulls")
+    if doc["note"]:
+        lines.append(doc["note"])
+    return "\n".join(lines)

@@ -143,6 +143,17 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin, viol
                     viol[n] = min(viol[n], v56)
                     continue
                 E = _add(S, _mv(R123, _sub(E0, S)))
+                # A branch that cannot beat the best so far is not split into q1, q2, q3: its
+                # potential is known here, and its joint motion is at least that of q4..q7
+                # (the limit violations skipped so matter only where nothing is found).
+                if use_prev:
+                    bound = max(abs(q4 - ref[3]), abs(q5 - ref[4]), abs(q6 - ref[5]),
+                                abs(_shift(q7, ref[6], lo[6], hi[6]) - ref[6]))
+                else:
+                    bound = _dot(fe, E) + _dot(fw, W)
+                if bound >= best_score:
+                    any_branch = True
+                    continue
                 # (q1, q2): rot(h1, q1) rot(h2, q2) h3 = R123 h3 (subproblem 2)
                 k1, k2, pv, qv = h[0], h[1], h[2], _mv(R123, h[2])
                 c12 = _dot(k1, k2)

@@ -20,20 +20,21 @@ from __future__ import annotations
 from functools import partial
 
 import numpy as np
-import pinocchio as pin
 
 from catenary_pin.decode.angles import nearest_equivalent
-from catenary_pin.decode.offset_kernel import offset_chains, offset_scan
+from catenary_pin.decode.offset_kernel import offset_chains
+from catenary_pin.decode.offset_pose import POLISH_FAILED, OffsetPose
 from catenary_pin.decode.offset_srs import OffsetSRSDecoder
 from catenary_pin.decode.stacked_subproblems import rotate
 from catenary_pin.errors import CatenaryError
-from catenary_pin.geometry import point_on_circle, pose_error, sphere_circle, unit
+from catenary_pin.geometry import point_on_circle, sphere_circle, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
 
-_EYE3 = np.eye(3)
+_F64 = np.dtype(np.float64)
+_P_STRIDES, _R_STRIDES = (8,), (24, 8)
 
 #: Samples of q7 over its range (the full pose's search), and of the turn about S-T.
 Q7_SAMPLES = 64
@@ -61,12 +62,20 @@ class OffsetSRSStrategy:
         self._out = np.zeros(7)
         self._turns = np.array([(w, t) for w in _turn_order(WRIST_SAMPLES, include_zero=True)
                                 for t in _turn_order(TURN_SAMPLES, include_zero=True)]).T
-        self._data = robot_data = ctx.robot.model.createData()  # this strategy's own FK buffer
         self._slack = np.zeros(3)
         o = ctx.options
         # The compiled entry (IKSolver's fast full pose): exact structures, limits applied.
-        self.kernel = (True if o.joint_limits and not ctx.node_constraints and o.target_mode ==
-                       "equal" and not ctx.robot.approximate and robot_data is not None else None)
+        # The compiled full pose (decode.offset_pose); an approximate structure's answers are
+        # polished there on the arm's own product of exponentials (the general path's polish
+        # otherwise, where that one fails).
+        approx = ctx.robot.approximate
+        self.pose = OffsetPose(ctx.robot, self._C, ctx.lo, ctx.hi, self.ref0,
+                               self.default_field, self.q7_grid, d.P, d.z.q0, approx)
+        self.rot_tol = o.orientation_tolerance
+        # The compiled entry (IKSolver's fast full pose): limits applied, exact structures or
+        # polished ones.
+        self.kernel = (self.pose if o.joint_limits and not ctx.node_constraints and
+                       o.target_mode == "equal" and (not approx or o.refine) else None)
         # The shoulder-wrist distances joint 4's limits allow, kept 2 % inside the range.
         d = self.dec
         g = np.linspace(max(ctx.lo[3], -np.pi), min(ctx.hi[3], np.pi), 721)
@@ -161,81 +170,53 @@ class OffsetSRSStrategy:
         return self._position(position, prev, common, hs)
 
     def solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
-        """The regular full pose straight from the solver's entry: the compiled scan, then one
-        Pinocchio FK check on the strategy's own Data. None hands over to the general path
-        (which validates the input and names a bad argument, and reports failures)."""
-        if field is not None:
+        """The regular full pose straight from the solver's entry: one compiled call
+        (:func:`~catenary_pin.decode.offset_pose.offset_pose_w`: the input checked, the q7
+        search, the Pinocchio configuration), then one Pinocchio ``forwardKinematics`` on the
+        strategy's own Data confirms it on the requested frame. None hands over to the general
+        path (which validates the input and names a bad argument, and reports failures)."""
+        k, ctx = self.pose, self.ctx
+        if not (type(position) is np.ndarray and type(rotation) is np.ndarray
+                and position.dtype is _F64 and rotation.dtype is _F64
+                and position.shape == (3,) and rotation.shape == (3, 3)):
             return None
-        ctx = self.ctx
-        try:
-            p = np.asarray(position)
-            R = np.asarray(rotation)
-        except (TypeError, ValueError, OverflowError):
-            return None
-        if (p.shape != (3,) or R.shape != (3, 3) or p.dtype.kind != "f" or R.dtype.kind != "f"):
-            return None
-        p = np.ascontiguousarray(p, dtype=float)
-        R = np.ascontiguousarray(R, dtype=float)
-        if not (np.isfinite(p).all() and np.isfinite(R).all()):
-            return None
-        if np.abs(R.T @ R - _EYE3).max() > 1e-9 or np.linalg.det(R) <= 0:
-            return None
-        prev = None
-        if q_prev is not None:
+        if position.strides != _P_STRIDES:
+            position = np.ascontiguousarray(position)
+        if rotation.strides != _R_STRIDES:
+            rotation = np.ascontiguousarray(rotation)  # Pinocchio's SE3.rotation is column-major
+        if q_prev is None and field is None:
+            k.set()
+        else:
+            r = ctx.robot
             try:
-                prev = ctx.robot.chain_angles(ctx.robot.check_q(q_prev, "q_prev"))
+                prev = None if q_prev is None else r.chain_angles(r.check_q(q_prev, "q_prev"))
+                f = None if field is None else ctx.check_field(field, 3)
             except CatenaryError:
                 return None
-        got = self._full_pose_compiled(p, R, prev, self.default_field)
-        if not isinstance(got, np.ndarray):
+            k.set(prev, f)
+        if k.solve(position, rotation, ZOOMS) != 0:
             return None
-        r = ctx.robot
-        q = r.configuration(got)
-        pin.framesForwardKinematics(r.model, self._data, q)
-        pos_err, rot_err = pose_error(self._data.oMf[r.ee_frame_id], p, R)
-        if pos_err > ctx.pos_tol or rot_err > ctx.options.orientation_tolerance:
+        pos_err, rot_err = k.check()
+        if not (pos_err <= ctx.pos_tol and rot_err <= self.rot_tol):
             return None
+        q = k.q.copy()
         return st.compiled_success(
-            q=q, nodes=partial(r.nodes, q.copy()), position_error=pos_err,
-            orientation_error=rot_err, link_slack=self._slack, error_bound=3 * ctx.eps,
-            backend="closed_form", extras={"q7": float(got[6])})
+            q=q, nodes=partial(ctx.robot.nodes, q.copy()), position_error=pos_err,
+            orientation_error=rot_err, link_slack=self._slack.copy(), error_bound=3 * ctx.eps,
+            backend="closed_form", extras={"q7": float(k.out[6])})
 
     def _full_pose_compiled(self, position, rotation, prev, field):
-        """The q7 scan in compiled code (no half-spaces): the chosen angles, or a failure."""
-        ctx = self.ctx
-        ref = prev if prev is not None else self.ref0
-        f = np.asarray(field, dtype=float)
-        fe, fw = (tuple(f), tuple(f)) if f.ndim == 1 else (tuple(f[1]), tuple(f[2]))
-        p = np.ascontiguousarray(position, dtype=float)
-        R = np.ascontiguousarray(rotation, dtype=float)
-        grid = self.q7_grid
-        if prev is not None:
-            grid = np.concatenate([np.clip(prev[6] + np.linspace(-0.1, 0.1, 21), grid[0],
-                                           grid[-1]), grid])
-        out = self._out
-        lo7, hi7 = self.q7_grid[0], self.q7_grid[-1]
-        code = zooms = 0
-        while True:
-            margin, viol = np.empty(len(grid)), np.empty(len(grid))
-            code, _ = offset_scan(self._C, p, R, grid, ctx.lo, ctx.hi, ref, fe, fw,
-                                  prev is not None, out, margin, viol)
-            if code == 0 or zooms == ZOOMS:
-                break
-            # Solutions exist only between samples (a near-S-R-S wrist reaches a pose in a
-            # narrow q7 window), or touch the limits only between them (a joint at its limit):
-            # zoom into the cell of the sample nearest to having one inside the limits.
-            i = int(np.argmax(margin)) if code == 1 else int(np.argmin(viol))
-            half = 2.0 * (grid[1] - grid[0])
-            grid = np.clip(grid[i] + np.linspace(-half, half, Q7_SAMPLES), lo7, hi7)
-            zooms += 1
-        if code != 0:
-            return code
-        step = (self.q7_grid[1] - self.q7_grid[0]) if prev is None else 0.01
-        fine = np.clip(out[6] + np.linspace(-step, step, 9), self.q7_grid[0], self.q7_grid[-1])
-        keep = out.copy()
-        code, _ = offset_scan(self._C, p, R, fine, ctx.lo, ctx.hi, ref, fe, fw,
-                              prev is not None, out, np.empty(len(fine)), np.empty(len(fine)))
-        return out.copy() if code == 0 else keep
+        """The q7 search in compiled code (no half-spaces): the chosen angles, or the failure's
+        code (1: no solution at any sample, 2: none inside the limits)."""
+        k = self.pose
+        k.set(prev, None if field is self.default_field else field)
+        code = k.solve(np.ascontiguousarray(position, dtype=float),
+                       np.ascontiguousarray(rotation, dtype=float), ZOOMS)
+        if code == 0 or code == POLISH_FAILED:  # not polished: ctx.finish polishes
+            return k.out.copy()
+        # The general path has checked the input: a target the kernel declines (not finite,
+        # not a rotation to 1e-9) is reported as not found, never solved.
+        return code if code > 0 else 1
 
     def _full_pose(self, position, rotation, prev, field, hs) -> IKResult:
         if not hs:

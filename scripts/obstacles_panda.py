@@ -220,7 +220,10 @@ def run_catenary(robot, obstacles, judge, tset, margin) -> dict:
         res = solver.solve(p, R)
         times.append(time.perf_counter() - t0)
         if not res.success:
-            fails.append({"status": res.status, "message": res.message[:200]})
+            # the witness's clearance in the solver's hull model: how narrow the way is
+            wc = solver.collision.rg.check(_w) if solver.collision.rg is not None else None
+            fails.append({"status": res.status, "message": res.message[:300],
+                          "witness_hull_clearance": None if wc is None else wc.distance})
             continue
         good = reaches(robot, res.q, p, R)
         d = judge.distance(res.q)

@@ -31,7 +31,8 @@ first: when its answer is clear it is the answer (the field's optimum). Otherwis
 
 * **Offset 7-DOF arms** (Panda, xArm7): the field's choice among the exact solutions that are
   collision-free, over a grid of :math:`q_7` for a full pose and over the chain's self-motion
-  and :math:`q_7` for a position target (:mod:`~catenary_pin.ik.collision_offset`; a sampled
+  and :math:`q_7` for a position target (:mod:`~catenary_pin.ik.collision_offset`,
+  :mod:`~catenary_pin.ik.collision_offset_position`; a sampled
   search, so ``collision`` there is not a certificate), then for position targets the fields.
 
 ``geometry="urdf"`` (the default for a robot whose URDF has collision geometry) replaces the
@@ -64,6 +65,7 @@ from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.geometry import cross, unit
 from catenary_pin.ik import result as st
 from catenary_pin.ik.collision_offset import OffsetSearch
+from catenary_pin.ik.collision_offset_position import OffsetPositionSearch
 from catenary_pin.ik.collision_position import PositionSearch
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.options import IKOptions
@@ -120,7 +122,7 @@ def segment_names(robot: Robot, with_base: bool) -> list[str]:
     return [f"link {i} (node {i}-node {i + 1})" for i in range(n - 1)]
 
 
-class CollisionSolver(PositionSearch, OffsetSearch):
+class CollisionSolver(PositionSearch, OffsetSearch, OffsetPositionSearch):
     """The obstacle layer of one :class:`~catenary_pin.IKSolver` (see the module docstring).
 
     ``free_solve(position, rotation, q_prev, field, local, halfspaces)`` is the solver's

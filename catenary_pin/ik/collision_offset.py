@@ -5,22 +5,19 @@ A part of :class:`~catenary_pin.ik.collision.CollisionSolver` (a mixin, as
 field's choice among exact solutions; when it collides, the same choice is made among the exact
 solutions that are collision-free:
 
-* **Full pose.** One degree of redundancy, :math:`q_7`. Every sample of a grid of :math:`q_7`
-  (:data:`POSE_SAMPLES` over its range: 48, then 256) has up to 8 exact solutions in closed form
-  (:meth:`~catenary_pin.decode.offset_srs.OffsetSRSDecoder.full_pose`). The solutions inside the
-  limits (and half-spaces) are ranked by the field's potential :math:`f\cdot(E+W)` (with
-  ``q_prev``: by the largest joint step from it) and checked in that order against the
-  solver's collision model (the URDF geometry, or the capsules): the first clear one is the
-  field's collision-free choice *at the grid's resolution* (a sampled search, so a miss is
-  ``collision`` with the count of solutions checked, not a certificate).
-* **Position target.** Four degrees of redundancy: the node chain's self-motion (the wrist on
-  its sphere about the tip at another shoulder distance :math:`|W-S|`, the chain turned about
-  S-T, the wrist node turned about E-T; every link length kept) and :math:`q_7`, which turns
-  only the geometry beyond joint 7 (the hand and fingers) about the tip's axis. Chains of the
-  field's shoulder distance come first, then the other distances nearest it; each stack is
-  decoded in closed form (:meth:`~catenary_pin.decode.offset_srs.OffsetSRSDecoder.from_nodes`,
-  8 branches), ranked by the potential, and checked; when what blocks a candidate turns with
-  joint 7, other values of :math:`q_7` are tried (nearest the reference first).
+* **Full pose.** One degree of redundancy, :math:`q_7`. First a quick pass: the compiled
+  decoder's field choice (one branch) at each of 48 values of :math:`q_7`, ranked by the field's
+  potential :math:`f\cdot(E+W)` and checked. Then grids of :data:`POSE_SAMPLES` (48, 256, 2048
+  values: clear windows can be narrow), where every sample has up to 8 exact solutions in
+  closed form (:meth:`~catenary_pin.decode.offset_srs.OffsetSRSDecoder.full_pose`). The
+  solutions inside the limits (and half-spaces) are ranked by the potential (with ``q_prev``:
+  by the largest joint step from it) and checked in that order against the solver's collision
+  model (the URDF geometry, or the capsules), those within :data:`SKIP` of a colliding one of
+  their branch last: the first clear one is the field's collision-free choice *at the grid's
+  resolution* (a sampled search, so a miss is ``collision`` with the count of solutions
+  checked, not a certificate).
+* **Position target.** The self-motion of the node chain and :math:`q_7`
+  (:mod:`~catenary_pin.ik.collision_offset_position`).
 
 **Clearance.** From the first clear full-pose solution the search walks along its branch
 (neighbouring :math:`q_7` samples, :data:`WALK` strides of :data:`STRIDE` rad each way) while coal's
@@ -37,26 +34,20 @@ import math
 import numpy as np
 
 from catenary_pin.decode.angles import nearest_equivalent
-from catenary_pin.decode.stacked_subproblems import rotate
-from catenary_pin.geometry import point_on_circle, sphere_circle, unit
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.shape import NodeSolution
 
-__all__ = ["OffsetSearch", "POSE_SAMPLES"]
+__all__ = ["OffsetSearch", "POSE_SAMPLES", "order_from_zero"]
 
-#: q7 samples of the full-pose search over its range: a coarse grid, then a fine one.
-POSE_SAMPLES = (48, 256)
-#: Turns about S-T and about E-T, shoulder distances, q7 values of the position search.
-TURNS, WRIST_TURNS, DISTANCES, Q7_VALUES = 36, 12, 8, 8
+#: q7 samples of the full-pose search over its range: coarse to fine (narrow clear windows).
+POSE_SAMPLES = (48, 256, 2048)
 #: The first pass skips solutions this close in q7 (rad) to a colliding one of their branch.
 SKIP = 0.13
-#: Turns about S-T per decoded stack of the position search (nearest zero first).
-CHUNK = 12
 #: Steps each way of the walk towards clearance, and their stride in q7 (rad).
 WALK, STRIDE = 3, 0.09
 
 
-def _order(n: int) -> np.ndarray:
+def order_from_zero(n: int) -> np.ndarray:
     """``n`` angles over a full turn, nearest zero first: 0, +d, -d, +2d, ..."""
     d = 2 * math.pi / n
     out = [0.0]
@@ -318,79 +309,3 @@ class OffsetSearch:
         res = IKResult(q=self.robot.configuration(angles), nodes=None, success=False,
                        status="", message="")
         return self.verdict(res)
-
-    # --- position target ----------------------------------------------------------------------
-    def _offset_position(self, p, prev, field, hs, free: IKResult) -> tuple[IKResult | None, str]:
-        self._offset_setup()
-        ctx, dec, st_ = self.ctx, self.strategy.dec, self.strategy
-        ref = prev if prev is not None else np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
-        S = dec.S
-        _, E, W, T = np.asarray(free.nodes, dtype=float)
-        T = np.asarray(p, dtype=float)
-        common = self._common(field)
-        q7s = np.clip(ref[6] + _order(Q7_VALUES), *self._q7_range)
-        q7s = q7s[np.unique(np.round(q7s, 9), return_index=True)[1]]
-        q7s = q7s[np.argsort(np.abs(q7s - ref[6]), kind="stable")]
-        d0 = float(np.linalg.norm(W - S))
-        lo_d, hi_d = st_.sw_range
-        dists = [d0] + sorted(np.linspace(lo_d, hi_d, DISTANCES), key=lambda x: abs(x - d0))
-        turns, wturns = _order(TURNS), _order(WRIST_TURNS)
-        axis = unit(T - S)
-        checks = solutions = 0
-        blocker = None
-        for k, dist in enumerate(dists):
-            chain = (E, W) if k == 0 else self._reshape(E, W, T, dist)
-            if chain is None:
-                continue
-            Ec, Wc = chain
-            for c in range(0, TURNS, CHUNK):
-                tu = turns[c: c + CHUNK]
-                Et = S + rotate(axis, tu, Ec - S)  # (CHUNK, 3)
-                Wt = S + rotate(axis, tu, Wc - S)
-                ET = (T - Et) / np.linalg.norm(T - Et, axis=-1, keepdims=True)
-                # each turn about S-T, then the wrist about E-T: (CHUNK, WRIST_TURNS, 3)
-                Wtw = Et[:, None] + rotate(ET[:, None], wturns[None], (Wt - Et)[:, None])
-                Es = np.broadcast_to(Et[:, None], Wtw.shape)
-                cands, ok = dec.from_nodes(Es, Wtw, T, float(ref[6]))  # (CHUNK, WRIST, 8, 7)
-                a = nearest_equivalent(cands, ref, ctx.lo, ctx.hi, ctx.revolute)
-                inside = self._inside(a, ok, hs)
-                if not inside.any():
-                    continue
-                solutions += int(inside.sum())
-                score = np.where(inside, self._score(a, common, prev), np.inf)
-                for flat in np.argsort(score, axis=None)[: int(inside.sum())]:
-                    i, j, b = np.unravel_index(int(flat), inside.shape)
-                    base = a[i, j, b].copy()
-                    for q7 in q7s:
-                        base[6] = q7
-                        clear, _, by7 = self._probe(base)
-                        checks += 1
-                        if clear or not by7:
-                            break
-                    if not clear:
-                        blocker = blocker if blocker is not None else base.copy()
-                        continue
-                    extras = {"shoulder_wrist": float(dist), "turn": float(tu[i]),
-                              "wrist_turn": float(wturns[j]), "q7": float(base[6]),
-                              "branch": int(b), "checks": checks, "solutions": solutions}
-                    out = self._offset_finish(base, T, None, prev,
-                                              "self_motion_collision_search", extras)
-                    if out is not None:
-                        return out, ""
-        why = "" if blocker is None else "; the field's choice: " + self._why(blocker)
-        return None, (f"no collision-free configuration found: {checks} checks of {solutions} "
-                      f"exact solutions of the self-motion ({TURNS} turns about S-T x "
-                      f"{WRIST_TURNS} about E-T at {len(dists)} shoulder-wrist distances, "
-                      f"{len(q7s)} values of q7; a sampled search: not a certificate){why}")
-
-    def _reshape(self, E, W, T, d):
-        """The chain with ``|W - S| = d`` and every link length kept (wrist and elbow moved to
-        the nearest points of their circles)."""
-        S, L = self.strategy.dec.S, self.ctx.lengths
-        c = sphere_circle(S, T, d, float(L[2]), clamp=True)
-        W2 = None if c is None else point_on_circle(*c, W - c[0])
-        if W2 is None:
-            return None
-        c = sphere_circle(S, W2, float(L[0]), float(L[1]), clamp=True)
-        E2 = None if c is None else point_on_circle(*c, E - c[0])
-        return None if E2 is None else (E2, W2)

@@ -90,8 +90,8 @@ def test_the_import_guard_is_for_the_command_only(argv, expected):
 
 @pytest.mark.parametrize("seconds", [0.3, 1.5])
 def test_reach_ctrl_c_while_importing(tmp_path, seconds):
-    """``python -m catenary_pin.reach`` interrupted while the package imports (or just after): one line, status
-    130, no traceback and no map."""
+    """``python -m catenary_pin.reach`` interrupted while the package imports (or just after):
+    one line, status 130, no traceback and no map."""
     out = tmp_path / "map.npz"
     proc = subprocess.Popen([sys.executable, "-m", "catenary_pin.reach", "pa10", "--resolution",
                              "0.1", "--orientations", "10", "--out", str(out)],

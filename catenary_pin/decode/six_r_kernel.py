@@ -321,8 +321,9 @@ def _smin_above(Wk, x):
 
 
 @_jit
-def solve_6r(p, R, C, Q, N, Wk):
-    """Solutions of ``(p, R)`` into ``Q[:m]``, nodes into ``N[:m]``: ``m`` (-1: bad input)."""
+def raw_candidates(p, R, C, Q, Wk):
+    """The subproblems' candidates of ``(p, R)`` into ``Q``, unchecked: how many (-1: not
+    finite, or not a rotation to ``Wk[132]``)."""
     Rt, dev = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1],
                R[2, 2]), 0.0
     for i in range(9):
@@ -334,7 +335,15 @@ def solve_6r(p, R, C, Q, N, Wk):
         return -1
     Rg = _mm(Rt, C[O_TINV:O_TINV + 9])
     pg = _add(_mv(Rt, _v(C, O_TINV + 9)), (p[0], p[1], p[2]))
-    k = _spherical(Rg, pg, C, Q) if C[O_KIND] == 0.0 else _parallel(Rg, pg, C, Q)
+    return _spherical(Rg, pg, C, Q) if C[O_KIND] == 0.0 else _parallel(Rg, pg, C, Q)
+
+
+@_jit
+def solve_6r(p, R, C, Q, N, Wk):
+    """Solutions of ``(p, R)`` into ``Q[:m]``, nodes into ``N[:m]``: ``m`` (-1: bad input)."""
+    k = raw_candidates(p, R, C, Q, Wk)
+    if k < 0:
+        return -1
     m, q, tol = 0, Wk[120:126], max(POLISH_TOL, 20.0 * C[O_DEFECT])
     for i in range(k):
         for j in range(6):

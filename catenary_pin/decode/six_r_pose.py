@@ -27,7 +27,32 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin._numba_cache import jit
-from catenary_pin.decode.six_r_kernel import CAP, W_SIZE, _add, _d, _mm, _mv, _sub, choose, solve_6r
+from catenary_pin.decode.six_r_kernel import (
+    ANGLE_TOL,
+    CAP,
+    FK_TOL,
+    O_DEFECT,
+    O_NN,
+    O_NODES,
+    O_R,
+    O_TIP,
+    O_W,
+    POLISH_TOL,
+    TWO_PI,
+    W_SIZE,
+    _add,
+    _d,
+    _fk,
+    _mm,
+    _mv,
+    _newton,
+    _smin_above,
+    _sub,
+    _v,
+    choose,
+    raw_candidates,
+    solve_6r,
+)
 
 _jit = jit(nogil=True, fastmath=False)
 
@@ -36,6 +61,7 @@ H_WK, H_Q, H_N, H_L, H_F, H_SLOTS, H_FRAME, H_TARGET, H_OUT, H_NN, H_BYREF = ran
 H = 12
 #: Codes of :func:`solve_pose_6r_w` below 0 (0 and above: the chosen candidate row).
 BAD_INPUT, NO_SOLUTION, LIMITS = -1, -2, -3
+_CHECK_ALL = -4  # a candidate the quick pass cannot vouch for: solve_6r's own checks decide
 
 
 def layout(c_size: int, n_nodes: int, nq: int) -> np.ndarray:
@@ -51,9 +77,74 @@ def layout(c_size: int, n_nodes: int, nq: int) -> np.ndarray:
 
 
 @_jit
+def _fk_nodes(C, q, R, p, N, row):
+    """:func:`~catenary_pin.decode.six_r_kernel._fk` without the Jacobian (the same
+    arithmetic): the pose error (largest entry) and the node points into ``N[row]``."""
+    G, g = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
+    for i in range(6):
+        w, r = _v(C, O_W + 3 * i), _v(C, O_R + 3 * i)
+        c, s = math.cos(q[i]), math.sin(q[i])
+        v = 1.0 - c
+        E = (c + v * w[0] * w[0], v * w[0] * w[1] - s * w[2], v * w[0] * w[2] + s * w[1],
+             v * w[1] * w[0] + s * w[2], c + v * w[1] * w[1], v * w[1] * w[2] - s * w[0],
+             v * w[2] * w[0] - s * w[1], v * w[2] * w[1] + s * w[0], c + v * w[2] * w[2])
+        g, G = _add(_mv(G, _sub(r, _mv(E, r))), g), _mm(G, E)
+        for k in range(int(C[O_NN])):
+            if C[O_NODES + 4 * k] == i + 1:
+                x = _add(_mv(G, _v(C, O_NODES + 4 * k + 1)), g)
+                N[row, k, 0], N[row, k, 1], N[row, k, 2] = x[0], x[1], x[2]
+    pe, Re, err = _add(_mv(G, _v(C, O_TIP + 9)), g), _mm(G, C[O_TIP:O_TIP + 9]), 0.0
+    for i in range(3):
+        err = max(err, abs(pe[i] - p[i]))
+        for j in range(3):
+            err = max(err, abs(Re[3 * i + j] - R[i, j]))
+    return err
+
+
+@_jit
+def _quick(p, R, C, Q, N, Wk, L, F, by_ref):
+    """The choice with solve_6r's accuracy check on the chosen solution only. Each candidate
+    is treated as solve_6r treats it (its FK error within the polish tolerance: kept as it
+    is; otherwise the same Gauss-Newton steps, kept if they converge or it was within 1e-9),
+    but the bound that certifies its angles within 1e-9 of an exact solution (a 6x6
+    inversion) is checked on the chosen one alone; where it fails, ``_CHECK_ALL``: solve_6r
+    decides. Returns the row, or the codes of solve_pose_6r_w."""
+    k = raw_candidates(p, R, C, Q, Wk)
+    if k < 0:
+        return BAD_INPUT
+    tol, q, m = max(POLISH_TOL, 20.0 * C[O_DEFECT]), Wk[120:126], 0
+    for i in range(k):
+        for j in range(6):
+            q[j] = math.pi - ((math.pi - Q[i, j]) % TWO_PI)
+        err = _fk_nodes(C, q, R, p, N, m)
+        if err > tol:
+            Wk[126:132] = q
+            if _newton(C, q, R, p, Wk, N, m):
+                for j in range(6):
+                    q[j] = math.pi - ((math.pi - q[j]) % TWO_PI)
+            elif err <= FK_TOL:
+                q[:] = Wk[126:132]
+                _fk_nodes(C, q, R, p, N, m)
+            else:
+                continue
+        Q[m], m = q, m + 1
+    if m == 0:
+        return NO_SOLUTION
+    best, _, _ = choose(Q, N, m, L, F, by_ref)
+    if best < 0:
+        return LIMITS
+    err = _fk(C, Q[best], R, p, Wk, N, best)
+    if err > tol or (err > 0.0 and not _smin_above(Wk, err / ANGLE_TOL)):
+        return _CHECK_ALL
+    return best
+
+
+@_jit
 def solve_pose_6r_w(p, R, W):
-    """Solve ``(p, R)``, choose and write the configuration into ``W`` (offsets in its header).
-    Returns the chosen candidate row (its angles in ``Q``, shifted into the limits), or
+    """Solve ``(p, R)``, choose and write the configuration into ``W`` (offsets in its header):
+    the quick pass (:func:`_quick`), or where it cannot vouch for a candidate, solve_6r's
+    checked and polished solutions and the same choice. Returns the chosen candidate row (its
+    angles in ``Q``, shifted into the limits), or
     ``BAD_INPUT`` (shapes; not finite or not a rotation to the tolerance in ``Wk[132]``),
     ``NO_SOLUTION`` (no closed-form solution) or ``LIMITS`` (none inside the limits)."""
     if p.shape[0] != 3 or R.shape[0] != 3 or R.shape[1] != 3:
@@ -63,15 +154,19 @@ def solve_pose_6r_w(p, R, W):
     o_out, nn = int(W[H_OUT]), int(W[H_NN])
     Q = W[o_q:o_n].reshape((CAP, 6))
     N = W[o_n:o_l].reshape((CAP, nn, 3))
-    m = solve_6r(p, R, W[H:o_wk], Q, N, W[o_wk:o_q])
-    if m < 0:
-        return BAD_INPUT
-    if m == 0:
-        return NO_SOLUTION
-    best, _, _ = choose(Q, N, m, W[o_l:o_f].reshape((3, 6)), W[o_f:o_s].reshape((nn, 3)),
-                        W[H_BYREF] != 0.0)
+    C, Wk, L, F = W[H:o_wk], W[o_wk:o_q], W[o_l:o_f].reshape((3, 6)), W[o_f:o_s].reshape((nn, 3))
+    best = _quick(p, R, C, Q, N, Wk, L, F, W[H_BYREF] != 0.0)
+    if best == _CHECK_ALL:
+        m = solve_6r(p, R, C, Q, N, Wk)
+        if m < 0:
+            return BAD_INPUT
+        if m == 0:
+            return NO_SOLUTION
+        best, _, _ = choose(Q, N, m, L, F, W[H_BYREF] != 0.0)
+        if best < 0:
+            return LIMITS
     if best < 0:
-        return LIMITS
+        return best
     for i in range(6):  # the configuration: (cos, sin) for a continuous joint
         j, a = o_out + int(W[o_s + i]), Q[best, i]
         if W[o_s + 6 + i] != 0.0:

@@ -26,6 +26,7 @@ from catenary_pin.decode.vec import (
     _mv,
     _norm,
     _rodrigues,
+    _rot_cs,
     _scale,
     _sub,
     _t,
@@ -49,6 +50,35 @@ def _sincos(A, B, C):
 
 
 @jit
+def _sincos2(A, B, C):
+    """:func:`_sincos` with the cosine and sine of each root, found without evaluating them:
+    ``(t1, c1, s1, t2, c2, s2, exists, margin)``."""
+    rho = math.hypot(A, B)
+    if rho < 1e-12:
+        return 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, False, -1.0
+    r = C / rho
+    if abs(r) > 1.0 + 1e-9:
+        return 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, False, 1.0 - abs(r)
+    r = min(1.0, max(-1.0, r))
+    base, delta = math.atan2(B, A), math.acos(r)
+    cb, sb, sd = A / rho, B / rho, math.sqrt(max(0.0, 1.0 - r * r))
+    return (base + delta, cb * r - sb * sd, sb * r + cb * sd, base - delta, cb * r + sb * sd,
+            sb * r - cb * sd, True, 1.0 - abs(r))
+
+
+@jit
+def _sp1cs(k, p, q):
+    """:func:`_sp1` with the cosine and sine of its angle: ``(t, c, s)``."""
+    pp = _sub(p, _scale(_dot(k, p), k))
+    qq = _sub(q, _scale(_dot(k, q), k))
+    y, x = _dot(k, _cross(pp, qq)), _dot(pp, qq)
+    h = math.hypot(x, y)
+    if h == 0.0:
+        return math.atan2(y, x), 1.0, 0.0
+    return math.atan2(y, x), x / h, y / h
+
+
+@jit
 def _sp1(k, p, q):
     pp = _sub(p, _scale(_dot(k, p), k))
     qq = _sub(q, _scale(_dot(k, q), k))
@@ -62,7 +92,7 @@ def _min_rot(a, b):
     s = _norm(n)
     if s < 1e-12:
         return (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), s
-    return _rodrigues(_scale(1.0 / s, n), math.atan2(s, _dot(a, b))), s
+    return _rot_cs(_scale(1.0 / s, n), _dot(a, b), s), s
 
 
 @jit
@@ -87,54 +117,60 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin, viol
     Gp = _sub(_v(p), _mv(GR, T0))
     a = np.empty(7)
     any_branch, best_score = False, np.inf
+    # q4: |S - E0 - R4 (W0 - E0)| = d (subproblem 3 about axis 4 through E0): its constants
+    k4, pw, cs = h[3], _sub(W0, E0), _sub(S, E0)
+    pk, ck = _dot(k4, pw), _dot(k4, cs)
+    pp, cp = _sub(pw, _scale(pk, k4)), _sub(cs, _scale(ck, k4))
+    rhs0, A4, B4 = 0.5 * ((ck - pk) ** 2 + _dot(cp, cp) + _dot(pp, pp)), _dot(cp, pp), \
+        _dot(cp, _cross(k4, pp))
+    eS = _sub(E0, S)
     for n in range(len(grid)):
         q7 = grid[n]
         margin[n], viol[n] = -2.0, np.inf
         R7 = _rodrigues(h[6], -q7)
         W = _add(_mv(GR, _add(P7, _mv(R7, _sub(W0, P7)))), Gp)
         R16 = _mm(GR, R7)
-        u = _mv(R16, h[5])
+        u, u6 = _mv(R16, h[5]), _mv(R16, y6)
         v = _sub(W, S)
         d = _norm(v)
         if d < 1e-12:
             continue
         vh = _scale(1.0 / d, v)
-        # q4: |S - E0 - R4 (W0 - E0)| = d (subproblem 3 about axis 4 through E0)
-        k4, pw, cs = h[3], _sub(W0, E0), _sub(S, E0)
-        pk, ck = _dot(k4, pw), _dot(k4, cs)
-        pp, cp = _sub(pw, _scale(pk, k4)), _sub(cs, _scale(ck, k4))
-        rhs = 0.5 * ((ck - pk) ** 2 + _dot(cp, cp) + _dot(pp, pp) - d * d)
-        t4a, t4b, ok4, m4 = _sincos(_dot(cp, pp), _dot(cp, _cross(k4, pp)), rhs)
+        t4a, c4a, s4a, t4b, c4b, s4b, ok4, m4 = _sincos2(A4, B4, rhs0 - 0.5 * d * d)
         margin[n] = m4
         if not ok4:
             continue
         margin[n] = -2.0
-        for q4 in (t4a, t4b):
+        for j4 in range(2):
+            q4, c4, s4 = (t4a, c4a, s4a) if j4 == 0 else (t4b, c4b, s4b)
             q4 = _shift(q4, ref[3], lo[3], hi[3])
             v4 = max(lo[3] - q4, q4 - hi[3], 0.0)
             if v4 > 1e-9:
                 any_branch = True  # a solution exists, outside the limits
                 viol[n] = min(viol[n], v4)
                 continue
-            R4 = _rodrigues(k4, q4)
-            v0 = _add(_sub(E0, S), _mv(R4, pw))
+            R4 = _rot_cs(k4, c4, s4)
+            v0 = _add(eS, _mv(R4, pw))
             n0 = _norm(v0)
             Rmin, _ = _min_rot(_scale(1.0 / n0, v0), vh)
             x = _mv(Rmin, _mv(R4, h[4]))
+            # R5 R6 = X = (R123 R4)^T R16 with R123 = rot(vh, psi) Rmin: only X h6 and X y6
+            # are needed (matrix-vector products), and R123 itself for a winning branch
+            RT, eR = _mm(_t(R4), _t(Rmin)), _mv(Rmin, eS)
             # psi: u . rot(vh, psi) x = c56 (subproblem 4)
             xk = _dot(vh, x)
             xp = _sub(x, _scale(xk, vh))
-            ta, tb, okp, mp = _sincos(_dot(u, xp), _dot(u, _cross(vh, xp)),
-                                      c56 - _dot(u, vh) * xk)
+            _, cpa, spa, _, cpb, spb, okp, mp = _sincos2(_dot(u, xp), _dot(u, _cross(vh, xp)),
+                                                        c56 - _dot(u, vh) * xk)
             margin[n] = max(margin[n], min(m4, mp))
             if not okp:
                 continue
-            for psi in (ta, tb):
-                R123 = _mm(_rodrigues(vh, psi), Rmin)
-                X = _mm(_t(_mm(R123, R4)), R16)
-                q5 = _sp1(h[4], h[5], _mv(X, h[5]))
-                R5 = _rodrigues(h[4], q5)
-                q6 = _sp1(h[5], y6, _mv(_mm(_t(R5), X), y6))
+            for jp in range(2):
+                Rpsi = _rot_cs(vh, cpa, spa) if jp == 0 else _rot_cs(vh, cpb, spb)
+                Rpt = _t(Rpsi)
+                q5, c5, s5 = _sp1cs(h[4], h[5], _mv(RT, _mv(Rpt, u)))
+                R5 = _rot_cs(h[4], c5, s5)
+                q6 = _sp1(h[5], y6, _mv(_t(R5), _mv(RT, _mv(Rpt, u6))))
                 q5 = _shift(q5, ref[4], lo[4], hi[4])
                 q6 = _shift(q6, ref[5], lo[5], hi[5])
                 v56 = max(lo[4] - q5, q5 - hi[4], lo[5] - q6, q6 - hi[5], 0.0)
@@ -142,7 +178,7 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin, viol
                     any_branch = True
                     viol[n] = min(viol[n], v56)
                     continue
-                E = _add(S, _mv(R123, _sub(E0, S)))
+                E = _add(S, _mv(Rpsi, eR))
                 # A branch that cannot beat the best so far is not split into q1, q2, q3: its
                 # potential is known here, and its joint motion is at least that of q4..q7
                 # (the limit violations skipped so matter only where nothing is found).
@@ -154,6 +190,7 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin, viol
                 if bound >= best_score:
                     any_branch = True
                     continue
+                R123 = _mm(Rpsi, Rmin)
                 # (q1, q2): rot(h1, q1) rot(h2, q2) h3 = R123 h3 (subproblem 2)
                 k1, k2, pv, qv = h[0], h[1], h[2], _mv(R123, h[2])
                 c12 = _dot(k1, k2)

@@ -283,7 +283,7 @@ def panda_study(n: int, per_kind: int, seed: int, margin: float, with_drake: boo
                 log=print) -> dict:
     """Every scene and mode: hard targets, catenary_pin, Drake (home, restarts)."""
     robot = load_panda()
-    floor = fk_floor(robot)
+    floors = []  # measured beside each scene's runs: the machine's speed drifts
     rows, note = [], ""
     drake_cls = None
     if with_drake:
@@ -297,6 +297,7 @@ def panda_study(n: int, per_kind: int, seed: int, margin: float, with_drake: boo
             log(note)
     for si, (name, obstacles) in enumerate(generate_scenes(per_kind, seed).items()):
         judge = MeshJudge(robot, obstacles)
+        floors.append(fk_floor(robot, n=500, seed=si))
         drake = (drake_cls(robot, obstacles, margin, find_srdf(robot.urdf))
                  if drake_cls else None)
         for mode in ("pose", "position"):
@@ -318,14 +319,15 @@ def panda_study(n: int, per_kind: int, seed: int, margin: float, with_drake: boo
                 t = np.array(r["times"]) if r["times"] else np.array([np.nan])
                 log(f"panda {name:9s} {mode:8s} {peer:15s} {r['success']:3d}/{len(tset):<3d} "
                     f"colliding {r['colliding']:2d}  median {1e3 * np.median(t):7.2f} ms")
-    return {"rows": rows, "fk_floor_s": floor, "note": note, "margin": margin,
+    return {"rows": rows, "fk_floor_s": float(np.median(floors)), "fk_floors_s": floors,
+            "note": note, "margin": margin,
             "targets_per_scene": n, "scenes_per_kind": per_kind, "seed": seed}
 
 
 def panda_table(doc: dict) -> str:
     floor = doc["fk_floor_s"]
     lines = [f"Panda (panda_hand_tcp, URDF meshes, margin {doc['margin']:g} m), held-out scenes, "
-             f"hard targets; FK floor {1e6 * floor:.2f} us",
+             f"hard targets; FK floor {1e6 * floor:.2f} us (median of the scenes' floors)",
              "| mode | peer | targets | success | colliding successes | median / p95 ms | "
              "median x floor |", "|---|---|---|---|---|---|---|"]
     peers = []

@@ -98,3 +98,19 @@ def test_benchmark_command_line(tmp_path):
     rows = [r for r in doc["panda"]["rows"] if r["peer"] == "catenary"]
     assert {r["mode"] for r in rows} == {"pose", "position"}
     assert all(r["colliding"] == 0 for r in rows)
+
+
+def test_tracking_step_and_clearance_weight(panda, scene):
+    """With ``q_prev`` (the grids ranked by the joint step) and with ``clearance=0`` (the first
+    clear solution, no walk) the answers are clear and FK-confirmed too."""
+    judge = op.MeshJudge(panda, scene)
+    tset = op.hard_targets(panda, scene, judge, MARGIN, 2, True, seed=5)["targets"]
+    near = cp.IKSolver(panda, obstacles=scene, geometry="urdf", margin=MARGIN)
+    edge = cp.IKSolver(panda, obstacles=scene, geometry="urdf", margin=MARGIN, clearance=0.0)
+    for p, R, witness in tset:
+        prev = witness.copy()
+        prev[:7] += 0.05  # a previous configuration near a clear one
+        for res in (near.solve(p, R, q_prev=prev), edge.solve(p, R)):
+            assert res.success, res.message
+            assert op.reaches(panda, res.q, p, R)
+            assert judge.distance(res.q) > 0 and not judge.self_contact(res.q)

@@ -109,3 +109,33 @@ def test_polish_brings_an_approximate_answer_onto_the_arm():
         assert np.linalg.norm(F.translation - p) < 1e-12
         assert np.linalg.norm(F.rotation - R) < 1e-12
         assert not _polish(C, X, r.chain_angles(q) + 0.5, p, np.ascontiguousarray(R), lo, hi)
+
+
+@pytest.mark.parametrize("name, frame", ARMS)
+def test_bounded_scan_is_the_full_scan(name, frame):
+    """The scan taken best bound first and stopped at the first bound no better than its best
+    finds the full scan's best (score and angles), by the field or by the joint motion."""
+    from catenary_pin.decode.offset_kernel import offset_scan
+    from catenary_pin.decode.offset_pose import _scan_bounded
+
+    r = cp.load_robot(name, ee_frame=frame)
+    st = cp.IKSolver(r).strategy
+    ctx, grid = st.ctx, st.q7_grid
+    n = len(grid)
+    qs, poses = _poses(r, 40, 8)
+    for f in (np.array([0.0, 0.0, -1.0]), np.array([0.5, -0.3, 0.2])):
+        for i, (p, R) in enumerate(poses):
+            R = np.ascontiguousarray(R)
+            for use_prev, ref in ((False, st.ref0), (True, r.chain_angles(qs[i - 1]))):
+                a, b = np.zeros(7), np.zeros(7)
+                ca, sa = offset_scan(st._C, p, R, grid, ctx.lo, ctx.hi, ref, tuple(f),
+                                     tuple(f), use_prev, a, np.empty(n), np.empty(n))
+                cb, sb = _scan_bounded(st._C, p, R, grid.copy(), n, ctx.lo, ctx.hi, ref,
+                                       tuple(f), tuple(f), use_prev, b, np.empty(n),
+                                       np.empty(n), np.empty(n))
+                assert ca == cb
+                if ca == 0:  # the same best (angles that score it: ties may differ)
+                    assert sb == pytest.approx(sa, abs=1e-12)
+                    E, W = st.dec.elbow_wrist(b)
+                    own = np.max(np.abs(b - ref)) if use_prev else (E + W) @ f
+                    assert own == pytest.approx(sb, abs=1e-9)

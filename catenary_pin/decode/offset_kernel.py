@@ -108,6 +108,16 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin, viol
     that a pose reachable only between samples can be zoomed into; ``viol[i]`` the smallest
     limit violation of its branches (0 inside), so that a pose whose solutions touch a limit
     only between samples can be zoomed into likewise."""
+    n = len(grid)
+    return _scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin, viol,
+                 np.arange(n), np.full(n, -np.inf))
+
+
+@jit
+def _scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin, viol, order, bounds):
+    """:func:`offset_scan` over the samples in ``order``, stopping at the first whose lower
+    bound ``bounds[n]`` on the score is no better than the best found (``bounds`` ascending
+    along ``order``: every later sample is then no better either)."""
     h = [_v(C[i]) for i in range(7)]
     S, E0, W0, T0, P7, y3, y6 = _v(C[7]), _v(C[8]), _v(C[9]), _v(C[10]), _v(C[11]), \
         _v(C[12]), _v(C[13])
@@ -125,8 +135,12 @@ def offset_scan(C, p, Rt, grid, lo, hi, ref, fe, fw, use_prev, out, margin, viol
         _dot(cp, _cross(k4, pp))
     eS = _sub(E0, S)
     for n in range(len(grid)):
-        q7 = grid[n]
         margin[n], viol[n] = -2.0, np.inf
+    for t in range(len(order)):
+        n = order[t]
+        if bounds[n] >= best_score:
+            break
+        q7 = grid[n]
         R7 = _rodrigues(h[6], -q7)
         W = _add(_mv(GR, _add(P7, _mv(R7, _sub(W0, P7)))), Gp)
         R16 = _mm(GR, R7)

@@ -21,9 +21,23 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin.decode.compiled import jit
-from catenary_pin.decode.offset_kernel import offset_scan
+from catenary_pin.decode.euler import _shift
+from catenary_pin.decode.offset_kernel import _scan
 from catenary_pin.decode.six_r_pose import H_BYREF, H_FRAME, H_TARGET, H, check_pose_6r_w
-from catenary_pin.decode.vec import _add, _cross, _m, _mm, _mv, _norm, _rodrigues, _sub, _t, _v
+from catenary_pin.decode.vec import (
+    _add,
+    _cross,
+    _dot,
+    _m,
+    _mm,
+    _mv,
+    _norm,
+    _rodrigues,
+    _scale,
+    _sub,
+    _t,
+    _v,
+)
 
 #: Header entries of this layout (H_FRAME, H_TARGET, H_BYREF as in six_r_pose).
 O_C, O_L, O_F, O_GRID, O_BUF, O_OUT, O_SLOTS, O_Q, O_POLISH = 0, 1, 2, 3, 4, 5, 8, 9, 11
@@ -112,6 +126,53 @@ def _polish(C, X, a, p, R, lo, hi):
 
 
 @jit
+def _bounds(C, p, R, grid, n, fe, fw, use_prev, ref, lo, hi, bounds):
+    r"""Lower bounds ``bounds[:n]`` on the score of any solution at each sample of ``grid``,
+    which let the scan take the samples best bound first and stop at the first bound no
+    better than its best (the same answer as the full scan, certified by the bounds).
+
+    The field's potential: the wrist :math:`W(q_7)` is known, and the elbow of every solution
+    lies on the circle :math:`|E - S| = r_1`, :math:`|E - W| = r_2` (both distances fixed in
+    links 3 and 4), whose least :math:`f_E \cdot E` is :math:`f_E \cdot c - \rho\,|f_E -
+    (f_E \cdot u) u|` (centre ``c``, radius ``rho``, axis ``u`` along S-W). With ``use_prev``
+    the joint motion is at least that of q7. A sample whose spheres do not meet has no
+    solution: its bound is 1e300 (last, and never a reason to stop before a solution)."""
+    S, E0, W0, T0, P7 = _v(C[7]), _v(C[8]), _v(C[9]), _v(C[10]), _v(C[11])
+    if use_prev:
+        for k in range(n):
+            bounds[k] = abs(_shift(grid[k], ref[6], lo[6], hi[6]) - ref[6]) - 1e-12
+        return
+    MR = (C[14, 0], C[14, 1], C[14, 2], C[15, 0], C[15, 1], C[15, 2], C[16, 0], C[16, 1], C[16, 2])
+    GR = _mm(_m(R), _t(MR))
+    Gp = _sub(_v(p), _mv(GR, T0))
+    r1, r2 = _norm(_sub(E0, S)), _norm(_sub(W0, E0))
+    h7, w7 = _v(C[6]), _sub(W0, P7)
+    for k in range(n):
+        W = _add(_mv(GR, _add(P7, _mv(_rodrigues(h7, -grid[k]), w7))), Gp)
+        v = _sub(W, S)
+        d = _norm(v)
+        if d < 1e-12 or d > r1 + r2 or d < abs(r1 - r2):
+            bounds[k] = 1e300
+            continue
+        u = _scale(1.0 / d, v)
+        a = 0.5 * (r1 * r1 - r2 * r2 + d * d) / d
+        rho = math.sqrt(max(0.0, r1 * r1 - a * a))
+        fu = _dot(fe, u)
+        perp = _sub(fe, _scale(fu, u))
+        bounds[k] = (_dot(fw, W) + _dot(fe, S) + a * fu - rho * _norm(perp)
+                     - 1e-12 * (1.0 + abs(_dot(fw, W)) + abs(_dot(fe, S)) + r1))
+
+
+@jit
+def _scan_bounded(C, p, R, buf, n, lo, hi, ref, fe, fw, use_prev, out, margin, viol, bounds):
+    """The scan of ``buf[:n]``, best bound first (:func:`_bounds`)."""
+    _bounds(C, p, R, buf, n, fe, fw, use_prev, ref, lo, hi, bounds)
+    order = np.argsort(bounds[:n])
+    return _scan(C, p, R, buf[:n], lo, hi, ref, fe, fw, use_prev, out, margin[:n], viol[:n],
+                 order, bounds[:n])
+
+
+@jit
 def offset_pose_w(p, R, W, zoom_limit, samples):
     """The full pose ``(p, R)`` on the work array ``W``: returns 0 (the chosen angles, the
     configuration and the target written), 1 (no solution at any sample: out of reach, or only
@@ -141,6 +202,7 @@ def offset_pose_w(p, R, W, zoom_limit, samples):
     base = W[og:og + samples]
     size = samples + NEAR
     buf, margin, viol = W[ob:ob + size], W[ob + size:ob + 2 * size], W[ob + 2 * size:ob + 3 * size]
+    bounds = W[ob + 3 * size:ob + 4 * size]
     out = W[int(W[O_OUT]):int(W[O_OUT]) + 7]
     use_prev = W[H_BYREF] != 0.0
     lo7, hi7 = base[0], base[samples - 1]
@@ -153,8 +215,8 @@ def offset_pose_w(p, R, W, zoom_limit, samples):
         buf[:samples] = base
     zooms = 0
     while True:
-        code, _ = offset_scan(C, p, R, buf[:n], lo, hi, ref, fe, fw, use_prev, out,
-                              margin[:n], viol[:n])
+        code, _ = _scan_bounded(C, p, R, buf, n, lo, hi, ref, fe, fw, use_prev, out, margin,
+                                viol, bounds)
         if code == 0 or zooms == zoom_limit:
             break
         # Solutions only between samples (a near-S-R-S wrist reaches a pose in a narrow q7
@@ -170,8 +232,8 @@ def offset_pose_w(p, R, W, zoom_limit, samples):
     keep = out.copy()
     step = (base[1] - base[0]) if not use_prev else 0.01
     _linspace_into(buf, 9, out[6], step, lo7, hi7)
-    code, _ = offset_scan(C, p, R, buf[:9], lo, hi, ref, fe, fw, use_prev, out, margin[:9],
-                          viol[:9])
+    code, _ = _scan_bounded(C, p, R, buf, 9, lo, hi, ref, fe, fw, use_prev, out, margin, viol,
+                            bounds)
     if code != 0:
         out[:] = keep
     if W[O_POLISH] != 0.0:
@@ -207,7 +269,7 @@ class OffsetPose:
         self.robot, self.model = robot, robot.model
         idx, two, q0 = robot._chain_slots()
         n, size = len(grid), len(grid) + NEAR
-        parts = (51 + 28, 21, 6, n, 3 * size, 7, 12, 12, 14, len(q0))
+        parts = (51 + 28, 21, 6, n, 4 * size, 7, 12, 12, 14, len(q0))
         off = np.cumsum((H, *parts))
         W = np.zeros(int(off[-1]))
         # header: C, L, F, grid, scratch, out, frame, target, slots, configuration

@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import os
 from functools import cache
 from pathlib import Path
 
 import pytest
 
 import catenary_pin as cp
+from catenary_pin.ik.compile_policy import ENV as COMPILE_ENV
+
+# The suite exercises the compiled paths from the first solve (the bootstrap's warm-up filled the
+# cache); the default policy, which starts on the numpy path, is tested in test_compile_policy.py.
+os.environ.setdefault(COMPILE_ENV, "eager")
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "real-robots"

@@ -28,14 +28,17 @@ def _targets(robot, n, seed=5):
 
 @pytest.fixture
 def cold(monkeypatch):
-    """As on a machine whose cache does not hold the kernels, with a rent of ``budget`` s."""
+    """As on a machine whose cache does not hold the kernels (or does: ``cached=True``), with a
+    rent of ``load`` s before the cache is looked at and ``compile`` s before compiling."""
     registry.materialize()
-    monkeypatch.setattr(registry, "cached", lambda kernel: False)
     monkeypatch.setattr(compile_policy, "_SPENT", {})
+    monkeypatch.delenv(compile_policy.ENV, raising=False)
 
-    def budget(seconds):
-        monkeypatch.setattr(registry, "compile_estimate", lambda kernels: seconds)
-    return budget
+    def costs(compile, load=0.005, cached=False):
+        monkeypatch.setattr(registry, "cached", lambda kernel: cached)
+        monkeypatch.setattr(registry, "compile_estimate", lambda kernels: compile)
+        monkeypatch.setattr(compile_policy, "LOAD_S", load)
+    return costs
 
 
 def test_auto_runs_the_numpy_path_until_it_has_paid_for_the_compile(cold):
@@ -58,6 +61,15 @@ def test_auto_runs_the_numpy_path_until_it_has_paid_for_the_compile(cold):
     assert compile_policy.spent(solver.strategy.compile_policy.entries) == np.inf
     # a solver made after the switch in this process uses the kernel at once
     assert cp.IKSolver(robot)._kernel is not None
+
+
+def test_auto_with_a_current_cache_switches_after_the_cost_of_loading(cold):
+    cold(1e9, load=0.01, cached=True)  # compiling would never pay; loading does
+    robot = cp.load_robot("pa10")
+    solver = cp.IKSolver(robot)
+    for M in _targets(robot, 100):
+        assert solver.solve(M.translation, M.rotation).success
+    assert solver._kernel is not None
 
 
 def test_never_stays_on_the_numpy_path_and_eager_compiles_at_once(cold):
@@ -106,17 +118,20 @@ for _ in range(50):
     M = robot.ee_pose(robot.random_configuration(rng))
     ok += solver.solve(M.translation, M.rotation).success
 compiled = [k["kernel"] for k in _numba_cache.kernel_stats() if k["misses"]]
-print(json.dumps({"ok": ok, "compiled": compiled, "kernel": solver._kernel is not None}))
+import sys
+print(json.dumps({"ok": ok, "compiled": compiled, "kernel": solver._kernel is not None,
+                  "numba": "numba" in sys.modules}))
 """
 
 
 def test_a_short_run_on_an_empty_cache_compiles_nothing(tmp_path):
-    """The main job's case: a cold machine, a few dozen solves, no compile and no message."""
+    """The main job's case: a cold machine, a few dozen solves: no compile, no message, no
+    numba."""
     env = {k: v for k, v in os.environ.items() if k != compile_policy.ENV}
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "empty")
     proc = subprocess.run([sys.executable, "-c", COLD_RUN], env=env, cwd=tmp_path,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert out == {"ok": 50, "compiled": [], "kernel": False}, out
+    assert out == {"ok": 50, "compiled": [], "kernel": False, "numba": False}, out
     assert "compil" not in proc.stderr

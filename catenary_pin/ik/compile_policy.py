@@ -6,18 +6,19 @@ seconds more under load; its numpy twin gives the same answers at about a millis
 0.3 s on the numpy path against about 10 s of compiling), is better off not compiling at all, and
 a long run should compile once. So a solver uses its kernel:
 
-* ``compile="auto"`` (the default): at once when every entry point of the kernel is current in
-  this machine's cache (after ``python -m catenary_pin._numba_warm``, which the bootstrap runs,
-  or after any earlier run that compiled it); otherwise once the numpy path has spent, on the
-  solves of this process, as long as the compile is estimated to take (rent, then buy). The
-  total time is then never more than about twice that of the better choice made in hindsight,
-  and a run that stays short never compiles;
+* ``compile="auto"`` (the default): once the numpy path has spent, on the solves of this
+  process, as long as switching would cost (rent, then buy). Switching costs importing numba
+  and loading the kernels when this machine's cache holds them (about :data:`LOAD_S`; after
+  ``python -m catenary_pin._numba_warm``, which the bootstrap runs, or any earlier run that
+  compiled them), and compiling them when it does not (the compile messages' estimate, tens of
+  seconds). The total time is then never more than about twice that of the better choice made
+  in hindsight: a run that stays short never touches numba, a long one switches once;
 * ``"eager"``: from the first solve (benchmarks, batch jobs, the warm-up);
 * ``"never"``: the numpy path only.
 
-``CATENARY_PIN_COMPILE`` (one of the three names) sets the process's default. The answers do not
-depend on the choice: both paths solve the same problem and every success is confirmed by the
-same Pinocchio FK check.
+``CATENARY_PIN_COMPILE`` (one of the three names) sets the process's default. Both paths solve
+the same problem by the same rules (``tests/test_compile_policy.py`` compares their answers), and
+every success is confirmed by the same Pinocchio FK check.
 """
 
 from __future__ import annotations
@@ -31,6 +32,10 @@ from catenary_pin.errors import InvalidArgumentError
 
 MODES = ("auto", "eager", "never")
 ENV = "CATENARY_PIN_COMPILE"
+
+# The numpy time after which a solver looks at the cache: about what importing numba and loading
+# the full-pose kernels from the cache take (0.4 + 0.45 s, 2-core machine, unloaded).
+LOAD_S = 0.8
 
 _SPENT: dict[str, float] = {}  # per kernel group: seconds its numpy twin has spent, process-wide
 _LOCK = threading.Lock()
@@ -61,7 +66,7 @@ class CompilePolicy:
     it is current); ``make``: builds the solver's kernel object (compiling happens on its first
     call). :meth:`start` gives the kernel at once or None; while it is None, :meth:`charge`
     takes the seconds of each solve that the kernel would have served and gives the kernel once
-    they add up to the compile estimate."""
+    they add up to the cost of switching."""
 
     def __init__(self, mode: str, entries: Sequence, make: Callable[[], object]):
         self.mode = check_mode(mode)
@@ -69,37 +74,43 @@ class CompilePolicy:
         self.make = make
         self.key = ",".join(sorted(f"{k.py_func.__module__}.{k.py_func.__qualname__}"
                                    for k in self.entries))
-        self.budget = math.inf  # compile seconds to rent before buying (mode "auto")
+        self.budget = math.inf  # seconds to rent before buying (mode "auto")
+        self.looked = True  # whether the cache was looked at
 
     def start(self):
-        """The kernel now (``eager``, or ``auto`` with a current cache), else None."""
+        """The kernel now (``eager``, or once this process has switched), else None."""
         if self.mode == "never":
             return None
-        if self.mode == "eager":
-            return self.make()
-        from catenary_pin import _numba_cache as registry
-
-        registry.materialize()
-        if all(registry.cached(k) for k in self.entries):
-            return self.make()
-        with _LOCK:
-            if _SPENT.get(self.key) == math.inf:  # another solver of this process compiled it
-                return self.make()
-        self.budget = registry.compile_estimate(self.entries)
-        return None
+        if self.mode == "auto":
+            with _LOCK:
+                if _SPENT.get(self.key) != math.inf:
+                    self.budget, self.looked = LOAD_S, False
+                    return None
+        return self.make()
 
     @property
     def pending(self) -> bool:
         return self.mode == "auto" and self.budget < math.inf
 
     def charge(self, seconds: float):
-        """Add a numpy solve's ``seconds``; the kernel once the rent reaches the budget (and
-        from then on for every solver of this process), else None."""
+        """Add a numpy solve's ``seconds``; the kernel once the rent reaches the cost of
+        switching (and from then on for every solver of this process), else None."""
         with _LOCK:
             spent = _SPENT.get(self.key, 0.0) + seconds
-            if spent < self.budget:
+            if spent != math.inf:
                 _SPENT[self.key] = spent
-                return None
+        if spent < self.budget:
+            return None
+        if spent != math.inf and not self.looked:  # loading, or compiling?
+            from catenary_pin import _numba_cache as registry
+
+            self.looked = True
+            registry.materialize()
+            if not all(registry.cached(k) for k in self.entries):
+                self.budget = registry.compile_estimate(self.entries)
+                if spent < self.budget:
+                    return None
+        with _LOCK:
             _SPENT[self.key] = math.inf
         self.budget = math.inf
         return self.make()

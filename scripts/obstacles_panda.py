@@ -21,6 +21,14 @@ Judge (:class:`MeshJudge`): a Pinocchio ``GeometryModel`` of the URDF's original
 every self pair but adjacent links and the SRDF's disabled pairs by coal's collision test.
 A success needs FK within 1e-6 m (and 1e-6 rad), the limits, a clearance above 0 and no self
 contact; ``colliding`` counts the reported successes that fail the collision part.
+
+Peers: ``catenary`` (``IKSolver(panda, obstacles=..., geometry="urdf", margin=m)``, built and
+warmed up before timing, no initial guess), ``drake-home`` and ``drake-restarts`` (Drake's
+``InverseKinematics`` on the same meshes, :mod:`drake_meshes`: from the home configuration, then
+up to :data:`RESTARTS` random in-limit seeds while SNOPT reports failure; the time includes
+every attempt and building the program). Drake is skipped, with the reason, when it is not
+installed. The FK floor (one ``framesForwardKinematics``, the frame read, one norm, from
+Python) is measured beside each scene; the table divides the medians by the median floor.
 """
 
 from __future__ import annotations

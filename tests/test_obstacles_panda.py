@@ -93,7 +93,8 @@ def test_benchmark_command_line(tmp_path):
                           "--robots", "panda", "--targets", "2", "--scenes-per-kind", "1",
                           "--json", str(out)], capture_output=True, text=True, timeout=1500)
     assert run.returncode == 0, run.stderr[-2000:]
-    assert "| panda" in run.stdout and "x floor" in run.stdout
+    assert "Panda (panda_hand_tcp" in run.stdout and "| full pose | catenary |" in run.stdout
+    assert "| position | catenary |" in run.stdout and "x floor" in run.stdout
     doc = json.loads(out.read_text())
     rows = [r for r in doc["panda"]["rows"] if r["peer"] == "catenary"]
     assert {r["mode"] for r in rows} == {"pose", "position"}

@@ -115,8 +115,8 @@ def test_polish_brings_an_approximate_answer_onto_the_arm():
 def test_bounded_scan_is_the_full_scan(name, frame):
     """The scan taken best bound first and stopped at the first bound no better than its best
     finds the full scan's best (score and angles), by the field or by the joint motion."""
-    from catenary_pin.decode.offset_kernel import offset_scan
-    from catenary_pin.decode.offset_pose import _scan_bounded
+    from catenary_pin.decode.offset_kernel import _scan, offset_scan
+    from catenary_pin.decode.offset_pose import _bounds
 
     r = cp.load_robot(name, ee_frame=frame)
     st = cp.IKSolver(r).strategy
@@ -130,9 +130,12 @@ def test_bounded_scan_is_the_full_scan(name, frame):
                 a, b = np.zeros(7), np.zeros(7)
                 ca, sa = offset_scan(st._C, p, R, grid, ctx.lo, ctx.hi, ref, tuple(f),
                                      tuple(f), use_prev, a, np.empty(n), np.empty(n))
-                cb, sb = _scan_bounded(st._C, p, R, grid.copy(), n, ctx.lo, ctx.hi, ref,
-                                       tuple(f), tuple(f), use_prev, b, np.empty(n),
-                                       np.empty(n), np.empty(n))
+                bounds = np.empty(n)
+                _bounds(st._C, p, R, grid, n, tuple(f), tuple(f), use_prev, ref, ctx.lo,
+                        ctx.hi, bounds)
+                cb, sb = _scan(st._C, p, R, grid, ctx.lo, ctx.hi, ref, tuple(f), tuple(f),
+                               use_prev, b, np.empty(n), np.empty(n), np.argsort(bounds),
+                               bounds)
                 assert ca == cb
                 if ca == 0:  # the same best (angles that score it: ties may differ)
                     assert sb == pytest.approx(sa, abs=1e-12)

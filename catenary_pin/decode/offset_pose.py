@@ -164,15 +164,6 @@ def _bounds(C, p, R, grid, n, fe, fw, use_prev, ref, lo, hi, bounds):
 
 
 @jit
-def _scan_bounded(C, p, R, buf, n, lo, hi, ref, fe, fw, use_prev, out, margin, viol, bounds):
-    """The scan of ``buf[:n]``, best bound first (:func:`_bounds`)."""
-    _bounds(C, p, R, buf, n, fe, fw, use_prev, ref, lo, hi, bounds)
-    order = np.argsort(bounds[:n])
-    return _scan(C, p, R, buf[:n], lo, hi, ref, fe, fw, use_prev, out, margin[:n], viol[:n],
-                 order, bounds[:n])
-
-
-@jit
 def offset_pose_w(p, R, W, zoom_limit, samples):
     """The full pose ``(p, R)`` on the work array ``W``: returns 0 (the chosen angles, the
     configuration and the target written), 1 (no solution at any sample: out of reach, or only
@@ -213,12 +204,26 @@ def offset_pose_w(p, R, W, zoom_limit, samples):
         n = size
     else:
         buf[:samples] = base
-    zooms = 0
+    # One call site of the scan (each would compile a copy of it): the coarse grid and its
+    # zooms, then one refined cell about the chosen q7 (its own answer kept if the cell has
+    # none).
+    zooms, fine, keep = 0, False, np.empty(7)
     while True:
-        code, _ = _scan_bounded(C, p, R, buf, n, lo, hi, ref, fe, fw, use_prev, out, margin,
-                                viol, bounds)
-        if code == 0 or zooms == zoom_limit:
+        _bounds(C, p, R, buf, n, fe, fw, use_prev, ref, lo, hi, bounds)
+        code, _ = _scan(C, p, R, buf[:n], lo, hi, ref, fe, fw, use_prev, out, margin[:n],
+                        viol[:n], np.argsort(bounds[:n]), bounds[:n])
+        if fine:
+            if code != 0:
+                out[:] = keep
             break
+        if code == 0:
+            keep[:] = out
+            step = (base[1] - base[0]) if not use_prev else 0.01
+            _linspace_into(buf, 9, out[6], step, lo7, hi7)
+            n, fine = 9, True
+            continue
+        if zooms == zoom_limit:
+            return code
         # Solutions only between samples (a near-S-R-S wrist reaches a pose in a narrow q7
         # window), or inside the limits only between them: zoom 16-fold into the cell of the
         # sample nearest to having one.
@@ -226,16 +231,6 @@ def offset_pose_w(p, R, W, zoom_limit, samples):
         _linspace_into(buf, samples, buf[i], 2.0 * (buf[1] - buf[0]), lo7, hi7)
         n = samples
         zooms += 1
-    if code != 0:
-        return code
-    # One refined cell about the chosen q7 (its own answer kept if the cell has none).
-    keep = out.copy()
-    step = (base[1] - base[0]) if not use_prev else 0.01
-    _linspace_into(buf, 9, out[6], step, lo7, hi7)
-    code, _ = _scan_bounded(C, p, R, buf, 9, lo, hi, ref, fe, fw, use_prev, out, margin, viol,
-                            bounds)
-    if code != 0:
-        out[:] = keep
     if W[O_POLISH] != 0.0:
         a = out.copy()
         if not _polish(C, W[oc + 51:ol], a, p, R, lo, hi):

@@ -1,8 +1,10 @@
 """One full pose of a 6R arm in one compiled call (:func:`solve_pose_6r_w`) and its Pinocchio FK
 confirmation (:func:`check_pose_6r_w`): the 6-DOF twin of :mod:`catenary_pin.decode.pose`.
 
-The call solves the pose in closed form (:func:`~catenary_pin.decode.six_r_kernel.solve_6r`:
-every solution, each checked by the kernel's own product of exponentials), shifts each solution
+The call solves the pose in closed form (the candidates of
+:func:`~catenary_pin.decode.six_r_kernel.solve_6r`, each checked by the kernel's own product of
+exponentials and polished as solve_6r polishes; solve_6r's accuracy bound on the chosen one
+only, :func:`_quick`), shifts each solution
 by :math:`2\\pi` multiples into the limits nearest the reference and chooses
 (:func:`~catenary_pin.decode.six_r_kernel.choose`: the least potential
 :math:`\\sum_k f_k \\cdot p_k` of the nodes, or with ``q_prev`` the least joint motion), then
@@ -51,7 +53,6 @@ from catenary_pin.decode.six_r_kernel import (
     _v,
     choose,
     raw_candidates,
-    solve_6r,
 )
 
 _jit = jit(nogil=True, fastmath=False)
@@ -61,7 +62,7 @@ H_WK, H_Q, H_N, H_L, H_F, H_SLOTS, H_FRAME, H_TARGET, H_OUT, H_NN, H_BYREF = ran
 H = 12
 #: Codes of :func:`solve_pose_6r_w` below 0 (0 and above: the chosen candidate row).
 BAD_INPUT, NO_SOLUTION, LIMITS = -1, -2, -3
-_CHECK_ALL = -4  # a candidate the quick pass cannot vouch for: solve_6r's own checks decide
+CHECK_ALL = -4  # the chosen solution fails the quick pass's bound: the general path decides
 
 
 def layout(c_size: int, n_nodes: int, nq: int) -> np.ndarray:
@@ -107,7 +108,7 @@ def _quick(p, R, C, Q, N, Wk, L, F, by_ref):
     is treated as solve_6r treats it (its FK error within the polish tolerance: kept as it
     is; otherwise the same Gauss-Newton steps, kept if they converge or it was within 1e-9),
     but the bound that certifies its angles within 1e-9 of an exact solution (a 6x6
-    inversion) is checked on the chosen one alone; where it fails, ``_CHECK_ALL``: solve_6r
+    inversion) is checked on the chosen one alone; where it fails, ``CHECK_ALL``: solve_6r
     decides. Returns the row, or the codes of solve_pose_6r_w."""
     k = raw_candidates(p, R, C, Q, Wk)
     if k < 0:
@@ -135,16 +136,16 @@ def _quick(p, R, C, Q, N, Wk, L, F, by_ref):
         return LIMITS
     err = _fk(C, Q[best], R, p, Wk, N, best)
     if err > tol or (err > 0.0 and not _smin_above(Wk, err / ANGLE_TOL)):
-        return _CHECK_ALL
+        return CHECK_ALL
     return best
 
 
 @_jit
 def solve_pose_6r_w(p, R, W):
     """Solve ``(p, R)``, choose and write the configuration into ``W`` (offsets in its header):
-    the quick pass (:func:`_quick`), or where it cannot vouch for a candidate, solve_6r's
-    checked and polished solutions and the same choice. Returns the chosen candidate row (its
-    angles in ``Q``, shifted into the limits), or
+    the quick pass (:func:`_quick`). Returns the chosen candidate row (its angles in ``Q``,
+    shifted into the limits), or ``CHECK_ALL`` (the general path decides, with solve_6r's
+    checked solutions: the kernel holds one copy of the candidates' loop, not two), or
     ``BAD_INPUT`` (shapes; not finite or not a rotation to the tolerance in ``Wk[132]``),
     ``NO_SOLUTION`` (no closed-form solution) or ``LIMITS`` (none inside the limits)."""
     if p.shape[0] != 3 or R.shape[0] != 3 or R.shape[1] != 3:
@@ -156,15 +157,6 @@ def solve_pose_6r_w(p, R, W):
     N = W[o_n:o_l].reshape((CAP, nn, 3))
     C, Wk, L, F = W[H:o_wk], W[o_wk:o_q], W[o_l:o_f].reshape((3, 6)), W[o_f:o_s].reshape((nn, 3))
     best = _quick(p, R, C, Q, N, Wk, L, F, W[H_BYREF] != 0.0)
-    if best == _CHECK_ALL:
-        m = solve_6r(p, R, C, Q, N, Wk)
-        if m < 0:
-            return BAD_INPUT
-        if m == 0:
-            return NO_SOLUTION
-        best, _, _ = choose(Q, N, m, L, F, W[H_BYREF] != 0.0)
-        if best < 0:
-            return LIMITS
     if best < 0:
         return best
     for i in range(6):  # the configuration: (cos, sin) for a continuous joint

@@ -18,7 +18,10 @@ smaller, because a Brent run costs about 30 decodings of the 8 branches and near
 end above ``ACCEPT``; ``scripts/benchmark_reach.py`` measures what the smaller budget misses
 (the poses it calls unreachable that ``IKSolver.solve`` solves).
 
-Most targets the scan rejected are far from the limits. A closed-form lower bound of
+Most targets the scan rejected are far from the limits. Before any grid, the bound below is
+taken over the whole circle in closed form (:func:`_may_accept`): where it exceeds ``ACCEPT`` at
+every turn, no point can be accepted and the answer is ``LIMITS`` at once; on the poses of a
+pa10 map this settles nearly every row the scan rejected. A closed-form lower bound of
 :math:`v(\psi)` skips their decoding: joint 4 does not depend on :math:`\psi`, and joints 2 and
 6 solve sinusoids in :math:`\psi` whose distance to the image of the limits bounds the angle
 violation (:func:`~catenary_pin.decode.scan.turn_bound`). A grid point whose bound exceeds the
@@ -35,7 +38,7 @@ import numpy as np
 from catenary_pin.decode.branches import _joint4
 from catenary_pin.decode.compiled import BOUNDARY, LIMITS, jit
 from catenary_pin.decode.euler import _shift, _split
-from catenary_pin.decode.scan import _turn_terms, turn_bound
+from catenary_pin.decode.scan import _turn_terms, any_turn_may_fit, turn_bound
 from catenary_pin.decode.vec import (
     _add,
     _frame,
@@ -216,6 +219,15 @@ def _fine_grid(coarse, cs):
 
 
 @jit
+def _may_accept(f, x4, L):
+    """Whether some turn's lower bound of :math:`v(\\psi)` with joint 4 at ``x4`` (joint 4's
+    violation and :func:`turn_bound`, as :func:`_score` takes it) is at most ``ACCEPT``. False
+    certifies that no turn of this joint-4 value is accepted: the search's answer without the
+    search (:func:`~catenary_pin.decode.scan.any_turn_may_fit`)."""
+    return max(L[0, 3] - x4, x4 - L[1, 3]) <= ACCEPT and any_turn_may_fit(f, ACCEPT)
+
+
+@jit
 def limit_boundary(E, W, Rt, z, j4a, j4b, tip, G, L, out):
     """The boundary search (module docstring) at the field's elbow ``E`` on the circle about the
     unit S-W axis ``z``, for the attitude ``Rt``; ``j4a``, ``j4b``: joint 4's two values
@@ -223,6 +235,8 @@ def limit_boundary(E, W, Rt, z, j4a, j4b, tip, G, L, out):
     clipped angles in ``out[:7]``, or ``(LIMITS, 0)``."""
     fa = _turn_terms(E, W, Rt, tip, True, z, j4a, G, L)
     fb = _turn_terms(E, W, Rt, tip, True, z, j4b, G, L)
+    if not (_may_accept(fa, j4a[0], L) or _may_accept(fb, j4b[0], L)):
+        return LIMITS, 0.0  # the bound exceeds ACCEPT on the whole circle
     ang = np.empty(7)
     coarse = np.empty(36)
     cs = np.empty(36)

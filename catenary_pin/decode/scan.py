@@ -6,7 +6,10 @@ Turning the elbow by :math:`\\psi` turns the shoulder rotation,
 :math:`R_{123}(\\psi) = \\mathrm{rot}(z, \\psi) R_{123}(0)`, so the values the middle joints 2 and
 6 solve for are sinusoids in :math:`\\psi`; a turn whose values lie outside the images of those
 joints' limits cannot give a branch (:func:`_turn_filter`, a necessary condition in closed form),
-and is skipped without decoding.
+and is skipped without decoding. The same test over the whole circle at once
+(:func:`any_turn_may_fit`: the turns that pass it form at most two arcs per joint) ends the scan
+before its first turn when no turn can pass, which is the common case of a pose out of the
+limits.
 """
 
 from __future__ import annotations
@@ -48,8 +51,8 @@ def _decode(E, W, Rt, tip, full, d, z, G, L, n_steps, out):
     Ez = _sub(E, S)
     fa = _turn_filter(E, W, Rt, tip, full, z, j4a, G, L)
     fb = _turn_filter(E, W, Rt, tip, full, z, j4b, G, L)
-    if fa[0] == 0 and fb[0] == 0:
-        return LIMITS, 0.0  # joint 4 out of its limits (or no arm frame): no turn can do
+    if not (any_turn_may_fit(fa, 0.0) or any_turn_may_fit(fb, 0.0)):
+        return LIMITS, 0.0  # no turn passes the filter (joint 4 out of its limits, say)
     for m in range(n_steps):
         step = math.radians(5.0 if m == 0 else 1.0)
         k = int(round(math.pi / step))
@@ -165,6 +168,65 @@ def _turn_may_fit(f, c, s):
     v2 = t2[0] + t2[1] * c + t2[2] * s
     v6 = t6[0] + t6[1] * c + t6[2] * s
     return t2[3] - t2[5] <= v2 <= t2[4] + t2[5] and t6[3] - t6[5] <= v6 <= t6[4] + t6[5]
+
+
+ARC_SLACK = 1e-6  # rad: each arc of :func:`_arcs` widened by this on both sides
+
+
+@jit
+def _arcs(t, A):
+    r"""The turns :math:`\psi` whose value :math:`k_0 + k_1 \cos\psi + k_2 \sin\psi` (one
+    joint's terms ``t`` of :func:`_turn_terms`) lies in ``[lo - m - A rho, hi + m + A rho]``,
+    the turns where :func:`turn_bound`'s term of that joint is at most ``A`` (``A = 0``: where
+    :func:`_turn_may_fit` accepts it). With :math:`a = \sqrt{k_1^2 + k_2^2}` and
+    :math:`\phi = \mathrm{atan2}(k_2, k_1)` the value is :math:`k_0 + a \cos(\psi - \phi)`,
+    so the set is :math:`\psi - \phi \in \pm[\arccos \beta, \arccos \alpha]`, two arcs.
+    Returns ``(n, s1, l1, s2, l2)``: ``n`` 0 (no turn), 1 (every turn) or 2 (the arcs from
+    ``s`` of length ``l``). The interval is widened by ``1e-9`` of the terms' size and each
+    arc by :data:`ARC_SLACK`, far beyond the rounding of the per-turn test, so that a turn
+    that test accepts always lies in an arc."""
+    k0, k1, k2, lo, hi, m, rho = t
+    amp = math.sqrt(k1 * k1 + k2 * k2)
+    slack = m + A * rho + 1e-9 * (abs(k0) + amp + abs(lo) + abs(hi)) + 1e-12
+    a, b = lo - slack - k0, hi + slack - k0  # amp cos(psi - phi) must lie in [a, b]
+    if not math.isfinite(a + b + amp):
+        return 1, 0.0, 0.0, 0.0, 0.0
+    if a <= -amp and b >= amp:
+        return 1, 0.0, 0.0, 0.0, 0.0
+    if a > amp or b < -amp:
+        return 0, 0.0, 0.0, 0.0, 0.0
+    phi = math.atan2(k2, k1)
+    far, near = math.acos(max(a / amp, -1.0)), math.acos(min(b / amp, 1.0))  # near <= far
+    length = far - near + 2.0 * ARC_SLACK
+    return 2, phi + near - ARC_SLACK, length, phi - far - ARC_SLACK, length
+
+
+@jit
+def _arcs_meet(s1, l1, s2, l2):
+    """Whether the arcs ``[s1, s1 + l1]`` and ``[s2, s2 + l2]`` of the circle meet."""
+    two_pi = 2.0 * math.pi
+    d = s2 - s1
+    d -= two_pi * math.floor(d / two_pi)  # s2's place on arc 1's turn, in [0, 2 pi)
+    return d <= l1 or d + l2 >= two_pi
+
+
+@jit
+def any_turn_may_fit(f, A):
+    """Whether some turn of the elbow may bring both middle joints (2 and 6) within ``A`` of
+    the images of their limits (:func:`_turn_terms`' ``f``; ``A = 0``: whether some turn passes
+    :func:`_turn_may_fit`). False is a certificate: each joint's turns are at most two arcs
+    (:func:`_arcs`), and the two joints' arcs do not meet."""
+    state, t2, t6 = f
+    if state != 1:
+        return state == 2
+    a = _arcs(t2, A)
+    b = _arcs(t6, A)
+    if a[0] == 0 or b[0] == 0:
+        return False
+    if a[0] == 1 or b[0] == 1:
+        return True
+    return (_arcs_meet(a[1], a[2], b[1], b[2]) or _arcs_meet(a[1], a[2], b[3], b[4])
+            or _arcs_meet(a[3], a[4], b[1], b[2]) or _arcs_meet(a[3], a[4], b[3], b[4]))
 
 
 @jit

@@ -167,9 +167,9 @@ def _bounds(C, p, R, grid, n, fe, fw, use_prev, ref, lo, hi, bounds):
 def offset_pose_w(p, R, W, zoom_limit, samples):
     """The full pose ``(p, R)`` on the work array ``W``: returns 0 (the chosen angles, the
     configuration and the target written), 1 (no solution at any sample: out of reach, or only
-    between samples), 2 (solutions, none inside the limits), ``POLISH_FAILED`` (an approximate
-    structure's answer did not polish onto the arm inside the limits) or ``BAD_INPUT``
-    (shapes, values not finite, or not a rotation to 1e-9)."""
+    between samples), 2 (solutions, none inside the limits) or ``BAD_INPUT`` (shapes, values
+    not finite, or not a rotation to 1e-9). An approximate structure's answer is then polished
+    by :func:`polish_pose_w`."""
     if p.shape[0] != 3 or R.shape[0] != 3 or R.shape[1] != 3:
         return BAD_INPUT
     dev = 0.0
@@ -231,22 +231,42 @@ def offset_pose_w(p, R, W, zoom_limit, samples):
         _linspace_into(buf, samples, buf[i], 2.0 * (buf[1] - buf[0]), lo7, hi7)
         n = samples
         zooms += 1
-    if W[O_POLISH] != 0.0:
-        a = out.copy()
-        if not _polish(C, W[oc + 51:ol], a, p, R, lo, hi):
-            return POLISH_FAILED  # the unpolished answer stays in ``out``
-        out[:] = a
-    os_, oq, ot = int(W[O_SLOTS]), int(W[O_Q]), int(W[H_TARGET])
-    for i in range(7):  # the configuration: (cos, sin) for a continuous joint
+    _write_configuration(W, out)
+    ot = int(W[H_TARGET])
+    for i in range(3):
+        W[ot + i] = p[i]
+        for j in range(3):
+            W[ot + 3 + 3 * i + j] = R[i, j]
+    return 0
+
+
+@jit
+def _write_configuration(W, out):
+    """The Pinocchio configuration of the angles ``out`` into ``W``: (cos, sin) for a
+    continuous joint."""
+    os_, oq = int(W[O_SLOTS]), int(W[O_Q])
+    for i in range(7):
         j = oq + int(W[os_ + i])
         if W[os_ + 7 + i] != 0.0:
             W[j], W[j + 1] = math.cos(out[i]), math.sin(out[i])
         else:
             W[j] = out[i]
-    for i in range(3):
-        W[ot + i] = p[i]
-        for j in range(3):
-            W[ot + 3 + 3 * i + j] = R[i, j]
+
+
+@jit
+def polish_pose_w(p, R, W):
+    """After :func:`offset_pose_w` found an approximate structure's answer: polish it onto the
+    arm (:func:`_polish`) and write its configuration; 0, or ``POLISH_FAILED`` (the unpolished
+    answer stays, for the general path's polish). A kernel of its own, so that exact arms do
+    not compile it."""
+    oc, ol = int(W[O_C]), int(W[O_L])
+    out = W[int(W[O_OUT]):int(W[O_OUT]) + 7]
+    a = out.copy()
+    if not _polish(W[oc:oc + 51].reshape((17, 3)), W[oc + 51:ol], a, p, R, W[ol:ol + 7],
+                   W[ol + 7:ol + 14]):
+        return POLISH_FAILED
+    out[:] = a
+    _write_configuration(W, out)
     return 0
 
 
@@ -273,6 +293,7 @@ class OffsetPose:
             W[e] = off[k]
         self.W, self.samples = W, n
         W[int(W[O_C]):int(W[O_L])] = np.concatenate([np.ravel(C), np.ravel(points), q0_angles])
+        self.polish = bool(polish)
         W[O_POLISH] = 1.0 if polish else 0.0
         self.L = W[int(W[O_L]):int(W[O_L]) + 21].reshape(3, 7)
         self.L[0], self.L[1], self.L[2] = lo, hi, ref
@@ -322,9 +343,13 @@ class OffsetPose:
         self.F[:] = self.field0 if field is None else self._rows(field)
 
     def solve(self, p, R, zooms: int) -> int:
-        """:func:`offset_pose_w` (``p``, ``R``: float64, C order); the angles are in
-        :attr:`out`, the configuration in :attr:`q`."""
-        return offset_pose_w(p, R, self.W, zooms, self.samples)
+        """:func:`offset_pose_w` (``p``, ``R``: float64, C order), and for an approximate
+        structure :func:`polish_pose_w` (``POLISH_FAILED``: the unpolished answer stays); the
+        angles are in :attr:`out`, the configuration in :attr:`q`."""
+        code = offset_pose_w(p, R, self.W, zooms, self.samples)
+        if code == 0 and self.polish:
+            return polish_pose_w(p, R, self.W)
+        return code
 
     def check(self) -> tuple[float, float]:
         """Pinocchio FK of :attr:`q`: the requested frame's errors against the target."""

@@ -289,10 +289,31 @@ def run_drake(robot, drake, judge, tset, restarts: int, rng) -> dict:
 
 def panda_study(n: int, per_kind: int, seed: int, margin: float, with_drake: bool,
                 log=print) -> dict:
-    """Every scene and mode: hard targets, catenary_pin, Drake (home, restarts)."""
+    """Every scene and mode: hard targets and catenary_pin first, then Drake (home, restarts)
+    on the same targets."""
     robot = load_panda()
     floors = []  # measured beside each scene's runs: the machine's speed drifts
-    rows, note = [], ""
+    rows, note, work = [], "", []
+
+    def add(name, mode, peer, found, r):
+        tset = found["targets"]
+        rows.append({"scene": name, "mode": mode, "peer": peer, "targets": len(tset),
+                     "draws": found["draws"], "mesh_only": found["mesh_only"],
+                     **{k: v for k, v in r.items() if k != "times"},
+                     "times_ms": [1e3 * t for t in r["times"]]})
+        t = np.array(r["times"]) if r["times"] else np.array([np.nan])
+        log(f"panda {name:9s} {mode:8s} {peer:15s} {r['success']:3d}/{len(tset):<3d} "
+            f"colliding {r['colliding']:2d}  median {1e3 * np.median(t):7.2f} ms")
+
+    for si, (name, obstacles) in enumerate(generate_scenes(per_kind, seed).items()):
+        judge = MeshJudge(robot, obstacles)
+        floors.append(fk_floor(robot, n=500, seed=si))
+        for mode in ("pose", "position"):
+            found = hard_targets(robot, obstacles, judge, margin, n, mode == "pose",
+                                 seed + 100 * si + (mode == "position"))
+            add(name, mode, "catenary", found,
+                run_catenary(robot, obstacles, judge, found["targets"], margin))
+            work.append((name, obstacles, judge, mode, found))
     drake_cls = None
     if with_drake:
         import drake_meshes
@@ -303,30 +324,14 @@ def panda_study(n: int, per_kind: int, seed: int, margin: float, with_drake: boo
         except (ImportError, RuntimeError, drake_meshes.DrakeUnavailable) as e:
             note, drake_cls = f"Drake skipped: {e}", None
             log(note)
-    for si, (name, obstacles) in enumerate(generate_scenes(per_kind, seed).items()):
-        judge = MeshJudge(robot, obstacles)
-        floors.append(fk_floor(robot, n=500, seed=si))
-        drake = (drake_cls(robot, obstacles, margin, find_srdf(robot.urdf))
-                 if drake_cls else None)
-        for mode in ("pose", "position"):
-            found = hard_targets(robot, obstacles, judge, margin, n, mode == "pose",
-                                 seed + 100 * si + (mode == "position"))
-            tset = found["targets"]
-            runs = [("catenary", run_catenary(robot, obstacles, judge, tset, margin))]
-            if drake is not None:
-                rng = np.random.default_rng(seed)
-                runs.append(("drake-home", run_drake(robot, drake, judge, tset, 0, rng)))
-                runs.append(("drake-restarts", run_drake(robot, drake, judge, tset, RESTARTS,
-                                                         rng)))
-            for peer, r in runs:
-                row = {"scene": name, "mode": mode, "peer": peer, "targets": len(tset),
-                       "draws": found["draws"], "mesh_only": found["mesh_only"],
-                       **{k: v for k, v in r.items() if k != "times"},
-                       "times_ms": [1e3 * t for t in r["times"]]}
-                rows.append(row)
-                t = np.array(r["times"]) if r["times"] else np.array([np.nan])
-                log(f"panda {name:9s} {mode:8s} {peer:15s} {r['success']:3d}/{len(tset):<3d} "
-                    f"colliding {r['colliding']:2d}  median {1e3 * np.median(t):7.2f} ms")
+    if drake_cls is not None:
+        for name, obstacles, judge, mode, found in work:
+            drake = drake_cls(robot, obstacles, margin, find_srdf(robot.urdf))
+            rng = np.random.default_rng(seed)
+            add(name, mode, "drake-home", found,
+                run_drake(robot, drake, judge, found["targets"], 0, rng))
+            add(name, mode, "drake-restarts", found,
+                run_drake(robot, drake, judge, found["targets"], RESTARTS, rng))
     return {"rows": rows, "fk_floor_s": float(np.median(floors)), "fk_floors_s": floors,
             "note": note, "margin": margin,
             "targets_per_scene": n, "scenes_per_kind": per_kind, "seed": seed}

@@ -12,7 +12,8 @@ distance come first, then the other distances nearest it. At each distance:
    far they turn) and decoded in that order by the compiled decoder
    (:func:`~catenary_pin.decode.offset_kernel.offset_chains`: the first chain with a branch
    inside the limits, its branch nearest the reference), each candidate checked against the
-   solver's collision model, the next call starting after it;
+   solver's collision model, the next call starting after it; a chain next to one that
+   collided (the neighbouring turn about S-T) waits until the others were checked;
 2. when that finds nothing, every chain is decoded in closed form with all 8 branches
    (:meth:`~catenary_pin.decode.offset_srs.OffsetSRSDecoder.from_nodes`, in stacks of
    :data:`CHUNK` turns), ranked and checked.
@@ -83,7 +84,10 @@ class OffsetPositionSearch:
 
         skipped: list = []
         self._pos_checks, blocker = 0, None
-        # pass 1: the compiled decoder, one branch per chain, the chains ranked
+        # pass 1: the compiled decoder, one branch per chain, the chains ranked; a chain whose
+        # neighbour on the turn about S-T (same wrist turn) collided is deferred to the end
+        step = np.rint(turns / (2 * np.pi / TURNS)).astype(int) % TURNS  # angular positions
+        deferred = []
         for dist, Et, Wtw in chains():
             Es = np.ascontiguousarray(np.broadcast_to(Et[:, None], Wtw.shape).reshape(-1, 3))
             Ws = np.ascontiguousarray(Wtw.reshape(-1, 3))
@@ -101,6 +105,7 @@ class OffsetPositionSearch:
             idx = idx[np.argsort(score[idx], kind="stable")]
             Es, Ws = np.ascontiguousarray(Es[idx]), np.ascontiguousarray(Ws[idx])
             start, out7 = 0, np.zeros(7)
+            hit = np.zeros((TURNS, WRIST_TURNS), dtype=bool)  # by angular position
             while start < len(Es):
                 b, code = offset_chains(self.strategy._C, Es[start:], Ws[start:], T,
                                         float(ref[6]), ctx.lo, ctx.hi, ref, out7)
@@ -108,18 +113,20 @@ class OffsetPositionSearch:
                     break
                 base = out7.copy()
                 start += int(b) + 1
-                if self._try_q7(base, q7s):
-                    flat = int(idx[start - 1])
-                    i, j = divmod(flat, WRIST_TURNS)
-                    extras = {"shoulder_wrist": dist, "turn": float(turns[i]),
-                              "wrist_turn": float(wturns[j]), "q7": float(base[6]),
-                              "checks": self._pos_checks, "compiled": True}
-                    res = self._offset_finish(base, T, None, prev,
-                                              "self_motion_collision_search", extras)
-                    if res is not None:
-                        return res, ""
-                elif blocker is None:
-                    blocker = base.copy()
+                i, j = divmod(int(idx[start - 1]), WRIST_TURNS)
+                at = step[i]
+                if hit[(at - 1) % TURNS, j] or hit[(at + 1) % TURNS, j]:
+                    deferred.append((dist, i, j, base))
+                    continue
+                got = self._chain_result(base, q7s, T, prev, dist, turns[i], wturns[j])
+                if got is not None:
+                    return got, ""
+                hit[at, j] = True
+                blocker = blocker if blocker is not None else base.copy()
+        for dist, i, j, base in deferred:
+            got = self._chain_result(base, q7s, T, prev, dist, turns[i], wturns[j])
+            if got is not None:
+                return got, ""
         # pass 2: every branch of every chain, in stacks of CHUNK turns
         solutions = 0
         for dist, Et, Wtw in chains():
@@ -153,6 +160,14 @@ class OffsetPositionSearch:
                       f"exact solutions of the self-motion ({TURNS} turns about S-T x "
                       f"{WRIST_TURNS} about E-T at {len(dists)} shoulder-wrist distances, "
                       f"{len(q7s)} values of q7; a sampled search: not a certificate){why}")
+
+    def _chain_result(self, base, q7s, T, prev, dist, turn, wturn) -> IKResult | None:
+        """The compiled pass's candidate ``base``, checked (and turned by q7), finished."""
+        if not self._try_q7(base, q7s):
+            return None
+        extras = {"shoulder_wrist": dist, "turn": float(turn), "wrist_turn": float(wturn),
+                  "q7": float(base[6]), "checks": self._pos_checks, "compiled": True}
+        return self._offset_finish(base, T, None, prev, "self_motion_collision_search", extras)
 
     def _try_q7(self, base: np.ndarray, q7s) -> bool:
         """Check ``base`` (joints 1-6 of a chain); while what blocks it turns with joint 7, with

@@ -164,6 +164,18 @@ def _bounds(C, p, R, grid, n, fe, fw, use_prev, ref, lo, hi, bounds):
 
 
 @jit
+def _order(keys, n, order):
+    """The indices of ``keys[:n]`` in ascending order into ``order[:n]`` (insertion sort: a
+    few dozen keys, and far less to compile than numpy's sort)."""
+    for i in range(n):
+        k, j = keys[i], i
+        while j > 0 and keys[order[j - 1]] > k:
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = i
+
+
+@jit
 def offset_pose_w(p, R, W, zoom_limit, samples):
     """The full pose ``(p, R)`` on the work array ``W``: returns 0 (the chosen angles, the
     configuration and the target written), 1 (no solution at any sample: out of reach, or only
@@ -207,11 +219,12 @@ def offset_pose_w(p, R, W, zoom_limit, samples):
     # One call site of the scan (each would compile a copy of it): the coarse grid and its
     # zooms, then one refined cell about the chosen q7 (its own answer kept if the cell has
     # none).
-    zooms, fine, keep = 0, False, np.empty(7)
+    zooms, fine, keep, order = 0, False, np.empty(7), np.empty(size, dtype=np.int64)
     while True:
         _bounds(C, p, R, buf, n, fe, fw, use_prev, ref, lo, hi, bounds)
+        _order(bounds, n, order)
         code, _ = _scan(C, p, R, buf[:n], lo, hi, ref, fe, fw, use_prev, out, margin[:n],
-                        viol[:n], np.argsort(bounds[:n]), bounds[:n])
+                        viol[:n], order[:n], bounds[:n])
         if fine:
             if code != 0:
                 out[:] = keep

@@ -13,6 +13,15 @@ chooses among them as it chooses the elbow of an S-R-S arm: the solution inside 
 least potential :math:`f\\cdot(E + W)` over a grid of ``q7`` (a cell of the grid refined once),
 or, with ``q_prev`` (tracking), the solution nearest it. Every answer is exact up to rounding,
 whatever the grid: the grid only decides which of the arm's solutions the field prefers.
+
+The search is one compiled call (:mod:`catenary_pin.decode.offset_pose`): the samples are taken
+in the order of a lower bound on their score (the elbow of every solution lies on the circle
+where :math:`|E - S| = r_1` and :math:`|E - W| = r_2` meet about the known wrist, so the field's
+least potential on it bounds every branch; with ``q_prev``, q7's own motion), and the scan stops
+at the first bound no better than the best found: the full grid's answer, certified, from a
+fraction of its samples. An approximate structure (xArm7's URDF rounding) is polished in
+compiled code by Gauss-Newton steps on the arm's own product of exponentials; one Pinocchio FK
+then confirms the answer on the requested frame.
 """
 
 from __future__ import annotations

@@ -15,7 +15,10 @@ The solves are compiled (:mod:`catenary_pin.decode.six_r_kernel`, the same solut
 SixRSolver), and so is the choice: the kernel's FK gives every solution's node points, and
 :func:`~catenary_pin.decode.six_r_kernel.choose` shifts the angles into the limits and takes the
 least potential, so that no Pinocchio FK runs before the final check of the chosen one. A robot
-whose nodes the kernel cannot follow keeps SixRSolver and the Pinocchio nodes.
+whose nodes the kernel cannot follow keeps SixRSolver and the Pinocchio nodes. A single full
+pose is one compiled call (:mod:`catenary_pin.decode.six_r_pose`: solve, choose, write the
+Pinocchio configuration) and one Pinocchio ``forwardKinematics`` that confirms it on the
+requested frame; anything unusual goes to the general path.
 """
 
 from __future__ import annotations

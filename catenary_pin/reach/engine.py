@@ -265,8 +265,10 @@ its own, so the map is the same), so that the batch's per-call work is spread th
 
 def _in_process(plan: MapPlan, writer):
     """The chunks' results, in order, from one ``solve_chunk`` call per run of consecutive
-    chunks of about :data:`IN_PROCESS_POSES` poses, split back into chunks (each written into
-    the store, with ``writer``)."""
+    chunks of about :data:`IN_PROCESS_POSES` poses, split back into chunks. With ``writer``
+    the run is written into the store in one write (its Zarr chunks are the plan's chunks, so
+    the run covers whole Zarr chunks: the same bytes as chunk by chunk, without opening the
+    store for each)."""
     K, n = plan.poses_per_voxel, len(plan.chunks)
     i = 0
     while i < n:
@@ -277,13 +279,14 @@ def _in_process(plan: MapPlan, writer):
         a, b = plan.chunks[i][0], plan.chunks[j - 1][1]
         res = solve_chunk(plan.spec, i, plan.grid.centers[a:b], plan.orientations,
                           plan.position_only, plan.manipulability, None, None)
+        if writer is not None:
+            writer.write(i, res.reachable, res.q, res.manipulability)
         for c in range(i, j):
             x, y = plan.chunks[c][0] - a, plan.chunks[c][1] - a
             ok, q = res.reachable[x:y], res.q[x:y]
             w = None if res.manipulability is None else res.manipulability[x:y]
             sec = res.seconds * (y - x) / (b - a)
             if writer is not None:
-                writer.write(c, ok, q, w)
                 yield ChunkResult(c, None, None, None, sec, int(ok.sum()))
             else:
                 yield ChunkResult(c, ok, q, w, sec, int(ok.sum()))

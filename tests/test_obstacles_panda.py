@@ -80,10 +80,25 @@ def test_blocked_pose_is_reported_not_answered(panda):
     # a wall through the target: every configuration reaching it collides
     p, R = np.array([0.5, 0.0, 0.4]), np.diag([1.0, -1.0, -1.0])
     wall = [cp.Box([0.5, 0.0, 0.4], [0.02, 0.5, 0.5])]
+    solver = cp.IKSolver(panda, obstacles=wall, geometry="urdf", margin=MARGIN)
+    res = solver.solve(p, R)
+    assert not res.success and res.status == "collision"
+    # the full pose holds the hand and link 7: the certificate names the part, no search
+    assert "whatever q7" in res.message and "panda_" in res.message
+    assert "offset_search" not in res.extras
+    res = solver.solve(p, None)  # position: the search is sampled, and says so
+    assert not res.success and res.status in ("collision", "self_collision")
+    assert "not a certificate" in res.message
+
+
+def test_hand_certificate_needs_the_hand_to_collide(panda):
+    """A wall beside the target, not through the hand: no certificate, a clear answer."""
+    p, R = np.array([0.45, 0.0, 0.35]), np.diag([1.0, -1.0, -1.0])
+    wall = [cp.Box([0.45, 0.3, 0.4], [0.3, 0.02, 0.5])]
     res = cp.IKSolver(panda, obstacles=wall, geometry="urdf", margin=MARGIN).solve(p, R)
-    assert not res.success
-    assert res.status in ("collision", "self_collision")
-    assert "sampled search" in res.message or "collides" in res.message
+    assert res.success, res.message
+    assert op.reaches(panda, res.q, p, R)
+    assert op.MeshJudge(panda, wall).clear(res.q, 0.0)
 
 
 @pytest.mark.slow

@@ -16,6 +16,8 @@ solutions that are collision-free:
   their branch last: the first clear one is the field's collision-free choice *at the grid's
   resolution* (a sampled search, so a miss is ``collision`` with the count of solutions
   checked, not a certificate).
+  Before the grids, a pose whose hand (the geometry on the end-effector's body, which no
+  :math:`q_7` moves) is within the margin of an obstacle is refused with that certificate.
 * **Position target.** The self-motion of the node chain and :math:`q_7`
   (:mod:`~catenary_pin.ik.collision_offset_position`).
 
@@ -32,6 +34,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.ik.result import IKResult
@@ -77,6 +80,13 @@ class OffsetSearch:
                 if j == j7:
                     moved.add(g)
         self._q7_geoms = moved  # geometries turned by joint 7 (hand, fingers, link 7)
+        # their placements relative to the end-effector frame, when that frame is on joint 7
+        self._fixed_rel = []
+        if moved and r.model.frames[r.ee_frame_id].parentJoint == r.structure.joints[6]:
+            q0 = r.configuration(np.clip(ctx.zero.q0, ctx.lo, ctx.hi))
+            self.rg.place(q0)
+            ee = r.ee_pose(q0)
+            self._fixed_rel = [(g, ee.inverse() * self.rg.placement(g)) for g in sorted(moved)]
         self._q7_links = {self.rg.links[g] for g in moved} if self.rg is not None else set()
         self._offset_ready = True
 
@@ -169,6 +179,9 @@ class OffsetSearch:
             out, checks = self._pose_compiled(p, R, field)
             if out is not None:
                 return out, ""
+        held = self._held_hand(p, R)
+        if held:
+            return None, held
         for n in POSE_SAMPLES:  # a coarse grid first: decoding costs as much as the checks
             grid = np.linspace(*self._q7_range, n)
             out, c, k, blk = self._pose_grid(p, R, prev, ref, field, hs, grid)
@@ -185,6 +198,23 @@ class OffsetSearch:
                       f"inside the limits at {POSE_SAMPLES[-1]} samples of q7 (every "
                       f"{step:.3g} rad) collide ({checks} checks; a sampled search: not a "
                       f"certificate){why}")
+
+    def _held_hand(self, p, R) -> str:
+        """A full pose holds the end-effector's body: the geometry turned by joint 7 (the
+        hand, link 7, the fingers at their fixed values) sits at the same place whatever q7
+        when the frame is on that body. If it is within the margin of an obstacle, nothing
+        reaches the pose: the certificate, else ''."""
+        if self.rg is None or not self._fixed_rel:
+            return ""
+        target = pin.SE3(np.asarray(R, dtype=float), np.asarray(p, dtype=float))
+        for g, rel in self._fixed_rel:
+            d, k = self.rg.distance(g, target * rel)
+            if d <= self.margin:
+                return (f"no collision-free configuration: the geometry {self.rg.names[g]!r} of "
+                        f"link {self.rg.links[g]!r} {self.near(d)} {self.label(k)} at this pose "
+                        f"(signed distance {d:.3g}), whatever q7 (it moves with the "
+                        f"end-effector frame)")
+        return ""
 
     def _kernel_at(self, p, R, q7: float, ref, nearest: bool, field):
         """The compiled field's choice at one q7 (or, ``nearest``, the solution nearest
@@ -275,10 +305,12 @@ class OffsetSearch:
         # of the same branch (they mostly collide too), the second checks those.
         blocked = np.zeros(inside.shape, dtype=bool)
         deferred: list[int] = []
+        waiting: set[int] = set()
         for flat in self._passes(order, deferred):
             n, b = divmod(int(flat), 8)
-            if blocked[n, b] and flat not in deferred:
+            if blocked[n, b] and flat not in waiting:
                 deferred.append(flat)
+                waiting.add(flat)
                 continue
             clear, _, _ = self._probe(a[n, b])
             checks += 1

@@ -89,19 +89,28 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--json", default=None)
     ap.add_argument("--family", choices=("all", "random", "wrap"), default="all")
+    ap.add_argument("--robots", default="pa10,pa10_yaw,iiwa14",
+                    help="comma-separated subset of pa10, pa10_yaw, iiwa14")
+    ap.add_argument("--mode", choices=("both", "full", "position"), default="both")
     args = ap.parse_args(argv)
-    robots = {"pa10": cp.load_robot("pa10"), "pa10_yaw": yawed_pa10(),
-              "iiwa14": cp.load_robot("iiwa14")}
+    make = {"pa10": lambda: cp.load_robot("pa10"), "pa10_yaw": yawed_pa10,
+            "iiwa14": lambda: cp.load_robot("iiwa14")}
+    names = [n.strip() for n in args.robots.split(",") if n.strip()]
+    unknown = sorted(set(names) - set(make))
+    if unknown:
+        ap.error(f"--robots: unknown {', '.join(unknown)}; choose from {', '.join(make)}")
+    robots = {n: make[n]() for n in names}
+    modes = {"both": (True, False), "full": (True,), "position": (False,)}[args.mode]
     table = []
     families = [(name, robot, "random") for name, robot in robots.items()
                 if args.family in ("all", "random")]
-    if args.family in ("all", "wrap"):
+    if args.family in ("all", "wrap") and "pa10_yaw" in robots:
         families.append(("pa10_yaw", robots["pa10_yaw"], "wrap"))
     for name, robot, family in families:
         rng = np.random.default_rng(args.seed)
         paths = circles(robot, args.paths, rng) if family == "random" else wrap_circles(
             args.paths)
-        for full in (True, False):
+        for full in modes:
             runs = [track(robot, p, args.samples, full) for p in paths]
             steps = [s for r in runs for s in r["steps"]]
             row = {"robot": name, "family": family,

@@ -194,3 +194,26 @@ def test_joint_with_unset_limits_unwraps_past_pi(tmp_path):
         turned |= bool(np.any(np.abs(res.q) > np.pi))
         q_prev = res.q
     assert turned  # some joint went past +-pi
+
+
+def test_a_jump_is_measured_against_the_path_step():
+    """Issue 23, item 5: below 0.25 rad a joint step is a jump when the move from ``q_prev``'s
+    end effector to the target does not warrant it (a 3 mm step, 0.15 rad), not when it does
+    (a 0.3 m move, or the ellipse's 0.018 rad for 4.6 mm)."""
+    robot = cp.load_robot("pa10")
+    strategy = cp.IKSolver(robot).strategy
+    prev = np.array([0.3, 0.5, 0.1, 1.2, 0.2, 0.6, 0.1])
+    M = robot.ee_pose(robot.configuration(prev))
+    near = M.translation + [0.003, 0.0, 0.0]
+    far = M.translation + [0.3, 0.0, 0.0]
+    assert strategy.jumps(0.15, prev, near, M.rotation)
+    assert not strategy.jumps(0.018, prev, M.translation + [0.0046, 0.0, 0.0], M.rotation)
+    assert not strategy.jumps(0.15, prev, far, M.rotation)
+    assert not strategy.jumps(0.15, prev, near, M.rotation @ _rot_z(0.2))  # a turn warrants it
+    assert strategy.jumps(0.3, prev, far, M.rotation)  # above 0.25 rad, whatever the move
+    assert strategy.jumps(0.15, prev, near, None)  # a position target too
+
+
+def _rot_z(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

@@ -22,7 +22,7 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.compile_policy import CompilePolicy
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
-from catenary_pin.ik.srs_search import JUMP, _jump
+from catenary_pin.ik.srs_search import _jump
 from catenary_pin.ik.srs_wrist import WRIST_TURNS, SRSHeldWrist, held_wrist_stage
 from catenary_pin.nodes.elbow import elbow_closed_form
 from catenary_pin.nodes.equilibrium import BACKEND as CHAIN_BACKEND
@@ -133,7 +133,8 @@ class SRSStrategy(SRSHeldWrist):
                 L = k.with_reference(prev)
             W = k.work(G, L)
         code, psi = solve_pose_w(position, rotation, W)
-        if code != FOUND or (prev is not None and _jump(W[W_OUT:W_OUT + 7], prev) > JUMP):
+        if code != FOUND or (prev is not None and self.jumps(_jump(W[W_OUT:W_OUT + 7], prev),
+                                                             prev, position, rotation)):
             return None  # the general path decides (a jump: it looks for a continuous answer)
         pos_err, rot_err = k.check(W)
         if pos_err > ctx.pos_tol or rot_err > self.rot_tol:
@@ -200,7 +201,8 @@ class SRSStrategy(SRSHeldWrist):
             # Nor any held wrist: the general path, with the admissible nodes and knowing that
             # they do not decode on the coarse scan (its own decoding would find the same).
             return sol, beta, solves, True
-        if code != FOUND or (prev is not None and _jump(k.out[:7], prev) > JUMP):
+        if code != FOUND or (prev is not None and self.jumps(_jump(k.out[:7], prev), prev,
+                                                             position, None)):
             return sol, beta, solves, False
         out = self._finish_compiled(position, None, slack, nodes, CHAIN_BACKEND, beta, solves,
                                     psi, k.q.copy())

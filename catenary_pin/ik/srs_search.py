@@ -11,15 +11,23 @@ from __future__ import annotations
 import numpy as np
 
 from catenary_pin.decode.angles import nearest_equivalent
-from catenary_pin.geometry import rot, unit
+from catenary_pin.geometry import pose_error, rot, unit
 from catenary_pin.ik.refine import refine_bounded
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.constraints import stack_halfspaces
 from catenary_pin.nodes.elbow import elbow_closed_form
 
 #: A joint step larger than this (rad) between a tracking step's ``q_prev`` and the field's answer
-#: is a jump: the solver then looks for a continuous configuration (elbow turn, branch).
+#: is a jump, whatever the step of the path: the solver then looks for a continuous configuration
+#: (elbow turn, branch).
 JUMP = 0.25
+#: Below :data:`JUMP`, a joint step is a jump when it exceeds what the path's step warrants:
+#: ``JUMP_FLOOR + JUMP_GAIN * move``, the move being the distance from ``q_prev``'s end effector
+#: to the target over the reach plus the rotation angle between them (rad). Along the ellipse
+#: (4.6 mm steps, 1.3 m reach) the field's steps are at most 0.018 rad and the limit is 0.12; a
+#: 0.21 rad turn of joint 1 for a 3 mm step near the shoulder's vertical is a jump.
+JUMP_FLOOR = 0.05
+JUMP_GAIN = 20.0
 
 
 def _fibonacci_sphere(n: int) -> np.ndarray:
@@ -37,14 +45,27 @@ def _jump(angles, prev) -> float:
 
 class SRSSearch:
     """Mixed into :class:`~catenary_pin.ik.srs.SRSStrategy`, which provides ``ctx``, ``dec``
-    (the :class:`~catenary_pin.decode.srs.SRSDecoder`) and ``default_field``."""
+    (the :class:`~catenary_pin.decode.srs.SRSDecoder`), ``reach`` and ``default_field``."""
+
+    def jumps(self, step: float, prev, position, rotation) -> bool:
+        """Whether a largest joint step ``step`` from ``prev`` is a jump for this target: above
+        :data:`JUMP`, or above what the move from ``prev``'s end-effector pose warrants."""
+        if step <= JUMP_FLOOR:
+            return False
+        if step > JUMP:
+            return True
+        r = self.ctx.robot
+        M = r.ee_pose(r.configuration(prev))
+        pos_err, rot_err = pose_error(M, np.asarray(position, dtype=float), rotation)
+        return step > JUMP_FLOOR + JUMP_GAIN * (pos_err / max(self.reach[0], 1e-9) + rot_err)
 
     # --- continuity -------------------------------------------------------------------------
     def _keep_continuity(self, out, E, W, tip, position, rotation, prev, sol, beta, solves,
                          may_turn, hs) -> IKResult:
-        """With ``q_prev``, the field's answer stands unless it jumps (a joint moves by more than
-        :data:`JUMP`) while another elbow angle or branch inside the limits moves the joints by
-        less than half as much: then continuity wins, and ``extras["continuity"]`` says so.
+        """With ``q_prev``, the field's answer stands unless it jumps (:meth:`jumps`: a joint
+        moves by more than the path's step warrants) while another elbow angle or branch inside
+        the limits moves the joints less (the least joint motion): then continuity wins, and
+        ``extras["continuity"]`` says so.
 
         The search is exact in the sense of the redundancy: for a held wrist every configuration
         lies on the elbow circle (angle ``psi`` about S-W) in one of the 8 branches; a position
@@ -53,7 +74,7 @@ class SRSSearch:
             return out
         angles = self.ctx.robot.chain_angles(out.q)
         step0 = _jump(angles, prev)
-        if step0 <= JUMP:
+        if not self.jumps(step0, prev, position, rotation):
             return out
         best = self._continuous(E, W, tip, rotation, prev, hs)
         if rotation is None:  # the previous wrist direction, on the sphere around the tip
@@ -67,7 +88,7 @@ class SRSSearch:
                 alt = self._continuous(sol_p.nodes[1], Wp, tip, None, prev, hs)
                 if alt is not None and (best is None or alt[2] < best[2]):
                     best = alt
-        if best is None or best[2] >= 0.5 * step0:
+        if best is None or best[2] >= step0:
             return out
         a, psi, step = best
         res = self.ctx.finish(a, prev, None, position, rotation, sol, beta, solves)

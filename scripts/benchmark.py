@@ -114,6 +114,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+# Timings of the compiled paths from the first solve (catenary_pin.ik.compile_policy: the
+# default policy runs the numpy twin until it has paid for loading the kernels).
+os.environ.setdefault("CATENARY_PIN_COMPILE", "eager")
+
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script from a checkout
     sys.path.insert(0, str(ROOT))

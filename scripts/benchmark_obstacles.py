@@ -68,6 +68,10 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+# Timings of the compiled paths from the first solve (catenary_pin.ik.compile_policy: the
+# default policy runs the numpy twin until it has paid for loading the kernels).
+os.environ.setdefault("CATENARY_PIN_COMPILE", "eager")
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))

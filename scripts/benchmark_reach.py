@@ -36,6 +36,10 @@ import numpy as np
 import catenary_pin as cp
 from catenary_pin.reach import compute_map, plan_map
 
+# Timings of the compiled paths from the first solve (catenary_pin.ik.compile_policy: the
+# default policy runs the numpy twin until it has paid for loading the kernels).
+os.environ.setdefault("CATENARY_PIN_COMPILE", "eager")
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -13,12 +13,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 import catenary_pin as cp
+
+# Timings of the compiled paths from the first solve (catenary_pin.ik.compile_policy: the
+# default policy runs the numpy twin until it has paid for loading the kernels).
+os.environ.setdefault("CATENARY_PIN_COMPILE", "eager")
 
 REAL = Path(__file__).resolve().parent.parent.parent / "shared" / "real-robots"
 ROBOTS = ("lbr_iiwa_14_r820_rosi.urdf", "pa10_openhrp3.urdf")

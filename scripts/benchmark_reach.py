@@ -11,6 +11,8 @@ run on this machine:
 * completeness: a sample of the poses the map calls unreachable, each given to
   ``IKSolver(robot).solve`` (default options: the elbow-circle scan, the 8 branches, the
   limit-boundary search); the fraction it solves;
+* the compiled kernel's time per row of the map's poses on one thread, by the code it gave
+  (found, joint_limits, infeasible), FK excluded: where the batch's time goes;
 * the peak resident memory (``ru_maxrss`` of the process) of
   ``python -m catenary_pin.reach pa10 --resolution R --orientations 50 --out m.zarr
   --workers 0`` for R = 0.08 and 0.04 (8x the poses).
@@ -62,6 +64,37 @@ def map_poses(resolution, k):
     plan = plan_map("pa10", resolution, k)
     c, R = plan.grid.centers, plan.orientations
     return np.repeat(c, len(R), axis=0), np.tile(R, (len(c), 1, 1))
+
+
+def kernel_us_per_row(robot, P, R, repeat):
+    """Microseconds per row of the batch's kernel on one thread (FK excluded), by result code:
+    each class of rows solved again on its own, best of ``repeat``."""
+    from catenary_pin.decode import compiled as codes_
+    from catenary_pin.decode.chunks import solve_pose_chunks
+    from catenary_pin.ik.batch import _kernel_of
+
+    kernel, boundary, _ = _kernel_of(robot, None)
+    G = kernel.with_field(np.array([0.0, 0.0, -1.0]))
+
+    def run(Pp, Rr):
+        n = len(Pp)
+        Q, c = np.zeros((n, robot.nq)), np.full(n, -1, dtype=np.int64)
+        t = time.perf_counter()
+        solve_pose_chunks(Pp, Rr, G, kernel.L, kernel.slots, Q, c,
+                          np.array([0, n], dtype=np.int64), np.zeros(2, dtype=np.int64),
+                          boundary)
+        return time.perf_counter() - t, c
+
+    _, c = run(P, R)
+    out = {}
+    for code, name in (("FOUND", "found"), ("LIMITS", "joint_limits"),
+                       ("UNREACHABLE", "infeasible"), ("BOUNDARY", "boundary")):
+        rows = np.flatnonzero(c == getattr(codes_, code))
+        if len(rows):
+            Pp, Rr = np.ascontiguousarray(P[rows]), np.ascontiguousarray(R[rows])
+            t = min(run(Pp, Rr)[0] for _ in range(repeat))
+            out[name] = {"rows": int(len(rows)), "us_per_row": 1e6 * t / len(rows)}
+    return out
 
 
 def free_port():
@@ -166,6 +199,7 @@ def main(argv=None) -> int:
     out["batch_map_poses"] = best_rate(lambda: cp.solve_srs_batch(robot, MP, MR), len(MP),
                                        repeat)
     out["batch_map_fallback_rows"] = int(b.fallback.sum())
+    out["kernel_us_per_row"] = kernel_us_per_row(robot, MP, MR, repeat)
     rates = []
     for _ in range(repeat):
         m = compute_map("pa10", res, k, workers=0)
@@ -194,6 +228,9 @@ def main(argv=None) -> int:
              f"({100 * out['map_reachable_fraction']:.1f} % reachable, "
              f"{out['batch_map_fallback_rows']} scalar rows)"),
             ("map in process", f"{out['map_in_process']:,.0f} poses/s")]
+    rows += [(f"kernel on the map's {k} rows, 1 thread",
+              f"{v['us_per_row']:.2f} us/row ({v['rows']} rows)")
+             for k, v in out["kernel_us_per_row"].items()]
     for w in (1, 2):
         if f"map_{w}_local_workers" in out:
             rows.append((f"map, {w} local Dask worker(s)",

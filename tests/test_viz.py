@@ -257,12 +257,14 @@ def _drawn_grid(tree) -> np.ndarray:
     import umsgpack
 
     node = tree["Grid"]
-    if node.transform is None:  # meshcat's own: GridHelper turned a quarter turn about x
-        M = np.eye(4)
-        M[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]
-    else:
+    # meshcat's page: the GridHelper, turned a quarter turn about x, at /Grid/<object> (its
+    # set_object appends "<object>"); a transform sent to /Grid places the group above it.
+    turn = np.eye(4)
+    turn[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]
+    M = turn
+    if node.transform is not None:
         sent = np.array(umsgpack.unpackb(node.transform)["matrix"]).reshape(4, 4).T
-        M = _three_decompose_compose(sent)
+        M = _three_decompose_compose(sent) @ turn
     scene = np.array(umsgpack.unpackb(tree["meshcat"]["catenary"].transform)["matrix"]
                      ).reshape(4, 4).T
     V = _grid_helper_vertices()
@@ -306,12 +308,15 @@ def test_floor_grid_is_under_the_robot(robot_name):
 
 
 def test_floor_grid_test_reads_what_meshcat_draws():
-    """The drawn-grid reading above fails on the transform this project once sent (a
-    translation and a scale, no quarter turn): the page drew the grid standing up."""
-    from catenary_pin.viz.viewer import Viewer
+    """The drawn-grid reading above fails on the transform this project once sent (the
+    helper's quarter turn sent again to /Grid): the page drew the grid standing up, as a fan
+    of lines beside the arm (seen on the exported pages' pixels)."""
+    from catenary_pin.viz.viewer import GRID_TURN, Viewer
 
     v = Viewer(record=True)
-    v.vis["/Grid"].set_transform(np.diag([1.0, 1.0, 1.0, 1.0]))
+    turned = np.eye(4)
+    turned[:3, :3] = GRID_TURN
+    v.vis["/Grid"].set_transform(turned)
     v.vis["catenary"].set_transform(np.eye(4))
     pts = _drawn_grid(v.vis.window.tree)
     assert np.ptp(pts[:, 2]) == pytest.approx(20.0)  # a vertical plane, 20 m tall
@@ -353,3 +358,84 @@ def test_urdf_meshes_are_drawn():
             kinds = {g["type"] for g in obj["geometries"]}
             meshes += bool(kinds & {"_meshfile_geometry", "BufferGeometry"})
     assert meshes == pv.visual_model.ngeoms
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
+def test_the_shelf_page_keeps_the_robot_in_view(tmp_path, monkeypatch):
+    """Issue 24: from the viewer's usual diagonal the shelf's side wall hides part of the arm;
+    the exported page looks from a direction where no wall is in the way. Checked on the
+    pixels: more of the robot's orange shows than from the old diagonal, and the sight lines
+    from the camera the page uses reach every drawn node."""
+    from catenary_pin.obstacles.shapes import obstacle_from_dict
+    from catenary_pin.track import run_scenario
+    from catenary_pin.viz import view
+    from catenary_pin.viz.viewer import Viewer, _indices, _result_points, export_html, skeleton
+
+    shelf = run_scenario("shelf")
+    obstacles = [obstacle_from_dict(o) for o in shelf.extra["obstacles"]]
+    sight = np.vstack([skeleton(shelf.steps[k], shelf.model)[0]
+                       for k in _indices(len(shelf.steps), 8)])
+    cam = Viewer(record=True).frame(_result_points(shelf), sight=sight,
+                                    obstacles=shelf.extra["obstacles"])
+    old = Viewer(record=True).frame(_result_points(shelf))
+    assert view.occluded(old["eye"], sight, obstacles) > 0  # the old view is blocked
+    assert view.occluded(cam["eye"], sight, obstacles) == 0
+    img = screenshot(export_html(shelf, tmp_path / "shelf.html").as_uri(),
+                     tmp_path / "shelf.png", budget_ms=2500)
+    nodes = np.vstack([s["nodes"] for s in shelf.steps])
+    inside, _ = check_robot_pixels(img, expected_box(nodes, cam), minimum=800)
+    monkeypatch.setattr(view, "clear_direction", lambda points, obs, c, d, default: default)
+    img_old = screenshot(export_html(shelf, tmp_path / "old.html").as_uri(),
+                         tmp_path / "old.png", budget_ms=2500)
+    shown_old = int(orange_mask(img_old).sum())
+    print(f"shelf page: {inside} robot pixels in view, {shown_old} from the old diagonal")
+    assert inside > 1.2 * shown_old, (inside, shown_old)
+
+
+def _grid_pixels(img, robot_box) -> np.ndarray:
+    """(u, v) of the grid's grey line pixels, outside the robot's box (its translucent visuals
+    are grey too)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    grey = (abs(r - g) < 16) & (abs(g - b) < 16) & (r > 80) & (r < 220)
+    u0, v0, u1, v1 = robot_box
+    grey[v0:v1, u0:u1] = False
+    vs, us = np.nonzero(grey)
+    return np.column_stack([us, vs]).astype(float)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason=NO_CHROMIUM)
+def test_floor_grid_pixels_lie_on_the_floor(tmp_path, ellipse):
+    """Issue 27, item 3, on the pixels: the grey line pixels of the exported page lie on the
+    grid lines of the floor plane z = 0 as the camera projects them; the transform this project
+    once sent (the helper's quarter turn again) draws them elsewhere (a vertical fan)."""
+    from scipy.spatial import cKDTree
+
+    from catenary_pin.viz.viewer import GRID_TURN, Viewer, project
+
+    v = Viewer(record=True)
+    v.show_result(ellipse)
+    segs = _drawn_grid(v.vis.window.tree).reshape(-1, 2, 3)
+    assert np.ptp(segs[..., 2]) < 1e-9  # the model: the floor
+    t = np.linspace(0.0, 1.0, 800)[:, None]
+    uv = project(np.vstack([a + t * (b - a) for a, b in segs]), v.camera, W, H)
+    tree = cKDTree(uv[np.isfinite(uv).all(axis=1)])
+    box = expected_box(np.vstack([s["nodes"] for s in ellipse.steps]), v.camera)
+
+    def on_lines(viewer, name):
+        page = tmp_path / f"{name}.html"
+        page.write_text(viewer.static_html(), encoding="utf-8")
+        px = _grid_pixels(screenshot(page.as_uri(), tmp_path / f"{name}.png"), box)
+        near = tree.query(px, distance_upper_bound=4.0)[0] < 4.0
+        return len(px), float(near.mean()) if len(px) else 0.0
+
+    count, share = on_lines(v, "floor")
+    bad = Viewer(record=True)
+    bad.show_result(ellipse)
+    turned = np.eye(4)
+    turned[:3, :3] = GRID_TURN
+    bad.vis["/Grid"].set_transform(turned @ np.diag([1.0, 1.0, 1.0, 1.0]))
+    bad_count, bad_share = on_lines(bad, "fan")
+    print(f"grid pixels on the projected floor lines: {share:.0%} of {count}; "
+          f"with the old transform {bad_share:.0%} of {bad_count}")
+    assert count >= 200 and share >= 0.8, (count, share)
+    assert bad_share < 0.5, (bad_count, bad_share)

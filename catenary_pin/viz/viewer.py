@@ -103,16 +103,18 @@ def _matrix(R: np.ndarray | None = None, t=None, scale=None) -> np.ndarray:
 
 
 #: meshcat draws its floor grid as a three.js ``GridHelper`` (lines in its local x-z plane, normal
-#: +y) turned a quarter turn about x, so that it lies in the world's x-y plane. ``set_transform``
-#: replaces the object's whole rotation (``Matrix4.decompose`` into position, quaternion, scale),
-#: that turn included: every transform sent to ``/Grid`` must carry it.
+#: +y) turned a quarter turn about x, so that it lies in the world's x-y plane; the turn is the
+#: helper's own, at ``/Grid/<object>`` (meshcat's ``set_object`` appends ``<object>``), and
+#: ``set_transform("/Grid")`` places the group above it. A transform sent to ``/Grid`` must
+#: therefore not carry the turn again: that drew the grid as a vertical fan of lines.
 GRID_TURN = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
 def grid_matrix(origin, spacing: float) -> np.ndarray:
     """The ``/Grid`` transform that puts meshcat's grid flat (normal +z) at ``origin``, with
-    cells of ``spacing`` (the helper's own are 0.5)."""
-    return _matrix(GRID_TURN, origin, scale=[spacing] * 3)
+    cells of ``spacing`` times the helper's own (0.5): a translation and a scale, since the
+    helper below it keeps its own quarter turn (:data:`GRID_TURN`)."""
+    return _matrix(np.eye(3), origin, scale=[spacing] * 3)
 
 
 def robot_root(model) -> np.ndarray | None:
@@ -323,9 +325,13 @@ class _ResultViews:
             raise ValueError("the result has no steps to show")
         pts = _result_points(result)
         planar = result.model is not None and result.model.kind == "planar"
-        self.frame(pts, direction=(0.0, -0.35, 1.0) if planar else (1.0, 0.75, 0.55),
-                   floor=robot_root(result.model))
         extra = result.extra or {}
+        # the robot's node points at the drawn poses: the camera keeps them in view (viz.view)
+        sight = np.vstack([skeleton(result.steps[k], result.model)[0]
+                           for k in _indices(len(result.steps), max(ghosts, 1))])
+        self.frame(pts, direction=(0.0, -0.35, 1.0) if planar else (1.0, 0.75, 0.55),
+                   floor=robot_root(result.model), sight=sight,
+                   obstacles=extra.get("obstacles") or ())
         if extra.get("obstacles"):
             self.show_obstacles(extra["obstacles"])
         if extra.get("halfspaces"):
@@ -512,9 +518,12 @@ class Viewer(_ResultViews):
 
     # --- camera -------------------------------------------------------------------------------
     def frame(self, points, direction=(1.0, 0.75, 0.55), margin: float = 1.15,
-              floor=None) -> dict:
+              floor=None, sight=None, obstacles=()) -> dict:
         """Point the camera at ``points`` (their bounding ball) from ``direction``; lay the floor
-        grid flat at ``floor`` (a point: the robot's root), else under the lowest point.
+        grid flat at ``floor`` (a point: the robot's root), else under the lowest point. With
+        ``obstacles`` (dicts of ``to_dict()`` or shapes) and ``sight`` (the robot's points), the
+        direction is the one nearest ``direction`` from which the obstacles hide the fewest of
+        them (:func:`catenary_pin.viz.view.clear_direction`).
 
         Also sets :attr:`size` (the scene's length scale: radii and arrows follow it). Returns
         ``{"eye", "target", "up", "fov"}`` (world frame; ``fov`` vertical, degrees), kept in
@@ -530,6 +539,12 @@ class Viewer(_ResultViews):
         dist = margin * radius / math.sin(math.radians(fov) / 2.0)
         d = np.asarray(direction, dtype=float)
         d = d / np.linalg.norm(d)
+        if sight is not None and len(obstacles):
+            from catenary_pin.obstacles.shapes import obstacle_from_dict
+            from catenary_pin.viz.view import clear_direction
+
+            shapes = [obstacle_from_dict(o) if isinstance(o, dict) else o for o in obstacles]
+            d = clear_direction(_finite_points(sight), shapes, center, dist, d)
         offset = dist * d
         # meshcat's orbit controls look at the world origin: the scene (under "catenary") is
         # moved so that its centre is there, and the camera placed around it.

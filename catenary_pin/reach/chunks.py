@@ -170,7 +170,7 @@ def solve_chunk(spec: RobotSpec, index: int, centers: np.ndarray, orientations: 
 def _solve_generic(robot: Robot, P: np.ndarray, R: np.ndarray | None):
     """Pose by pose through a fresh IKSolver (pure: nothing carried between chunks); each
     success is FK-confirmed by the solver, and its float32 rounding again here."""
-    solver = IKSolver(robot)
+    solver = IKSolver(robot, compile="eager")  # a map is a long run: its kernels at once
     ok = np.zeros(len(P), dtype=bool)
     q = np.full((len(P), robot.nq), np.nan, dtype=np.float32)
     tol = (max(solver.pos_tol, 1e-5 * max(1.0, robot.reach)), 1e-5)

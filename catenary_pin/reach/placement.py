@@ -151,7 +151,7 @@ def _solve(m: ReachMap, local_p: np.ndarray, Rz: np.ndarray, R: np.ndarray | Non
     C, T = local_p.shape[:2]
     q = np.full((C, T, robot.nq), np.nan)
     if R is None or m.position_only:
-        solver = IKSolver(robot)
+        solver = IKSolver(robot, compile="eager")  # many solves: the kernels at once
         ok = np.zeros((C, T), dtype=bool)
         for c in range(C):
             for t in range(T):

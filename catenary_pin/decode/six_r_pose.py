@@ -29,7 +29,9 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin._numba_cache import jit
-from catenary_pin.decode.six_r_kernel import (
+from catenary_pin.decode.six_r_candidates import raw_candidates
+from catenary_pin.decode.six_r_kernel import _fk, _newton, _smin_above, choose
+from catenary_pin.decode.six_r_layout import (
     ANGLE_TOL,
     CAP,
     FK_TOL,
@@ -42,18 +44,8 @@ from catenary_pin.decode.six_r_kernel import (
     POLISH_TOL,
     TWO_PI,
     W_SIZE,
-    _add,
-    _d,
-    _fk,
-    _mm,
-    _mv,
-    _newton,
-    _smin_above,
-    _sub,
-    _v,
-    choose,
-    raw_candidates,
 )
+from catenary_pin.decode.six_r_subproblems import _add, _d, _mm, _mv, _sub, _v
 
 _jit = jit(nogil=True, fastmath=False)
 

@@ -112,7 +112,10 @@ def current(scope: str = "main") -> tuple[bool, int]:
     it) has a current cache entry (numba imported, the package's kernel modules registered);
     with the number of kernels checked."""
     import catenary_pin.ik.batch  # noqa: F401 - every kernel module registers its kernels
-    import catenary_pin.ik.solver  # noqa: F401
+    from catenary_pin.ik.solver import STRATEGIES, strategy_class
+
+    for kind in STRATEGIES:  # imported when first used: here, all of them
+        strategy_class(kind)
 
     try:
         data = json.loads(_manifest().read_text())

@@ -147,7 +147,8 @@ def test_the_strategy_chooses_as_with_the_reference_and_pinocchio_nodes():
     r = cp.load_robot("ur5")
     fast, slow = cp.IKSolver(r), cp.IKSolver(r)
     assert fast.strategy.k6 is not None and fast.strategy.kernel is not None
-    slow.strategy.k6 = slow.strategy.kernel = None
+    slow.strategy.k6 = None
+    slow._kernel = None  # the setter: the solver stops calling the compiled entry too
     rng = np.random.default_rng(60)
     for i in range(30):
         q = r.random_configuration(rng)

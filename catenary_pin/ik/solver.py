@@ -19,6 +19,7 @@ SolveContext` the shared parts):
 
 from __future__ import annotations
 
+import importlib
 import math
 import threading
 import time
@@ -27,24 +28,27 @@ import numpy as np
 
 from catenary_pin.errors import ConcurrentUseError, InvalidArgumentError
 from catenary_pin.ik import result as st
-from catenary_pin.ik.cart import CartStrategy
 from catenary_pin.ik.context import SolveContext
-from catenary_pin.ik.offset_srs import OffsetSRSStrategy
 from catenary_pin.ik.options import IKOptions, check_options, known_options, options_section
-from catenary_pin.ik.planar import PlanarStrategy
 from catenary_pin.ik.result import IKResult
-from catenary_pin.ik.searched_six_r import SearchedSixRStrategy
-from catenary_pin.ik.six_r import SixRStrategy
-from catenary_pin.ik.srs import SRSStrategy
 from catenary_pin.nodes.constraints import as_halfspaces
 from catenary_pin.nodes.shape import NodeProblemBackend, ProblemShape
 from catenary_pin.robots.model import Robot
 from catenary_pin.validate import all_finite, as_position, as_rotation, embed3
 
 _clock = time.perf_counter
-STRATEGIES = {"srs": SRSStrategy, "planar": PlanarStrategy, "cart": CartStrategy,
-              "offset_srs": OffsetSRSStrategy, "six_r": SixRStrategy,
-              "searched_six_r": SearchedSixRStrategy}
+#: One strategy per robot kind (``module:class`` of :mod:`catenary_pin.ik`), imported when a
+#: solver of that kind is first made: ``import catenary_pin`` loads none of their kernels.
+STRATEGIES = {"srs": "srs:SRSStrategy", "planar": "planar:PlanarStrategy",
+              "cart": "cart:CartStrategy", "offset_srs": "offset_srs:OffsetSRSStrategy",
+              "six_r": "six_r:SixRStrategy",
+              "searched_six_r": "searched_six_r:SearchedSixRStrategy"}
+
+
+def strategy_class(kind: str):
+    """The strategy class of robot kind ``kind`` (:data:`STRATEGIES`)."""
+    module, name = STRATEGIES[kind].split(":")
+    return getattr(importlib.import_module(f"catenary_pin.ik.{module}"), name)
 
 
 class IKSolver:
@@ -67,7 +71,7 @@ class IKSolver:
         self.options = check_options(robot, IKOptions(**known_options(options)))
         self.kind = robot.kind
         self.ctx = SolveContext(robot, self.options)
-        self.strategy = STRATEGIES[self.kind](self.ctx)
+        self.strategy = strategy_class(self.kind)(self.ctx)
         self._busy = threading.Lock()
         # Whether the compiled full-pose path may answer before the obstacle layer and the
         # option half-spaces (neither of which it knows).

@@ -343,12 +343,12 @@ def urdf_targets(robot, obstacles, judge, margin, n, pose, seed, max_draws=6000)
     return out
 
 
-def urdf_study(names, n, seed, margin) -> list[dict]:
+def urdf_study(names, n, seed, margin, position=False) -> list[dict]:
     rows = []
     for name in names:
         robot = cp.load_robot(name)
         unit = 10.0 if robot.kind == "planar" else 1.0
-        pose = robot.kind == "srs"
+        pose = robot.kind == "srs" and not position
         sc = planar_scenes() if robot.kind == "planar" else scenes()
         models = [("segments", {"geometry": "segments"}),
                   (f"capsules {0.03 * unit:g}", {"link_radius": 0.03 * unit}),
@@ -361,7 +361,7 @@ def urdf_study(names, n, seed, margin) -> list[dict]:
             tset = urdf_targets(robot, obstacles, judge, margin * unit, n, pose, seed + k)
             for label, opts in models:
                 solver = cp.IKSolver(robot, obstacles=obstacles, **opts)
-                times, ok, collide, clear = [], 0, 0, []
+                times, ok, collide, clear, witness = [], 0, 0, [], 0
                 want = opts.get("margin", 0.0)
                 for p, R in tset:
                     t0 = time.perf_counter()
@@ -371,6 +371,7 @@ def urdf_study(names, n, seed, margin) -> list[dict]:
                         continue
                     d = judge.distance(res.q)
                     ok += 1
+                    witness += res.extras.get("position_path") == "link_witness"
                     collide += d <= 0
                     clear.append(d)
                 t = np.array(times) if times else np.array([np.nan])
@@ -380,12 +381,14 @@ def urdf_study(names, n, seed, margin) -> list[dict]:
                              "min_clearance": min(clear) if clear else None,
                              "below_margin": sum(c < want - 1e-9 for c in clear),
                              "median_ms": 1e3 * float(np.median(t)),
-                             "p95_ms": 1e3 * float(np.percentile(t, 95))})
+                             "p95_ms": 1e3 * float(np.percentile(t, 95)),
+                             "link_witness": witness})
                 r = rows[-1]
                 print(f"{name:8s} {sname:8s} {label:18s} {ok:3d}/{len(tset):<3d} colliding "
                       f"{collide:3d} ({100 * r['colliding_share']:5.1f} %)  min clearance "
                       f"{r['min_clearance'] if clear else float('nan'):+.4f}  median "
-                      f"{r['median_ms']:7.2f} ms  p95 {r['p95_ms']:7.2f} ms", flush=True)
+                      f"{r['median_ms']:7.2f} ms  p95 {r['p95_ms']:7.2f} ms  witness-point "
+                      f"{witness}", flush=True)
     return rows
 
 
@@ -435,6 +438,11 @@ def main(argv=None) -> int:
     ap.add_argument("--json", metavar="FILE", help="write the results as JSON")
     ap.add_argument("--urdf", action="store_true",
                     help="the URDF-geometry study (see the module docstring) instead")
+    ap.add_argument("--position", action="store_true",
+                    help="--urdf: position targets for the S-R-S arms too (default full poses)")
+    ap.add_argument("--witness-first", action="store_true",
+                    help="--urdf --position: the witness-point local constraints of the real "
+                         "links from the free answer before the fields (their share alone)")
     ap.add_argument("--margin", type=float, default=0.01, help="margin of the --urdf study (m)")
     ap.add_argument("--robots", nargs="+", default=["iiwa14", "pa10", "planar7", "panda"],
                     help="robots of the --urdf study (panda: scripts/obstacles_panda.py)")
@@ -444,7 +452,10 @@ def main(argv=None) -> int:
     if args.urdf:
         n = args.targets or (4 if args.short else 20)
         others = [r for r in args.robots if r != "panda"]
-        rows = urdf_study(others, n, args.seed, args.margin)
+        if args.witness_first:
+            from catenary_pin.ik.collision_position import PositionSearch
+            PositionSearch.witness_first = True
+        rows = urdf_study(others, n, args.seed, args.margin, args.position)
         panda = None
         if "panda" in args.robots:
             import obstacles_panda

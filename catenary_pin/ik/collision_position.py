@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from catenary_pin.geometry import rot, unit
+from catenary_pin.ik.collision_local_urdf import iterate_witness
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.constraints import stack_halfspaces
 from catenary_pin.nodes.elbow import elbow_closed_form
@@ -33,11 +34,23 @@ class PositionSearch:
     """Mixin of :class:`~catenary_pin.ik.collision.CollisionSolver` (it reads the solver's
     robot, strategy, chain, verdict and elbow search)."""
 
+    # geometry="urdf", S-R-S arms: local constraints from witness points on the real links
+    # (ik/collision_local_urdf.py) before the fitted capsules' ones; ``witness_first`` runs
+    # them from the field's answer before the fields (the paper's local method alone: about 6x
+    # slower at the median on the benchmark's hard targets, which the fields solve)
+    witness_points = True
+    witness_first = False
+
     # --- position targets, planar chains, the cart --------------------------------------------
     def _position(self, position, R, q_prev, prev, field, hs_pair, free: IKResult, why: str
                   ) -> tuple[IKResult | None, str]:
         hs_arg, hs = hs_pair
         attempts: list[tuple[IKResult, np.ndarray | None]] = [(free, field)]
+        witness = self.rg is not None and self.robot.kind == "srs" and self.witness_points
+        if witness and self.witness_first:
+            res = iterate_witness(self, position, R, free, field, hs_arg)
+            if res is not None:
+                return res, ""
         fields = self._fields(free, field)
         for f in fields:
             res = self.free_solve(position, R, q_prev, f, None, hs_arg)
@@ -48,7 +61,11 @@ class PositionSearch:
                 return res, ""
             attempts.append((res, f))
         attempts.sort(key=lambda a: -a[0].min_distance)
-        for start, f in attempts[:2]:
+        for start, f in (attempts[:2] if witness else ()):
+            res = iterate_witness(self, position, R, start, f, hs_arg)
+            if res is not None:
+                return res, ""
+        for start, f in attempts[:2]:  # the fallback: capsules fitted to the links
             res = self._iterate(position, R, start, f, hs_arg)
             if res is not None:
                 return res, ""

@@ -102,6 +102,16 @@ def test_constraint_offsets_contain_the_link_hulls(name):
                 # every point of the hull lies at least min(n.a, n.b) - delta along n
                 assert np.min(P @ w.normal) - r >= min(w.normal @ a, w.normal @ b) - w.delta \
                     - 1e-9
+                # the same against coal's own shape (not the sampled points): the link's
+                # geometry lies beyond the plane n.x = min(n.a, n.b) - delta
+                level = min(w.normal @ a, w.normal @ b) - w.delta
+                hs = coal.Halfspace(w.normal, level)
+                M = rg.placement(int(g))
+                d = coal.distance(rg.geom.geometryObjects[int(g)].geometry,
+                                  coal.Transform3s(M.rotation, M.translation), hs,
+                                  coal.Transform3s(), coal.DistanceRequest(),
+                                  coal.DistanceResult())
+                assert d >= -1e-6
             # so nodes meeting the plane put the hull beyond h + margin
             rec = next(x for x in lc.records if x["link"] == w.link and x["kind"] != "ball")
             assert -rec["offset"] >= h + w.delta + MARGIN - 1e-12

@@ -168,16 +168,9 @@ class DrakeScene:
 
     def __init__(self, robot, obstacles, radius):
         try:
-            from pydrake.geometry import (
-                Box,
-                Capsule,
-                CollisionFilterDeclaration,
-                Convex,
-                Sphere,
-            )
-            from pydrake.math import RigidTransform, RotationMatrix
+            from pydrake.geometry import CollisionFilterDeclaration
             from pydrake.multibody.parsing import Parser
-            from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
+            from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
             from pydrake.solvers import SnoptSolver, SolverOptions
             from pydrake.systems.framework import DiagramBuilder
         except ImportError as e:
@@ -199,21 +192,9 @@ class DrakeScene:
         plant, sg = AddMultibodyPlantSceneGraph(builder, 0.0)
         model = Parser(plant).AddModels(str(urdf))[0]
         plant.WeldFrames(plant.world_frame(), plant.GetBodyByName("base_link").body_frame())
-        friction = CoulombFriction(0.5, 0.5)
-        for k, o in enumerate(obstacles):
-            R = RotationMatrix(np.asarray(getattr(o, "rotation", np.eye(3))))
-            if isinstance(o, cp.Box):
-                shape, X = Box(*(2 * o.half_extents)), RigidTransform(R, o.center)
-            elif isinstance(o, cp.Sphere):
-                shape, X = Sphere(o.radius), RigidTransform(o.center)
-            elif isinstance(o, cp.Capsule):
-                shape, X = Capsule(o.radius, 2 * o.half_length), RigidTransform(R, o.center)
-            else:
-                obj = Path(self._tmp.name) / f"mesh{k}.obj"
-                obj.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in o.hull_vertices))
-                shape, X = Convex(str(obj)), RigidTransform()
-            plant.RegisterCollisionGeometry(plant.world_body(), X, shape, f"obstacle{k}",
-                                            friction)
+        from drake_meshes import add_obstacles  # scripts/ is on sys.path
+
+        add_obstacles(plant, obstacles, Path(self._tmp.name))
         plant.Finalize()
         bodies = [plant.get_body(i) for i in plant.GetBodyIndices(model)]
         robot_geoms = plant.CollectRegisteredGeometries(bodies)

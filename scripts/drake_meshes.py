@@ -75,20 +75,35 @@ def srdf_pairs(srdf: Path) -> list[tuple[str, str]]:
     return [(e.get("link1"), e.get("link2")) for e in root.iter("disable_collisions")]
 
 
+def add_obstacles(plant, obstacles, folder: Path) -> None:
+    """Register catenary_pin's ``obstacles`` as collision geometry of the world body of Drake's
+    ``plant`` (a ``ConvexMesh`` through an OBJ file of its hull in ``folder``)."""
+    from pydrake.geometry import Box, Capsule, Convex, Sphere
+    from pydrake.math import RigidTransform, RotationMatrix
+    from pydrake.multibody.plant import CoulombFriction
+
+    friction = CoulombFriction(0.5, 0.5)
+    for k, o in enumerate(obstacles):
+        R = RotationMatrix(np.asarray(getattr(o, "rotation", np.eye(3))))
+        if isinstance(o, cp.Box):
+            shape, X = Box(*(2 * o.half_extents)), RigidTransform(R, o.center)
+        elif isinstance(o, cp.Sphere):
+            shape, X = Sphere(o.radius), RigidTransform(o.center)
+        elif isinstance(o, cp.Capsule):
+            shape, X = Capsule(o.radius, 2 * o.half_length), RigidTransform(R, o.center)
+        else:
+            obj = folder / f"mesh{k}.obj"
+            obj.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in o.hull_vertices))
+            shape, X = Convex(str(obj)), RigidTransform()
+        plant.RegisterCollisionGeometry(plant.world_body(), X, shape, f"obstacle{k}", friction)
+
+
 class DrakeMeshes:
     def __init__(self, robot, obstacles, margin: float, srdf: Path | None):
         try:
-            from pydrake.geometry import (
-                Box,
-                Capsule,
-                CollisionFilterDeclaration,
-                Convex,
-                GeometrySet,
-                Sphere,
-            )
-            from pydrake.math import RigidTransform, RotationMatrix
+            from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
             from pydrake.multibody.parsing import Parser
-            from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
+            from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
             from pydrake.solvers import SnoptSolver, SolverOptions
             from pydrake.systems.framework import DiagramBuilder
         except ImportError as e:
@@ -112,21 +127,7 @@ class DrakeMeshes:
         model = parser.AddModels(str(obj_urdf(urdf, Path(self._tmp.name))))[0]
         base = plant.GetBodyByName(_base_link(robot), model)
         plant.WeldFrames(plant.world_frame(), base.body_frame())
-        friction = CoulombFriction(0.5, 0.5)
-        for k, o in enumerate(obstacles):
-            R = RotationMatrix(np.asarray(getattr(o, "rotation", np.eye(3))))
-            if isinstance(o, cp.Box):
-                shape, X = Box(*(2 * o.half_extents)), RigidTransform(R, o.center)
-            elif isinstance(o, cp.Sphere):
-                shape, X = Sphere(o.radius), RigidTransform(o.center)
-            elif isinstance(o, cp.Capsule):
-                shape, X = Capsule(o.radius, 2 * o.half_length), RigidTransform(R, o.center)
-            else:
-                obj = Path(self._tmp.name) / f"mesh{k}.obj"
-                obj.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in o.hull_vertices))
-                shape, X = Convex(str(obj)), RigidTransform()
-            plant.RegisterCollisionGeometry(plant.world_body(), X, shape, f"obstacle{k}",
-                                            friction)
+        add_obstacles(plant, obstacles, Path(self._tmp.name))
         plant.Finalize()
         mgr = sg.collision_filter_manager()
         for a, b in (srdf_pairs(srdf) if srdf is not None else []):

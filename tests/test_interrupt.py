@@ -20,7 +20,7 @@ LINE = "python -m catenary_pin.track: interrupted"
 
 def _start(tmp_path) -> tuple[subprocess.Popen, list[str]]:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "catenary_pin.track", "ellipse", "--samples", "20000",
+        [sys.executable, "-m", "catenary_pin.track", "ellipse", "--samples", "200000",
          "--out", "run.json", "--csv", "run.csv"],
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     chunks: list[str] = []

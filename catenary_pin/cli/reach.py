@@ -22,6 +22,7 @@ input, 1 a run that failed (the scheduler or every worker lost), 130 interrupted
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -107,11 +108,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _run(args)
     except KeyboardInterrupt:
-        print("reach: interrupted; workers stopped, no map written", file=sys.stderr)
+        if "zarr.core.sync" in sys.modules:  # its IO loop's pending tasks end before we do
+            from catenary_pin.reach.store import drain_io
+
+            drain_io()
+        if _written(args.out):  # the Ctrl-C came after the store was complete and in place
+            print(f"reach: interrupted after the map was complete; it is at {args.out}",
+                  file=sys.stderr)
+        else:
+            print("reach: interrupted; workers stopped, no map written", file=sys.stderr)
         return 130
     except _Terminated:
         print("reach: terminated; workers stopped, no map written", file=sys.stderr)
         return 143
+
+
+_BEFORE: dict = {}  # the output path's signature before the run (None: absent)
+
+
+def _signature(path) -> tuple | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns
+
+
+def _written(out) -> bool:
+    """Whether this run put a finished map at ``out`` (it is only moved there complete)."""
+    return out is not None and _signature(out) not in (None, _BEFORE.get(os.fspath(out)))
 
 
 def _run(args) -> int:
@@ -140,6 +165,8 @@ def _run(args) -> int:
 
             for h in logging.getLogger("distributed").handlers:
                 h.setLevel(logging.CRITICAL + 1)
+        if args.out is not None:
+            _BEFORE[os.fspath(args.out)] = _signature(args.out)
         m = compute_map(args.robot, args.resolution, args.orientations,
                         position_only=args.position_only, tool_axis=parse_axis(args.tool_axis),
                         manipulability=args.manipulability, workers=args.workers,

@@ -115,8 +115,39 @@ def finish(writer: StoreWriter, target, extra_attrs: dict) -> Path:
     return target
 
 
+def drain_io(timeout: float = 30.0) -> None:
+    """Wait for the reads and writes zarr still runs on its IO thread's event loop. A write
+    that a Ctrl-C interrupted in the calling thread goes on there, and would put files back into
+    a store removed meanwhile (seen: a partial store left after Ctrl-C in process); a pending
+    read would be reported destroyed at exit."""
+    import asyncio
+
+    try:
+        from zarr.core import sync as zsync
+    except ImportError:  # another zarr layout: nothing known to wait for
+        return
+    loop = zsync.loop[0]
+    if loop is None or not loop.is_running():
+        return
+
+    async def pending():
+        me = asyncio.current_task()
+        await asyncio.gather(*[t for t in asyncio.all_tasks() if t is not me],
+                             return_exceptions=True)
+
+    try:
+        asyncio.run_coroutine_threadsafe(pending(), loop).result(timeout)
+    except Exception:  # a timeout or a closed loop: remove what is there anyway
+        pass
+
+
 def remove_partial(writer: StoreWriter | None) -> None:
-    if writer is not None and os.path.isdir(writer.path):
+    """Delete the temporary store of an interrupted or failed run, once zarr's pending writes
+    into it have ended."""
+    if writer is None:
+        return
+    drain_io()
+    if os.path.isdir(writer.path):
         shutil.rmtree(writer.path, ignore_errors=True)
 
 

@@ -58,11 +58,15 @@ def site(wheel, tmp_path_factory) -> Path:
     return target
 
 
-def _run_installed(site: Path, cwd: Path, argv: list[str]) -> subprocess.CompletedProcess:
-    """``main(argv)`` of the installed copy, run from ``cwd`` (outside the checkout)."""
+def _run_installed(site: Path, cwd: Path, argv: list[str],
+                   default_policy: bool = False) -> subprocess.CompletedProcess:
+    """``main(argv)`` of the installed copy, run from ``cwd`` (outside the checkout); with
+    ``default_policy``, under the compile policy a user gets (not the suite's ``eager``)."""
     # The installed copy comes first on the path (the editable finder of the test environment
     # only answers after it); the assertion checks which copy ran.
     env = dict(os.environ, PYTHONPATH=str(site), PYTHONNOUSERSITE="1")
+    if default_policy:
+        env.pop("CATENARY_PIN_COMPILE", None)
     code = ("import sys, catenary_pin, pathlib; "
             f"assert pathlib.Path(catenary_pin.__file__).is_relative_to({str(site)!r}), "
             "catenary_pin.__file__; "
@@ -73,10 +77,14 @@ def _run_installed(site: Path, cwd: Path, argv: list[str]) -> subprocess.Complet
 
 
 def test_main_job_runs_from_the_installed_wheel(site, tmp_path):
-    proc = _run_installed(site, tmp_path, ["ellipse", "--samples", "12", "--quiet", "--out",
-                                           "run.json"])
+    """As a user runs it after ``pip install``: the installed copy's kernels are in no cache, and
+    the main job compiles none of them (the default compile policy, ik.compile_policy)."""
+    proc = _run_installed(site, tmp_path, ["ellipse", "--quiet", "--out", "run.json"],
+                          default_policy=True)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert (tmp_path / "run.json").is_file()
+    assert "succeeded                                 241" in proc.stdout, proc.stdout
+    assert "compil" not in proc.stderr, proc.stderr
 
 
 def test_wheel_holds_the_bundled_scenes(wheel):

@@ -953,3 +953,12 @@ def test_zz_case_counts():
            + "\n".join(lines))
     print(msg)
     warnings.warn(msg, FuzzCaseCount, stacklevel=1)
+
+
+@pytest.mark.parametrize("offset", ["7", " 1", "1e3", b"1", True])
+def test_a_numeric_string_is_no_halfspace_offset(offset):
+    """Found by the fuzz above in CI: ``float()`` reads "7" and b"1", so a half-space with such
+    an offset was accepted and the solve reported the target outside the workspace."""
+    r = _robot("pa10")
+    with pytest.raises(cp.InvalidArgumentError, match="offset"):
+        _solver("pa10").solve(_ref_position(r), halfspaces=[([0.0, 0.0, 1.0], offset)])

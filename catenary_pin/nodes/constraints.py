@@ -41,8 +41,9 @@ class HalfSpace:
         n = as_array(self.normal, "normal", (None,))
         if n.shape[0] not in (2, 3):
             raise InvalidArgumentError("normal", f"must have 2 or 3 components, got {n.shape[0]}")
-        if isinstance(self.offset, bool):
-            raise InvalidArgumentError("offset", "expected a number, got a bool")
+        if isinstance(self.offset, (bool, str, bytes, bytearray)):  # float() would read "7"
+            raise InvalidArgumentError("offset", f"expected a number, got "
+                                       f"{type(self.offset).__name__} {self.offset!r}")
         try:
             o = float(self.offset)
         except (TypeError, ValueError, OverflowError):
@@ -216,8 +217,9 @@ class NodeConstraint:
             raise InvalidArgumentError("normal", "is zero: the constraint binds nothing")
         if self.kind not in KINDS:
             raise InvalidArgumentError("kind", f"must be one of {KINDS}, got {self.kind!r}")
-        if isinstance(self.offset, bool):
-            raise InvalidArgumentError("offset", "expected a number, got a bool")
+        if isinstance(self.offset, (bool, str, bytes, bytearray)):  # float() would read "7"
+            raise InvalidArgumentError("offset", f"expected a number, got "
+                                       f"{type(self.offset).__name__} {self.offset!r}")
         try:
             o = float(self.offset)
         except (TypeError, ValueError, OverflowError):

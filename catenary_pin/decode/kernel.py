@@ -103,6 +103,22 @@ def _placement_memory(M):
     return memoryview((ctypes.c_double * 12).from_address(ra)).cast("B")
 
 
+def joint_placement(model, jid: int, q0):
+    """A Pinocchio Data of its own and the 12 doubles of its placement of joint ``jid``, read in
+    place after each ``forwardKinematics`` call (the rotation column by column, then the
+    translation); None for them when the binding does not expose that storage (checked at
+    ``q0`` against the SE3 accessor: the SE3 objects are read then)."""
+    data = model.createData()
+    view = _placement_memory(data.oMi[jid])
+    if view is None:
+        return data, None
+    F = np.frombuffer(view, dtype=np.float64)
+    pin.forwardKinematics(model, data, q0)
+    M = data.oMi[jid]
+    ok = np.array_equal(F, np.concatenate([M.rotation.ravel(order="F"), M.translation]))
+    return data, F if ok else None
+
+
 class PoseKernel:
     """The compiled full-pose path of one solver: the robot's constants packed once, the kernel
     call and the Pinocchio FK check.
@@ -141,15 +157,7 @@ class PoseKernel:
         # A Pinocchio Data of the kernel's own, whose placement of the frame's parent joint is
         # read in place after each forwardKinematics call (None when the binding does not
         # expose Pinocchio's storage: then the SE3 objects are read).
-        self.fk_data = self.model.createData()
-        self.joint = None
-        view = _placement_memory(self.fk_data.oMi[self.jid])
-        if view is not None:
-            F = np.frombuffer(view, dtype=np.float64)
-            pin.forwardKinematics(self.model, self.fk_data, q0)
-            M = self.fk_data.oMi[self.jid]
-            if np.array_equal(F, np.concatenate([M.rotation.ravel(order="F"), M.translation])):
-                self.joint = F
+        self.fk_data, self.joint = joint_placement(self.model, self.jid, q0)
 
     def work(self, G=None, L=None) -> np.ndarray:
         """A copy of the work array :attr:`W` with another ``G`` (a field) or ``L`` (a

@@ -292,7 +292,7 @@ class OffsetPose:
     answer on it (an approximate structure)."""
 
     def __init__(self, robot, C, lo, hi, ref, field, grid, points, q0_angles, polish):
-        from catenary_pin.decode.kernel import _placement_memory
+        from catenary_pin.decode.kernel import joint_placement
 
         self.robot, self.model = robot, robot.model
         idx, two, q0 = robot._chain_slots()
@@ -324,15 +324,7 @@ class OffsetPose:
         self.q = W[int(W[O_Q]):]
         self.q[:] = q0
         self._dirty = False
-        self.fk_data = self.model.createData()
-        self.joint = None
-        view = _placement_memory(self.fk_data.oMi[self.jid])
-        if view is not None:
-            F = np.frombuffer(view, dtype=np.float64)
-            pin.forwardKinematics(self.model, self.fk_data, q0)
-            M = self.fk_data.oMi[self.jid]
-            if np.array_equal(F, np.concatenate([M.rotation.ravel(order="F"), M.translation])):
-                self.joint = F
+        self.fk_data, self.joint = joint_placement(self.model, self.jid, q0)
         self._fk = pin.forwardKinematics
 
     @staticmethod

@@ -193,7 +193,7 @@ class SixRPose:
     reference; ``field``: the default field, one vector or one row per node."""
 
     def __init__(self, robot, kernel, lo, hi, ref, field):
-        from catenary_pin.decode.kernel import _placement_memory
+        from catenary_pin.decode.kernel import joint_placement
 
         self.robot, self.model = robot, robot.model
         nn = kernel.nodes.shape[1]
@@ -222,15 +222,7 @@ class SixRPose:
         self._dirty = False
         # Pinocchio's placement of the frame's parent joint, read where forwardKinematics
         # writes it (None when the binding does not expose its storage: the SE3 is read).
-        self.fk_data = self.model.createData()
-        self.joint = None
-        view = _placement_memory(self.fk_data.oMi[self.jid])
-        if view is not None:
-            F = np.frombuffer(view, dtype=np.float64)
-            pin.forwardKinematics(self.model, self.fk_data, q0)
-            M = self.fk_data.oMi[self.jid]
-            if np.array_equal(F, np.concatenate([M.rotation.ravel(order="F"), M.translation])):
-                self.joint = F
+        self.fk_data, self.joint = joint_placement(self.model, self.jid, q0)
         self._fk = pin.forwardKinematics
 
     def set(self, ref=None, field=None) -> None:

@@ -544,12 +544,16 @@ def _rtb_setup(robot):
                     else:
                         elinks, name, _ = URDF_file(path)
                         rob = rtb.Robot(elinks, name=name)
-                    ets = rob.ets(end=robot.ee_frame)
+                    ets = _reindexed(rtb, rob.ets(end=robot.ee_frame))
                 joint_of = _urdf_joint_of_link(Path(robot.urdf))
-                names = [None] * ets.n
-                for link in rob.links:
-                    if link.isjoint and link.jindex is not None and link.jindex < ets.n:
-                        names[link.jindex] = joint_of.get(link.name)
+                # the ETS's joints in order: the moving links from the end up to the base (a
+                # robot's own joint indices count its other arms too: Baxter's head and right arm)
+                link, names = rob.link_dict.get(robot.ee_frame), []
+                while link is not None:
+                    if link.isjoint:
+                        names.append(joint_of.get(link.name))
+                    link = link.parent
+                names = names[::-1] if len(names) == ets.n else [None] * ets.n
                 index = _chain_positions(robot, names)
                 _check_fk(robot, ets.fkine, _to_peer(robot, index), "roboticstoolbox")
                 _CACHE[key] = (ets, index)
@@ -562,6 +566,20 @@ def _rtb_setup(robot):
     if isinstance(got, PeerUnavailable):
         raise got
     return got
+
+
+def _reindexed(rtb, ets):
+    """``ets`` with its joints numbered 0..n-1: an ETS cut from a robot with several arms keeps
+    the robot's joint indices (Baxter's left arm: q10-q16), and its compiled IK then reads
+    joint values past its own vector (measured: 0 of 40 Baxter poses solved, residual 0.8)."""
+    import copy
+
+    els = [copy.deepcopy(e) for e in ets]
+    k = 0
+    for e in els:
+        if e.isjoint:
+            e.jindex, k = k, k + 1
+    return rtb.ETS(els)
 
 
 def _solve_rtb(robot, target: Target, q_init, method: str):

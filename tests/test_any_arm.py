@@ -122,7 +122,7 @@ def test_frame_name_shared_by_a_joint_and_its_link():
 
 def test_refusals_say_what_to_try():
     with pytest.raises(cp.UnsupportedStructureError) as e:
-        robot("lbr_iiwa_14_r820_rosi.urdf")
+        robot("panda_on_rail_mplib.urdf")
     assert "tolerance" in str(e.value) and "ee_frame" in str(e.value)
 
 

@@ -111,10 +111,18 @@ def test_nodes_follow_pinocchio_fk(name):
                     assert np.linalg.norm(off) < 1e-9
 
 
+def test_near_srs_arm_is_served_exactly_by_a_searched_joint():
+    """The ROS-Industrial iiwa's elbow axes miss by 0.44 mm: not S-R-S, but joints 2-7 have a
+    spherical wrist and meeting shoulder axes, so joint 1 is searched and every answer is exact
+    (its tolerance= path, below, is the approximate S-R-S one)."""
+    r = robot("lbr_iiwa_14_r820_rosi.urdf")
+    assert r.kind == "searched_six_r" and not r.approximate
+    assert r.structure.groups == ((4, 5, 6),)
+
+
 @pytest.mark.parametrize(
     "name, words",
     [
-        ("lbr_iiwa_14_r820_rosi.urdf", ["joint_a3", "joint_a4", "0.0004362"]),
         ("panda_on_rail_mplib.urdf", ["panda_joint3-panda_joint4", "0.0825"]),
     ],
 )
@@ -142,10 +150,11 @@ def test_near_structures_accepted_with_tolerance(name, residual):
 
 
 @pytest.mark.parametrize("name, frame, words", [
-    ("baxter", "left_gripper_base_link", ["left_s0", "left_s1", "0.04552", "tolerance="])])
+    ("tiago_pro", "arm_left_tool_link", ["arm_left_1_joint-arm_left_2_joint", "0.02",
+                                         "tolerance="])])
 def test_example_robot_data_arms_rejected(name, frame, words):
-    """An arm with an offset at every joint (Baxter) is refused with the joints, the offsets
-    and what to try."""
+    """An arm with an offset at every joint and no pair of meeting axes (Tiago Pro) is refused
+    with the joints, the offsets and what to try."""
     with pytest.raises(cp.UnsupportedStructureError) as e:
         cp.load_robot(name, ee_frame=frame)
     for w in words:

@@ -17,9 +17,11 @@ from __future__ import annotations
 import numpy as np
 
 from catenary_pin.decode.angles import nearest_equivalent
+from catenary_pin.decode.paired_6r import PairedSixRSolver
 from catenary_pin.decode.screw import ScrewChain
 from catenary_pin.decode.six_r import SixRSolver
 from catenary_pin.decode.six_r_kernel import SixRKernel
+from catenary_pin.errors import UnsupportedStructureError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.result import IKResult
@@ -29,6 +31,8 @@ from catenary_pin.nodes.shape import NodeSolution
 #: Samples of the searched joint (full pose; a quarter of them per attitude of a position
 #: target), and of the torso's range when its reference value reaches nothing.
 Q1_SAMPLES, TORSO_SAMPLES = 48, 5
+#: How much denser the searched joint's grid is made before a full pose is reported not found.
+DENSE = 4
 
 
 class SearchedSixRStrategy:
@@ -42,8 +46,12 @@ class SearchedSixRStrategy:
         self.full = full
         sub = ScrewChain(full.axes[o:], full.points[o:], full.revolute[o:], full.tip,
                          full.joints[o:])
-        self.solver = SixRSolver(sub, tol=max(1e-9, robot.structure.tolerance))
-        self.k6 = SixRKernel(self.solver, rotation_tol=1e-9)  # compiled, the same solutions
+        tol = max(1e-9, robot.structure.tolerance)
+        try:
+            self.solver = SixRSolver(sub, tol=tol)
+            self.k6 = SixRKernel(self.solver, rotation_tol=1e-9)  # compiled, the same solutions
+        except UnsupportedStructureError:  # axes meeting in pairs (Baxter): a search per value
+            self.solver, self.k6 = PairedSixRSolver(sub, tol=tol), None
         self.default_field = (ctx.option_field if ctx.option_field is not None
                               else np.array((0.0, 0.0, -1.0)))
         self.ref0 = np.clip(ctx.zero.q0, ctx.lo, ctx.hi)
@@ -51,6 +59,7 @@ class SearchedSixRStrategy:
         lo, hi = ctx.lo[j], ctx.hi[j]
         lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
         self.q1_grid = np.linspace(lo, hi, Q1_SAMPLES)
+        self.q1_dense = np.linspace(lo, hi, DENSE * Q1_SAMPLES)
         self._attitudes = None
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
@@ -69,10 +78,14 @@ class SearchedSixRStrategy:
             E = self.full.exponentials(a)
             G = E[:, 0] if o == 1 else E[:, 0] @ E[:, 1]
             Tsub = np.linalg.solve(G, T)  # G^-1 T, one per sample
+            many = self.solver.solve_many(Tsub) if self.k6 is None else None
             for k in range(len(q1s)):
-                m = self.k6.solve_into(np.ascontiguousarray(Tsub[k, :3, 3]),
-                                       np.ascontiguousarray(Tsub[k, :3, :3]))
-                sols = self.k6.q[:m].copy() if m >= 0 else self.solver.solve(Tsub[k])
+                if many is not None:
+                    sols = many[k]
+                else:
+                    m = self.k6.solve_into(np.ascontiguousarray(Tsub[k, :3, 3]),
+                                           np.ascontiguousarray(Tsub[k, :3, :3]))
+                    sols = self.k6.q[:m].copy() if m >= 0 else self.solver.solve(Tsub[k])
                 if len(sols):
                     row = np.empty((len(sols), self.full.n))
                     row[:, :o] = a[k, :o]
@@ -104,6 +117,9 @@ class SearchedSixRStrategy:
     def _full(self, T, ref, prev, field, hs, q1s):
         c = self._candidates(T, ref, q1s)
         best = self._choose(c, ref, prev, field, hs) if len(c) else None
+        if best is None:  # a self-motion within less than a grid step: a denser grid
+            c = np.concatenate([c, self._candidates(T, ref, self.q1_dense)])
+            best = self._choose(c, ref, prev, field, hs) if len(c) else None
         if best is None and self.o == 2:
             lo, hi = self.ctx.lo[0], self.ctx.hi[0]
             c2 = self._candidates(T, ref, q1s, np.linspace(lo, hi, TORSO_SAMPLES))
@@ -131,7 +147,7 @@ class SearchedSixRStrategy:
             best, n = self._full(T, ref, prev, common, hs, self.q1_grid)
             if best is None:
                 status = st.JOINT_LIMITS if n else st.NOT_FOUND
-                return ctx.fail(status, f"{n} solutions at {len(self.q1_grid)} samples of the "
+                return ctx.fail(status, f"{n} solutions at {len(self.q1_dense)} samples of the "
                                 "searched joint, none inside the joint limits (a sampled "
                                 "search: not a certificate)", prev)
             return self._finish(best, position, rotation, prev, "q1_search")

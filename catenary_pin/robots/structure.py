@@ -392,12 +392,19 @@ class _Analysis:
             par = max(np.linalg.norm(np.cross(sub[1].direction, ln.direction))
                       for ln in sub[2:4])
             defects["parallel 2-4"] = max(defects.get("parallel 2-4", 0.0), float(par))
-        family = min(defects, key=defects.get)
+            if kind == "searched_six_r":  # pairs meeting: a 1-D search per searched value
+                pair = max(closest_points(sub[i], sub[i + 1])[2] for i in (0, 2, 4))
+                defects["paired"] = max(defects.get("paired", 0.0), float(pair))
+        # A closed form before the paired family's search, where both fit.
+        family = min(defects, key=lambda k: (defects[k] > self.tol, k == "paired", defects[k]))
         if defects[family] > self.tol:
+            paired = (f", nor axes meeting in pairs ({n[0]}-{n[1]}, {n[2]}-{n[3]}, "
+                      f"{n[4]}-{n[5]}: miss {defects['paired']:.4g})" if "paired" in defects
+                      else "")
             raise UnsupportedStructureError(
                 f"6R chain with neither a spherical wrist ({n[3]}, {n[4]}, {n[5]} meeting: miss "
                 f"{defects['spherical wrist']:.4g}) nor parallel axes {n[1]}, {n[2]}, {n[3]} "
-                f"(sine {defects['parallel 2-4']:.4g}); tolerance {self.tol:.3g}")
+                f"(sine {defects['parallel 2-4']:.4g}){paired}; tolerance {self.tol:.3g}")
         r0 = 0 if self.lines[0][0].revolute else 1  # a torso's slide carries no node
         nodes_per_q = []
         for lines, ee in zip(self.lines, self.ee_points, strict=True):
@@ -420,9 +427,10 @@ class _Analysis:
         chain = self.chain[r0:]
         frames = [chain[i] if i < len(chain) else None for i in keep]
         nodes_per_q = [p[keep] for p in nodes_per_q]
-        g = (3, 4, 5) if family == "spherical wrist" else (1, 2, 3)
+        g = {"spherical wrist": ((3, 4, 5),), "parallel 2-4": ((1, 2, 3),),
+             "paired": ((0, 1), (2, 3), (4, 5))}[family]
         return self._finish(kind, frames, nodes_per_q, defects[family], defects,
-                            groups=(tuple(o + i for i in g),))
+                            groups=tuple(tuple(o + i for i in gi) for gi in g))
 
     def offsets_report(self) -> str:
         """Consecutive axis pairs that neither meet nor coincide, for error messages."""
@@ -481,15 +489,19 @@ def analyse(
     if n == 7 and all(revolute):
         # An exact structure first (an exact offset arm beats an approximate S-R-S one), then
         # the near-structures the caller's tolerance accepts.
+        # The closed forms (the caller's tolerance accepting a near one) before the searched
+        # joint of an exact or near 6R remainder (slower, and sampled).
         errors = []
-        for tol in dict.fromkeys((min(tolerance, default_tolerance), tolerance)):
+        tols = tuple(dict.fromkeys((min(tolerance, default_tolerance), tolerance)))
+        tries = [(t, k) for t in tols for k in (an.srs, an.offset_srs)]
+        tries += [(t, lambda: an.six_r("searched_six_r")) for t in tols]
+        for tol, kind in tries:
             an.tol = tol
-            for kind in (an.srs, an.offset_srs):
-                try:
-                    return kind()
-                except UnsupportedStructureError as e:
-                    errors.append(str(e))
-        raise UnsupportedStructureError("; ".join(errors[-2:]))
+            try:
+                return kind()
+            except UnsupportedStructureError as e:
+                errors.append(str(e))
+        raise UnsupportedStructureError("; ".join(errors[-3:]))
     if n == 6 and all(revolute):
         return an.six_r()
     if n in (7, 8) and all(revolute[n - 7:]) and (n == 7 or not revolute[0]):

@@ -1,0 +1,143 @@
+"""The paired-axes 6R search compiled: the twin of
+:meth:`catenary_pin.decode.paired_6r.PairedSixRSolver.candidates_many` (whose module docstring
+has the math), on the tuple algebra of :mod:`catenary_pin.decode.six_r_subproblems`.
+
+One call takes every placement of a search (one per value of a searched joint), samples ``t_4``
+on each of the four branches, refines every sign change of ``g`` by Illinois steps and writes the
+roots' six angles, unverified (the caller checks them by FK). A branch that ends between two
+samples (its subproblem's two roots merge there, and it turns into its partner) is followed to
+its last exact point by bisection first, so a root between that point and the last sample is
+found too. Nothing allocates but the two per-call sample buffers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from catenary_pin._numba_cache import jit
+from catenary_pin.decode.six_r_layout import EXACT
+from catenary_pin.decode.six_r_subproblems import _d, _lc, _mm, _mv, _rot, _sp1, _sp3, _sub, _x
+
+_jit = jit(nogil=True, fastmath=False)
+#: Bisection steps to the end of a branch (2 pi / samples / 2^40: far below rounding's reach).
+BISECT = 40
+
+
+@_jit
+def _rm(k, t):
+    """``rot(k, t)`` as a row-major 9-tuple."""
+    c, s = math.cos(t), math.sin(t)
+    v = 1.0 - c
+    x, y, z = k
+    return (c + x * x * v, x * y * v - z * s, x * z * v + y * s,
+            y * x * v + z * s, c + y * y * v, y * z * v - x * s,
+            z * x * v - y * s, z * y * v + x * s, c + z * z * v)
+
+
+@_jit
+def _tr(A):
+    return (A[0], A[3], A[6], A[1], A[4], A[7], A[2], A[5], A[8])
+
+
+@_jit
+def _branch(W, A, B, C, Rg, Cp, d, t4, b):
+    """Branch ``b`` (0-3) at ``t4``: (g, exact, t1, t2, t3, R' = R_5 R_6)."""
+    w1, w2, w3, w4 = (W[0, 0], W[0, 1], W[0, 2]), (W[1, 0], W[1, 1], W[1, 2]), \
+        (W[2, 0], W[2, 1], W[2, 2]), (W[3, 0], W[3, 1], W[3, 2])
+    w5, w6 = (W[4, 0], W[4, 1], W[4, 2]), (W[5, 0], W[5, 1], W[5, 2])
+    p4 = _rot(w4, t4, _sub(C, B))
+    t3a, t3b, ls = _sp3(w3, p4, _sub(A, B), d)
+    t3 = t3a if b < 2 else t3b
+    p = _sub(_lc(1.0, B, 1.0, _rot(w3, t3, p4)), A)
+    q = _sub(Cp, A)
+    # subproblem 2 (as subproblems.sp2), with its least-squares flag
+    n = _x(w1, w2)
+    nn, u, k1q, k2p = _d(n, n), _d(w1, w2), _d(w1, q), _d(w2, p)
+    a, bb = (k1q - u * k2p) / nn, (k2p - u * k1q) / nn
+    pp = _d(p, p)
+    g2 = (pp - a * a - bb * bb - 2 * a * bb * u) / nn
+    ls = ls or g2 < -EXACT * max(pp, 1.0)
+    g = math.sqrt(max(g2, 0.0)) * (1.0 if b % 2 == 0 else -1.0)
+    c = _lc(1.0, _lc(a, w1, bb, w2), g, n)
+    t1, t2 = -_sp1(w1, q, c), _sp1(w2, p, c)
+    R = _mm(_mm(_rm(w1, t1), _rm(w2, t2)), _mm(_rm(w3, t3), _rm(w4, t4)))
+    Rp = _mm(_tr(R), Rg)
+    return _d(w5, _mv(Rp, w6)) - _d(w5, w6), not ls, t1, t2, t3, Rp
+
+
+@_jit
+def paired_roots(W, P, Gs, samples, steps, Q, idx):
+    """Roots of every placement ``Gs[i]`` (= T M^-1, (m, 4, 4)) of the chain with axes ``W``
+    (6, 3) and points ``P`` (4, 3: A, B, C, a unit vector normal to axis 6): angles into ``Q``
+    (cap, 6), the placement's index into ``idx``; returns the count (at most ``cap``)."""
+    A, B, C = (P[0, 0], P[0, 1], P[0, 2]), (P[1, 0], P[1, 1], P[1, 2]), \
+        (P[2, 0], P[2, 1], P[2, 2])
+    v6 = (P[3, 0], P[3, 1], P[3, 2])
+    w5, w6 = (W[4, 0], W[4, 1], W[4, 2]), (W[5, 0], W[5, 1], W[5, 2])
+    gv = np.empty((samples, 4))
+    ok = np.empty((samples, 4), dtype=np.bool_)
+    step = 2.0 * math.pi / samples
+    count, cap = 0, Q.shape[0]
+    for i in range(Gs.shape[0]):
+        G = Gs[i]
+        Rg = (G[0, 0], G[0, 1], G[0, 2], G[1, 0], G[1, 1], G[1, 2], G[2, 0], G[2, 1], G[2, 2])
+        Cp = _lc(1.0, _mv(Rg, C), 1.0, (G[0, 3], G[1, 3], G[2, 3]))
+        dv = _sub(Cp, A)
+        d = math.sqrt(_d(dv, dv))
+        for k in range(samples):
+            for b in range(4):
+                r = _branch(W, A, B, C, Rg, Cp, d, -math.pi + k * step, b)
+                gv[k, b], ok[k, b] = r[0], r[1]
+        for k in range(samples):
+            k2 = (k + 1) % samples
+            for b in range(4):
+                ga, gb = gv[k, b], gv[k2, b]
+                lo, hi = -math.pi + k * step, -math.pi + (k + 1) * step
+                if ok[k, b] != ok[k2, b]:
+                    # The branch ends between the samples, where it meets its partner (the two
+                    # roots of a subproblem merge): the segment up to its last exact point.
+                    f, x = (lo, hi) if ok[k, b] else (hi, lo)
+                    for _ in range(BISECT):
+                        m = 0.5 * (f + x)
+                        if _branch(W, A, B, C, Rg, Cp, d, m, b)[1]:
+                            f = m
+                        else:
+                            x = m
+                    gf = _branch(W, A, B, C, Rg, Cp, d, f, b)[0]
+                    if ok[k, b]:
+                        hi, gb = f, gf
+                    else:
+                        lo, ga = f, gf
+                elif not ok[k, b]:
+                    continue
+                if (ga < 0.0) == (gb < 0.0):
+                    continue
+                t, side = lo, 0
+                for _ in range(steps):  # Illinois regula falsi
+                    t = (lo * gb - hi * ga) / (gb - ga) if gb != ga else 0.5 * (lo + hi)
+                    t = min(max(t, lo), hi)
+                    gm = _branch(W, A, B, C, Rg, Cp, d, t, b)[0]
+                    if (gm < 0.0) == (ga < 0.0):
+                        lo, ga = t, gm
+                        if side > 0:
+                            gb *= 0.5
+                        side = 1
+                    else:
+                        hi, gb = t, gm
+                        if side < 0:
+                            ga *= 0.5
+                        side = -1
+                    if hi - lo < 1e-14 or abs(gm) < 1e-15:
+                        break
+                g, exact, t1, t2, t3, Rp = _branch(W, A, B, C, Rg, Cp, d, t, b)
+                if not exact or count >= cap:
+                    continue
+                t5 = _sp1(w5, w6, _mv(Rp, w6))
+                t6 = _sp1(w6, v6, _mv(_mm(_tr(_rm(w5, t5)), Rp), v6))
+                Q[count, 0], Q[count, 1], Q[count, 2] = t1, t2, t3
+                Q[count, 3], Q[count, 4], Q[count, 5] = t, t5, t6
+                idx[count] = i
+                count += 1
+    return count

@@ -1,0 +1,140 @@
+"""Axes meeting in pairs (Baxter): the 6R search and the 7-DOF arm around it.
+
+Baxter's last six joints meet two by two (s1-e0, e1-w0, w1-w2) and nowhere three at a time, so
+no closed form applies: :mod:`catenary_pin.decode.paired_6r` solves them by a 1-D search with an
+exact closed form at each root, and the arm searches its first joint around that.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import catenary_pin as cp
+from catenary_pin.decode.paired_6r import PairedSixRSolver, paired_defect
+from catenary_pin.decode.screw import ScrewChain
+from catenary_pin.decode.six_r import wrap
+from catenary_pin.robots.model import example_robot_data_dir
+
+pytestmark = pytest.mark.skipif(example_robot_data_dir() is None,
+                                reason="example-robot-data's robots are not installed")
+
+FRAME = "left_gripper_base_link"
+
+
+@pytest.fixture(scope="module")
+def baxter():
+    return cp.load_robot("baxter", ee_frame=FRAME)
+
+
+@pytest.fixture(scope="module")
+def sub(baxter):
+    full = ScrewChain.from_robot(baxter)
+    return ScrewChain(full.axes[1:], full.points[1:], full.revolute[1:], full.tip,
+                      full.joints[1:])
+
+
+def _found(sols, q, tol=1e-6):
+    return len(sols) and np.min(np.max(np.abs(wrap(sols - q)), axis=1)) < tol
+
+
+def test_baxter_loads_as_a_searched_joint_ahead_of_paired_axes(baxter):
+    assert baxter.kind == "searched_six_r" and not baxter.approximate
+    assert baxter.structure.groups == ((1, 2), (3, 4), (5, 6))
+    assert baxter.chain_names == ["left_s0", "left_s1", "left_e0", "left_e1", "left_w0",
+                                  "left_w1", "left_w2"]
+    right = cp.load_robot("baxter", ee_frame="right_gripper_base_link")
+    assert right.kind == "searched_six_r" and right.chain_names[0] == "right_s0"
+
+
+def test_every_root_reproduces_its_pose_and_the_original_is_found(sub):
+    """Of 400 random configurations of the six joints, each pose's roots all reproduce it by
+    FK, and the configuration it came from is among them (all but the few the search may miss
+    at a double root: at most 1 %)."""
+    solver = PairedSixRSolver(sub)
+    assert paired_defect(sub) < 1e-9
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(-np.pi, np.pi, (400, 6))
+    T = sub.fk_many(Q)
+    sols = solver.solve_many(T)
+    found = 0
+    for q, s, t in zip(Q, sols, T, strict=True):
+        if len(s):
+            err = np.abs(sub.fk_many(s)[:, :3, :] - t[:3, :]).max()
+            assert err <= 1e-9
+        found += bool(_found(s, q))
+    assert found >= 396, found
+    assert max(map(len, sols)) <= 16
+
+
+def test_a_denser_search_finds_what_the_default_finds(sub):
+    """The default samples find the same roots as four times as many, but for the rare
+    double roots: the count of roots is within 0.5 % of the dense count."""
+    rng = np.random.default_rng(4)
+    T = sub.fk_many(rng.uniform(-np.pi, np.pi, (200, 6)))
+    n = sum(map(len, PairedSixRSolver(sub).solve_many(T)))
+    dense = sum(map(len, PairedSixRSolver(sub, samples=256).solve_many(T)))
+    assert n <= dense and n >= 0.995 * dense, (n, dense)
+
+
+def test_a_chain_without_meeting_pairs_is_refused(sub):
+    bent = ScrewChain(sub.axes, sub.points + np.array([0, 0, 0.01]) * (np.arange(6) == 1)[:, None],
+                      sub.revolute, sub.tip)
+    with pytest.raises(cp.UnsupportedStructureError, match="pairs"):
+        PairedSixRSolver(bent)
+
+
+@pytest.mark.parametrize("mode", ["pose", "position"])
+def test_baxter_fk_targets_are_solved_on_its_frame(baxter, mode):
+    s = cp.IKSolver(baxter)
+    rng = np.random.default_rng(9)
+    lo, hi = baxter.chain_limits()
+    n, ok = 12, 0
+    for _ in range(n):
+        M = baxter.ee_pose(baxter.random_configuration(rng))
+        res = s.solve(M.translation, M.rotation if mode == "pose" else None)
+        if not res.success:
+            continue
+        ok += 1
+        F = baxter.ee_pose(res.q)
+        assert np.linalg.norm(F.translation - M.translation) <= 1e-6
+        if mode == "pose":
+            assert np.linalg.norm(F.rotation - M.rotation) <= 1e-6
+        a = baxter.chain_angles(res.q)
+        assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
+    assert ok >= (n if mode == "pose" else n - 1), ok
+
+
+def test_q_prev_on_baxter_stays_on_the_path(baxter):
+    """Tracking a short straight path with ``q_prev``: every step a small joint step."""
+    s = cp.IKSolver(baxter)
+    q0 = baxter.configuration(np.array([0.2, -0.4, 0.3, 1.2, -0.2, 0.6, 0.1]))
+    M = baxter.ee_pose(q0)
+    prev = q0
+    for k in range(1, 11):
+        res = s.solve(M.translation + np.array([0.003 * k, 0, 0]), M.rotation, q_prev=prev)
+        assert res.success, res.message
+        step = np.max(np.abs(baxter.chain_angles(res.q) - baxter.chain_angles(prev)))
+        assert step < 0.1, (k, step)
+        prev = res.q
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["pose", "position"])
+def test_baxter_thousand_targets(baxter, mode):
+    """The issue's target on Baxter: at least 99.5 % of 1,000 random in-limit FK targets,
+    every success confirmed on the requested frame by Pinocchio FK (1e-6 m, 1e-6 rad)."""
+    s = cp.IKSolver(baxter)
+    rng = np.random.default_rng(11)
+    ok = 0
+    for _ in range(1000):
+        M = baxter.ee_pose(baxter.random_configuration(rng))
+        res = s.solve(M.translation, M.rotation if mode == "pose" else None)
+        if res.success:
+            F = baxter.ee_pose(res.q)
+            assert np.linalg.norm(F.translation - M.translation) <= 1e-6
+            if mode == "pose":
+                assert np.linalg.norm(F.rotation - M.rotation) <= 1e-6
+            ok += 1
+    print(f"baxter {mode}: {ok}/1000")
+    assert ok >= 995

@@ -32,7 +32,7 @@ from catenary_pin.decode.six_r import FK_TOL, _meet, _newton, _unique, wrap
 from catenary_pin.errors import UnsupportedStructureError
 
 #: Samples of ``t_4`` over the circle, and regula falsi steps per root.
-SAMPLES, STEPS = 64, 40
+SAMPLES, STEPS = 32, 40
 #: Pairs of axes (0-based) that meet.
 PAIRS = ((0, 1), (2, 3), (4, 5))
 
@@ -77,8 +77,9 @@ class PairedSixRSolver:
         n = paired_roots(self.w, self._points, G, self.samples, STEPS, Q, idx)
         return wrap(Q[:n]), idx[:n]
 
-    def solve_many(self, targets: np.ndarray) -> list[np.ndarray]:
-        """All solutions found, one array (k_i, 6) per target (m, 4, 4)."""
+    def solve_many(self, targets: np.ndarray, unique: bool = True) -> list[np.ndarray]:
+        """All solutions found, one array (k_i, 6) per target (m, 4, 4); ``unique=False``
+        leaves a root found twice (from both ends of a branch) twice."""
         targets = np.asarray(targets, dtype=float)
         q, idx = self.candidates_many(targets)
         out = [np.empty((0, 6)) for _ in range(len(targets))]
@@ -93,7 +94,8 @@ class PairedSixRSolver:
         starts = np.searchsorted(idx, np.arange(len(targets) + 1))  # idx is sorted
         for k in range(len(targets)):
             if starts[k + 1] > starts[k]:
-                out[k] = _unique(q[starts[k]:starts[k + 1]])
+                out[k] = q[starts[k]:starts[k + 1]]
+                out[k] = _unique(out[k]) if unique else out[k]
         return out
 
     def solve(self, target: np.ndarray) -> np.ndarray:

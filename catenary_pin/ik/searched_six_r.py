@@ -24,6 +24,7 @@ from catenary_pin.decode.six_r_kernel import SixRKernel
 from catenary_pin.errors import UnsupportedStructureError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
+from catenary_pin.ik.refine import refine_bounded
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.six_r import ENOUGH, attitude_set
 from catenary_pin.nodes.shape import NodeSolution
@@ -33,6 +34,11 @@ from catenary_pin.nodes.shape import NodeSolution
 Q1_SAMPLES, TORSO_SAMPLES = 48, 5
 #: How much denser the searched joint's grid is made before a full pose is reported not found.
 DENSE = 4
+#: Position targets: sampled attitudes without an answer inside the limits before the repair
+#: (:meth:`SearchedSixRStrategy._repair`) is tried, and the seeds it starts from.
+PATIENCE, REPAIR_SEEDS = 48, 3
+#: Samples of the searched joint solved together when ``q_prev`` orders them.
+CHUNK = 6
 
 
 class SearchedSixRStrategy:
@@ -60,6 +66,10 @@ class SearchedSixRStrategy:
         lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
         self.q1_grid = np.linspace(lo, hi, Q1_SAMPLES)
         self.q1_dense = np.linspace(lo, hi, DENSE * Q1_SAMPLES)
+        joints = list(robot.structure.joints)
+        self._node_joint = np.array([len(joints) - 1 if f is None else joints.index(f)
+                                     for f in robot.structure.node_frames])
+        self._node_home = robot.nodes(robot.configuration(np.zeros(len(joints))))
         self._attitudes = None
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
@@ -78,7 +88,7 @@ class SearchedSixRStrategy:
             E = self.full.exponentials(a)
             G = E[:, 0] if o == 1 else E[:, 0] @ E[:, 1]
             Tsub = np.linalg.solve(G, T)  # G^-1 T, one per sample
-            many = self.solver.solve_many(Tsub) if self.k6 is None else None
+            many = self.solver.solve_many(Tsub, unique=False) if self.k6 is None else None
             for k in range(len(q1s)):
                 if many is not None:
                     sols = many[k]
@@ -94,7 +104,7 @@ class SearchedSixRStrategy:
         return np.concatenate(out) if out else np.empty((0, self.full.n))
 
     def _choose(self, cands, ref, prev, field, hs):
-        ctx, r = self.ctx, self.ctx.robot
+        ctx = self.ctx
         a = nearest_equivalent(cands, ref, ctx.lo, ctx.hi, ctx.revolute)
         inside = np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=-1)
         rows = np.flatnonzero(inside)
@@ -102,21 +112,37 @@ class SearchedSixRStrategy:
             return None
         if prev is not None and not hs:
             return a[rows[np.argmin(np.max(np.abs(a[rows] - prev), axis=1))]]
-        best, key = None, np.inf
-        for row in rows:
-            nodes = r.nodes(r.configuration(a[row]))
-            if hs and any(np.any(nodes @ h.normal > h.offset + ctx.eps) for h in hs):
-                continue
-            k = (float(np.max(np.abs(a[row] - prev))) if prev is not None else
-                 float(np.sum(nodes @ field)) if np.ndim(field) == 1 else
-                 float(np.einsum("ij,ij->", nodes, field)))
-            if k < key:
-                best, key = a[row], k
-        return best
+        a = a[rows]
+        nodes = self._nodes(a)  # (k, n_nodes, 3)
+        keep = np.ones(len(a), dtype=bool)
+        for h in hs or ():
+            keep &= ~np.any(nodes @ h.normal > h.offset + ctx.eps, axis=1)
+        if not keep.any():
+            return None
+        a, nodes = a[keep], nodes[keep]
+        key = (np.max(np.abs(a - prev), axis=1) if prev is not None else
+               np.sum(nodes @ field, axis=1) if np.ndim(field) == 1 else
+               np.einsum("kij,ij->k", nodes, field))
+        return a[np.argmin(key)]
+
+    def _nodes(self, a: np.ndarray) -> np.ndarray:
+        """Node points (k, n_nodes, 3) of chain angles (k, n), as :meth:`Robot.nodes` gives
+        them, by the product of exponentials: a node carried by chain joint ``c`` (or the tip)
+        moves by ``E_1 ... E_c`` from its place at angles 0."""
+        E = self.full.exponentials(a)
+        P = np.empty_like(E)
+        P[:, 0] = E[:, 0]
+        for k in range(1, E.shape[1]):
+            P[:, k] = P[:, k - 1] @ E[:, k]
+        M = P[:, self._node_joint]  # (k, n_nodes, 4, 4)
+        return np.einsum("knij,nj->kni", M[..., :3, :3], self._node_home) + M[..., :3, 3]
 
     def _full(self, T, ref, prev, field, hs, q1s):
-        c = self._candidates(T, ref, q1s)
-        best = self._choose(c, ref, prev, field, hs) if len(c) else None
+        if prev is not None and not hs:
+            c, best = self._nearest_first(T, ref, prev, q1s)
+        else:
+            c = self._candidates(T, ref, q1s)
+            best = self._choose(c, ref, prev, field, hs) if len(c) else None
         if best is None:  # a self-motion within less than a grid step: a denser grid
             c = np.concatenate([c, self._candidates(T, ref, self.q1_dense)])
             best = self._choose(c, ref, prev, field, hs) if len(c) else None
@@ -127,6 +153,26 @@ class SearchedSixRStrategy:
                 c = np.concatenate([c, c2])
                 best = self._choose(c, ref, prev, field, hs)
         return best, len(c)
+
+    def _nearest_first(self, T, ref, prev, q1s):
+        """With ``q_prev``: its searched joint's value, then the samples nearest it, a chunk at a time,
+        until the next chunk's own step in that joint is no smaller than the best answer's
+        largest joint step (which bounds it from below); every sample when none is found."""
+        j = self.o - 1
+        # q_prev's own value first: the self-motion through q_prev moves least from it
+        here = np.clip(prev[j], self.ctx.lo[j], self.ctx.hi[j])
+        order = np.concatenate([[here], q1s[np.argsort(np.abs(q1s - here), kind="stable")]])
+        found, best, key = [], None, np.inf
+        for i in range(0, len(order), CHUNK):
+            if abs(order[i] - prev[j]) >= key:
+                break
+            c = self._candidates(T, ref, order[i:i + CHUNK])
+            if len(c):
+                found.append(c)
+                b = self._choose(c, ref, prev, None, None)
+                if b is not None and np.max(np.abs(b - prev)) < key:
+                    best, key = b, float(np.max(np.abs(b - prev)))
+        return (np.concatenate(found) if found else np.empty((0, self.full.n))), best
 
     def _finish(self, angles, position, rotation, prev, stage):
         sol = NodeSolution("optimal", None, np.zeros(len(self.ctx.lengths)), 0.0, 0.0, 0.0,
@@ -159,7 +205,7 @@ class SearchedSixRStrategy:
         if self.o == 2:  # the torso at its reference, then over its range
             torsos = [ref[0], *np.linspace(ctx.lo[0], ctx.hi[0], 3)]
         found, useful = [], 0
-        for R in (start, *self._attitudes):
+        for k, R in enumerate((start, *self._attitudes)):
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R, position
             c = self._candidates(T, ref, q1s, torsos)
@@ -167,11 +213,37 @@ class SearchedSixRStrategy:
                 found.append(c)
                 if self._choose(c, ref, ref, common, hs) is not None:
                     useful += 1
-                    if useful >= ENOUGH:
-                        break
+            if useful >= ENOUGH or (useful and k + 1 >= PATIENCE):
+                break
+            if k + 1 == PATIENCE and not hs:
+                repaired = self._repair(found, position, ref)
+                if repaired is not None:
+                    return self._finish(repaired, position, None, prev, "limit_repair")
         best = self._choose(np.concatenate(found), ref, prev, common, hs) if found else None
         if best is None:
+            repaired = None if hs else self._repair(found, position, ref)
+            if repaired is not None:
+                return self._finish(repaired, position, None, prev, "limit_repair")
             return ctx.fail(st.NOT_FOUND, "no sampled attitude and value of the searched joint "
-                            "reaches the target inside the limits (a sampled search: not a "
+                            "reaches the target inside the limits, nor a limit-bounded "
+                            "Gauss-Newton repair of the nearest (a sampled search: not a "
                             "certificate)", prev)
         return self._finish(best, position, None, prev, "attitude_search")
+
+    def _repair(self, found, position, ref):
+        """Chain angles reaching ``position`` inside the limits, from the exact solutions of
+        the sampled attitudes that leave the limits least (moved into them) and the reference:
+        limit-bounded Gauss-Newton steps (:func:`~catenary_pin.ik.refine.refine_bounded`); the
+        field's choice is not made here. ``None`` when none reaches it."""
+        ctx, r = self.ctx, self.ctx.robot
+        seeds = [ref]
+        if found:
+            a = nearest_equivalent(np.concatenate(found), ref, ctx.lo, ctx.hi, ctx.revolute)
+            out = np.sum(np.maximum(ctx.lo - a, 0) + np.maximum(a - ctx.hi, 0), axis=1)
+            seeds = [*np.clip(a[np.argsort(out)[:REPAIR_SEEDS]], ctx.lo, ctx.hi), ref]
+        for seed in seeds:
+            q, err = refine_bounded(r, r.configuration(seed), position, None)
+            a = r.chain_angles(q)
+            if err <= ctx.pos_tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
+                return a
+        return None

@@ -32,6 +32,8 @@ from catenary_pin.nodes.shape import NodeSolution
 #: Samples of the searched joint (full pose; a quarter of them per attitude of a position
 #: target), and of the torso's range when its reference value reaches nothing.
 Q1_SAMPLES, TORSO_SAMPLES = 48, 5
+#: Samples of a first joint that turns (Romeo's trunk) where the reference reaches nothing.
+TURN_SAMPLES = 16
 #: How much denser the searched joint's grid is made before a full pose is reported not found.
 DENSE = 4
 #: Position targets: sampled attitudes without an answer inside the limits before the repair
@@ -66,6 +68,11 @@ class SearchedSixRStrategy:
         lo, hi = (lo, hi) if np.isfinite(lo) and np.isfinite(hi) else (-np.pi, np.pi)
         self.q1_grid = np.linspace(lo, hi, Q1_SAMPLES)
         self.q1_dense = np.linspace(lo, hi, DENSE * Q1_SAMPLES)
+        if o == 2:
+            lo0, hi0 = ctx.lo[0], ctx.hi[0]
+            lo0, hi0 = (lo0, hi0) if np.isfinite(lo0) and np.isfinite(hi0) else (-np.pi, np.pi)
+            self.torso_grid = np.linspace(lo0, hi0, TURN_SAMPLES if full.revolute[0]
+                                          else TORSO_SAMPLES)
         joints = list(robot.structure.joints)
         self._node_joint = np.array([len(joints) - 1 if f is None else joints.index(f)
                                      for f in robot.structure.node_frames])
@@ -147,17 +154,17 @@ class SearchedSixRStrategy:
             c = np.concatenate([c, self._candidates(T, ref, self.q1_dense)])
             best = self._choose(c, ref, prev, field, hs) if len(c) else None
         if best is None and self.o == 2:
-            lo, hi = self.ctx.lo[0], self.ctx.hi[0]
-            c2 = self._candidates(T, ref, q1s, np.linspace(lo, hi, TORSO_SAMPLES))
+            c2 = self._candidates(T, ref, q1s, self.torso_grid)
             if len(c2):
                 c = np.concatenate([c, c2])
                 best = self._choose(c, ref, prev, field, hs)
-        return best, len(c)
+        return best, c
 
     def _nearest_first(self, T, ref, prev, q1s):
-        """With ``q_prev``: its searched joint's value, then the samples nearest it, a chunk at a time,
-        until the next chunk's own step in that joint is no smaller than the best answer's
-        largest joint step (which bounds it from below); every sample when none is found."""
+        """With ``q_prev``: its searched joint's value, then the samples nearest it, a chunk at
+        a time, until the next chunk's own step in that joint is no smaller than the best
+        answer's largest joint step (which bounds it from below); every sample when none is
+        found."""
         j = self.o - 1
         # q_prev's own value first: the self-motion through q_prev moves least from it
         here = np.clip(prev[j], self.ctx.lo[j], self.ctx.hi[j])
@@ -190,11 +197,15 @@ class SearchedSixRStrategy:
         if rotation is not None:
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = rotation, position
-            best, n = self._full(T, ref, prev, common, hs, self.q1_grid)
+            best, c = self._full(T, ref, prev, common, hs, self.q1_grid)
             if best is None:
-                status = st.JOINT_LIMITS if n else st.NOT_FOUND
-                return ctx.fail(status, f"{n} solutions at {len(self.q1_dense)} samples of the "
-                                "searched joint, none inside the joint limits (a sampled "
+                repaired = None if hs else self._repair([c], position, ref, rotation)
+                if repaired is not None:
+                    return self._finish(repaired, position, rotation, prev, "limit_repair")
+                status = st.JOINT_LIMITS if len(c) else st.NOT_FOUND
+                return ctx.fail(status, f"{len(c)} solutions at {len(self.q1_dense)} samples "
+                                "of the searched joint, none inside the joint limits, nor a "
+                                "limit-bounded Gauss-Newton repair of the nearest (a sampled "
                                 "search: not a certificate)", prev)
             return self._finish(best, position, rotation, prev, "q1_search")
         if self._attitudes is None:
@@ -230,20 +241,23 @@ class SearchedSixRStrategy:
                             "certificate)", prev)
         return self._finish(best, position, None, prev, "attitude_search")
 
-    def _repair(self, found, position, ref):
-        """Chain angles reaching ``position`` inside the limits, from the exact solutions of
-        the sampled attitudes that leave the limits least (moved into them) and the reference:
+    def _repair(self, found, position, ref, rotation=None):
+        """Chain angles reaching the target inside the limits, from the exact solutions the
+        search found that leave the limits least (moved into them) and the reference:
         limit-bounded Gauss-Newton steps (:func:`~catenary_pin.ik.refine.refine_bounded`); the
         field's choice is not made here. ``None`` when none reaches it."""
         ctx, r = self.ctx, self.ctx.robot
         seeds = [ref]
+        tol = ctx.pos_tol if rotation is None else min(ctx.pos_tol, self.ctx.options
+                                                       .orientation_tolerance)
+        found = [f for f in found if len(f)]
         if found:
             a = nearest_equivalent(np.concatenate(found), ref, ctx.lo, ctx.hi, ctx.revolute)
             out = np.sum(np.maximum(ctx.lo - a, 0) + np.maximum(a - ctx.hi, 0), axis=1)
             seeds = [*np.clip(a[np.argsort(out)[:REPAIR_SEEDS]], ctx.lo, ctx.hi), ref]
         for seed in seeds:
-            q, err = refine_bounded(r, r.configuration(seed), position, None)
+            q, err = refine_bounded(r, r.configuration(seed), position, rotation)
             a = r.chain_angles(q)
-            if err <= ctx.pos_tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
+            if err <= tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
                 return a
         return None

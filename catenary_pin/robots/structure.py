@@ -504,8 +504,9 @@ def analyse(
         raise UnsupportedStructureError("; ".join(errors[-3:]))
     if n == 6 and all(revolute):
         return an.six_r()
-    if n in (7, 8) and all(revolute[n - 7:]) and (n == 7 or not revolute[0]):
-        # A joint (and a torso's slide) ahead of a closed-form 6R arm: searched (Tiago's arm).
+    if n in (7, 8) and all(revolute[1:]):
+        # One or two joints (a torso's slide or turn) ahead of a 6R arm: searched (Tiago's arm,
+        # Romeo's trunk and shoulder).
         try:
             return an.six_r("searched_six_r")
         except UnsupportedStructureError:

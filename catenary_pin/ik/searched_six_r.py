@@ -1,15 +1,20 @@
-"""A joint (and a torso's slide) ahead of a closed-form 6R arm: Tiago's arm.
+"""Searched joints ahead of a 6R arm: Tiago's arm, Romeo's, Baxter's.
 
 With :math:`T = E_0(d)\\,E_1(q_1)\\,E_2 \\cdots E_7\\,M` (``E_0`` the torso, when there is one),
 each value of the searched joint leaves the 6R problem
 :math:`E_2 \\cdots E_7 M = E_1(q_1)^{-1} E_0(d)^{-1} T`, whose solutions are all in closed form
 (:mod:`catenary_pin.decode.six_r`: Tiago's last six joints have a spherical wrist and meeting
-shoulder axes). The full pose is a bounded 1-D search over ``q1`` (the torso held at its
-reference, then at samples of its range if no solution is found there); the field chooses the
-solution of least node potential, or ``q_prev`` the nearest. Every answer is exact; the grid
-only decides which of the arm's solutions is preferred, and a miss is reported as
-``not_found`` (a sampled search, not a certificate). Position targets add the attitude search of
-:mod:`catenary_pin.ik.six_r`.
+shoulder axes), or by a 1-D search when the six axes meet in pairs
+(:mod:`catenary_pin.decode.paired_6r`: Baxter). ``E_0`` may also turn (Romeo's trunk). The
+full pose is a bounded 1-D search over ``q1`` (the first joint held at its reference, then at
+samples of its range if no solution is found there; a 4x denser grid before giving up); the
+field chooses the solution of least node potential, or ``q_prev`` the nearest (its own ``q1``
+first, then outward until the step in ``q1`` alone exceeds the best answer's). Every answer of
+the search is exact; the grid only decides which is preferred. Where it finds none inside the
+limits, the exact solutions that leave them least, moved into them, seed a limit-bounded
+Gauss-Newton repair (stage ``limit_repair``, confirmed by FK like every answer); a miss after
+that is ``not_found`` (a sampled search, not a certificate). Position targets add the attitude
+search of :mod:`catenary_pin.ik.six_r`, with the same repair after ``PATIENCE`` attitudes.
 """
 
 from __future__ import annotations

@@ -21,9 +21,10 @@ joint frames, so any description of the same mechanism gives the same nodes:
   form (:mod:`catenary_pin.decode.six_r`). The nodes are points of consecutive axes (the feet of
   their common perpendiculars) and the tip: constant distances, for the field's choice among
   the solutions, the capsules and the pictures.
-* **searched_six_r** -- a revolute joint, optionally after a prismatic torso, ahead of such a 6R
-  arm (Tiago's arm: its last six joints have a spherical wrist and meeting shoulder axes): the
-  first joint is searched, each value solved in closed form.
+* **searched_six_r** -- one or two joints (a torso's slide or turn) ahead of such a 6R arm
+  (Tiago's arm: its last six joints have a spherical wrist and meeting shoulder axes), or of a
+  6R whose axes meet in pairs 1-2, 3-4, 5-6 (Baxter's; :mod:`catenary_pin.decode.paired_6r`):
+  the first joints are searched, each value solved in closed form or by a 1-D search.
 
 Each test is run at several configurations; a residual (a miss distance between axes that should
 meet, a change of a link length) above ``tolerance`` rejects the structure with an error naming the

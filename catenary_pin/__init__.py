@@ -19,6 +19,7 @@ from catenary_pin.errors import (
     URDFError,
 )
 from catenary_pin.ik.batch import BatchResult, solve_srs_batch
+from catenary_pin.ik.general_batch import solve_batch
 from catenary_pin.ik.options import IKOptions
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.solver import IKSolver, solve_ik
@@ -49,6 +50,7 @@ __all__ = [
     "UnsupportedStructureError",
     "available_backends",
     "load_robot",
+    "solve_batch",
     "solve_ik",
     "solve_srs_batch",
 ]

@@ -175,7 +175,8 @@ class Robot:
         return self.structure.reach
 
     def neutral(self) -> np.ndarray:
-        return pin.neutral(self.model)
+        """Pinocchio's neutral configuration, each 1-DOF joint moved into its limits."""
+        return self._chain_slots()[2].copy()
 
     def fk_data(self) -> pin.Data:
         """This thread's Pinocchio ``Data`` for the robot's own FK (:meth:`nodes`,
@@ -240,7 +241,7 @@ class Robot:
             joints = [self.model.joints[j] for j in self.structure.joints]
             slots = (np.array([jm.idx_q for jm in joints], dtype=int),
                      np.array([jm.nq == 2 for jm in joints], dtype=bool),
-                     pin.neutral(self.model))
+                     _neutral_inside(self.model))
             self.__dict__["_slots"] = slots
         return slots
 
@@ -307,6 +308,19 @@ class Robot:
             + (f", approximate residual={s.residual:.3g}" if s.approximate else "")
             + ")"
         )
+
+
+def _neutral_inside(model: pin.Model) -> np.ndarray:
+    """The neutral configuration with each 1-DOF joint moved into its finite limits: the joints
+    off the chain (Centauro's other arm, whose neutral 0 is outside [-3.43, -0.014]) stay there
+    in every returned configuration."""
+    q = pin.neutral(model)
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    for jm in model.joints[1:]:
+        i = jm.idx_q
+        if jm.nq == 1 and np.isfinite(lo[i]) and np.isfinite(hi[i]) and lo[i] <= hi[i]:
+            q[i] = min(max(q[i], lo[i]), hi[i])
+    return q
 
 
 def _chain_to(model: pin.Model, joint: int) -> list[int]:

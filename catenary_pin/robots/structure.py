@@ -23,8 +23,10 @@ joint frames, so any description of the same mechanism gives the same nodes:
   the solutions, the capsules and the pictures.
 * **searched_six_r** -- one or two joints (a torso's slide or turn) ahead of such a 6R arm
   (Tiago's arm: its last six joints have a spherical wrist and meeting shoulder axes), or of a
-  6R whose axes meet in pairs 1-2, 3-4, 5-6 (Baxter's; :mod:`catenary_pin.decode.paired_6r`):
-  the first joints are searched, each value solved in closed form or by a 1-D search.
+  6R whose axes meet in pairs 1-2, 3-4, 5-6 (Baxter's; :mod:`catenary_pin.decode.paired_6r`),
+  or of a 6R with a spherical shoulder (Centauro's: axes 1-3 meeting, solved from the tip by
+  :mod:`catenary_pin.decode.reversed_6r`): the first joints are searched, each value solved in
+  closed form or by a 1-D search.
 
 Each test is run at several configurations; a residual (a miss distance between axes that should
 meet, a change of a link length) above ``tolerance`` rejects the structure with an error naming the
@@ -396,11 +398,18 @@ class _Analysis:
             if kind == "searched_six_r":  # pairs meeting: a 1-D search per searched value
                 pair = max(closest_points(sub[i], sub[i + 1])[2] for i in (0, 2, 4))
                 defects["paired"] = max(defects.get("paired", 0.0), float(pair))
+                # axes 1-3 meeting, 4-5 or 5-6 meeting: the reversed chain's closed form
+                _, res = concurrent_point(sub[0:3])
+                tail = min(closest_points(sub[i], sub[i + 1])[2] for i in (3, 4))
+                defects["spherical shoulder"] = max(defects.get("spherical shoulder", 0.0),
+                                                    float(res), float(tail))
         # A closed form before the paired family's search, where both fit.
         family = min(defects, key=lambda k: (defects[k] > self.tol, k == "paired", defects[k]))
         if defects[family] > self.tol:
             paired = (f", nor axes meeting in pairs ({n[0]}-{n[1]}, {n[2]}-{n[3]}, "
-                      f"{n[4]}-{n[5]}: miss {defects['paired']:.4g})" if "paired" in defects
+                      f"{n[4]}-{n[5]}: miss {defects['paired']:.4g}), nor a spherical shoulder "
+                      f"({n[0]}, {n[1]}, {n[2]} meeting and {n[3]}-{n[4]} or {n[4]}-{n[5]}: "
+                      f"miss {defects['spherical shoulder']:.4g})" if "paired" in defects
                       else "")
             raise UnsupportedStructureError(
                 f"6R chain with neither a spherical wrist ({n[3]}, {n[4]}, {n[5]} meeting: miss "
@@ -429,7 +438,7 @@ class _Analysis:
         frames = [chain[i] if i < len(chain) else None for i in keep]
         nodes_per_q = [p[keep] for p in nodes_per_q]
         g = {"spherical wrist": ((3, 4, 5),), "parallel 2-4": ((1, 2, 3),),
-             "paired": ((0, 1), (2, 3), (4, 5))}[family]
+             "paired": ((0, 1), (2, 3), (4, 5)), "spherical shoulder": ((0, 1, 2),)}[family]
         return self._finish(kind, frames, nodes_per_q, defects[family], defects,
                             groups=tuple(tuple(o + i for i in gi) for gi in g))
 

@@ -157,7 +157,9 @@ TRACIK_TIMEOUT = 0.005  # s
 TRACIK_EPS = 0.5e-6 / np.sqrt(3.0)
 # The arms beyond S-R-S (issue 23): example-robot-data names and the frame solved and judged.
 ARMS = (("panda", "panda_hand_tcp"), ("xarm7", "link_eef"), ("ur5", "tool0"),
-        ("kinova", "j2s6s200_end_effector"), ("z1", "link06"))
+        ("kinova", "j2s6s200_end_effector"), ("z1", "link06"),
+        ("baxter", "left_gripper_base_link"), ("tiago_no_hand", "arm_tool_link"),
+        ("centauro", "ball1_tip"))
 ARM_PEERS = ("fk-floor", "catenary-auto", "rtb-lm", "trac-ik")
 SHORT_ARM_TARGETS = 5  # --short: targets per arm and mode
 THIRD_PARTY = ROOT.parent / "shared" / "real-robots"

@@ -86,6 +86,25 @@ def test_panda_tcp_thousand_targets(mode):
     assert ok >= 995 and ep <= 1e-6 and er <= 1e-6
 
 
+#: Every other structure on the issue's target (Panda, Baxter and Centauro have their own).
+THOUSAND = [("xarm7", "link_eef"), ("ur5", "tool0"), ("kinova", None), ("z1", "link06"),
+            ("talos_left_arm", None), ("tiago_no_hand", "arm_tool_link"),
+            ("tiago_dual", "hand_left_tool_link"), ("pr2", "l_gripper_tool_frame"),
+            ("romeo_small", "l_gripper")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["pose", "position"])
+@pytest.mark.parametrize("name, frame", THOUSAND)
+def test_thousand_targets(name, frame, mode):
+    """At least 99.5 % of 1,000 random in-limit FK targets, each success confirmed on the
+    requested frame by Pinocchio FK (1e-6 m, 1e-6 rad) and inside the limits."""
+    r = cp.load_robot(name, ee_frame=frame)
+    ok, ep, er = _consistency(r, mode, 1000, 12)
+    print(f"{name} {mode}: {ok}/1000, worst {ep:.2g} m, {er:.2g}")
+    assert ok >= 995 and ep <= 1e-6 and er <= 1e-6
+
+
 def test_a_frame_on_the_last_axis_is_the_frame_solved():
     """The TCP lies on axis 7: it used to be swapped for the last body's centre of mass, and
     successes were up to 111 mm off the TCP target."""

@@ -19,7 +19,9 @@ OPTIONAL = {"pink": "pink", "ikpy": "ikpy", "rtb-lm": "roboticstoolbox",
             "drake-snopt": "pydrake"}  # peer -> module
 ARMS = (("panda", "panda_hand_tcp", "offset_srs"), ("xarm7", "link_eef", "offset_srs"),
         ("ur5", "tool0", "six_r"), ("kinova", "j2s6s200_end_effector", "six_r"),
-        ("z1", "link06", "six_r"))
+        ("z1", "link06", "six_r"), ("baxter", "left_gripper_base_link", "searched_six_r"),
+        ("tiago_no_hand", "arm_tool_link", "searched_six_r"),
+        ("centauro", "ball1_tip", "searched_six_r"))
 CASES = ("pa10/pose", "pa10/position", "iiwa14/pose", "iiwa14/position")
 THIRD_PARTY = ROOT.parent / "shared" / "real-robots" / "iiwa14_drake.urdf"
 ROW_KEYS = {"case", "robot", "mode", "peer", "status", "reason", "n_targets", "n_success",

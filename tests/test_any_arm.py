@@ -105,6 +105,23 @@ def test_thousand_targets(name, frame, mode):
     assert ok >= 995 and ep <= 1e-6 and er <= 1e-6
 
 
+def test_a_position_the_attitude_lattice_misses_is_repaired():
+    """Kinova near the edge of its workspace (joint 3 almost straight): the attitudes that reach
+    these points are a thin set that the 577 sampled ones miss (5 of 1,000 random targets were
+    not_found); limit-bounded Gauss-Newton steps from the reference reach them, FK-confirmed."""
+    r = cp.load_robot("kinova")
+    s = cp.IKSolver(r)
+    lo, hi = r.chain_limits()
+    for a in ([2.27, 3.65, 3.05, 0.11, 3.27, -0.56], [1.81, 1.76, 3.02, -2.28, 3.38, -0.02]):
+        M = r.ee_pose(r.configuration(np.array(a)))
+        res = s.solve(M.translation)
+        assert res.success, res.message
+        assert res.extras["admissibility"]["stage"] == "limit_repair"
+        assert np.linalg.norm(r.ee_pose(res.q).translation - M.translation) <= 1e-6
+        b = r.chain_angles(res.q)
+        assert np.all(b >= lo - 1e-9) and np.all(b <= hi + 1e-9)
+
+
 def test_a_frame_on_the_last_axis_is_the_frame_solved():
     """The TCP lies on axis 7: it used to be swapped for the last body's centre of mass, and
     successes were up to 111 mm off the TCP target."""

@@ -34,6 +34,7 @@ from catenary_pin.decode.six_r_pose import SixRPose
 from catenary_pin.geometry import perpendicular
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
+from catenary_pin.ik.refine import refine_bounded
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.shape import NodeSolution
 
@@ -274,11 +275,29 @@ class SixRStrategy:
                 useful += inside > 0
                 if useful >= ENOUGH:
                     break
+        if best is None:
+            repaired = None if hs else self._repair(position, ref)
+            if repaired is not None:
+                return self._finish(repaired, position, None, prev, "limit_repair")
         if not found:
             return ctx.fail(st.NOT_FOUND, f"no attitude of {len(self._attitudes) + 1} sampled "
-                            "reaches the target (a sampled search: not a certificate)", prev)
+                            "reaches the target, nor a limit-bounded Gauss-Newton repair from "
+                            "the reference (a sampled search: not a certificate)", prev)
         if best is None:
             return ctx.fail(st.NOT_FOUND, f"the solutions at {found} sampled attitudes "
-                            "all violate the joint limits (a sampled search: not a "
-                            "certificate)", prev)
+                            "all violate the joint limits, and a limit-bounded Gauss-Newton "
+                            "repair from the reference does not reach the target (a sampled "
+                            "search: not a certificate)", prev)
         return self._finish(best, position, None, prev, "attitude_search")
+
+    def _repair(self, position, ref):
+        """Chain angles reaching ``position`` inside the limits by limit-bounded Gauss-Newton
+        steps from the reference (:func:`~catenary_pin.ik.refine.refine_bounded`), or None.
+        Near the edge of the workspace the attitudes that reach a point are a thin set the
+        lattice can miss (Kinova: 5 of 1,000 random targets); the steps need no attitude."""
+        ctx, r = self.ctx, self.ctx.robot
+        q, err = refine_bounded(r, r.configuration(ref), position, None)
+        a = r.chain_angles(q)
+        if err <= ctx.pos_tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
+            return a
+        return None

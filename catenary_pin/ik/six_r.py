@@ -45,6 +45,8 @@ _P_STRIDES, _R_STRIDES = (8,), (24, 8)
 AXES, ROLLS = 96, 6
 #: Attitudes with solutions inside the limits after which the position search stops.
 ENOUGH = 2
+#: Gauss-Newton steps of a repair (40 stalled on a Centauro position target that 60 reach).
+REPAIR_STEPS = 80
 
 
 def attitude_set(axes: int = AXES, rolls: int = ROLLS) -> np.ndarray:
@@ -296,7 +298,7 @@ class SixRStrategy:
         Near the edge of the workspace the attitudes that reach a point are a thin set the
         lattice can miss (Kinova: 5 of 1,000 random targets); the steps need no attitude."""
         ctx, r = self.ctx, self.ctx.robot
-        q, err = refine_bounded(r, r.configuration(ref), position, None)
+        q, err = refine_bounded(r, r.configuration(ref), position, None, REPAIR_STEPS)
         a = r.chain_angles(q)
         if err <= ctx.pos_tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
             return a

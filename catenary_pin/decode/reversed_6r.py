@@ -48,8 +48,8 @@ class ReversedSixRSolver:
 
     Same interface as :class:`catenary_pin.decode.paired_6r.PairedSixRSolver`: ``solve_many``
     takes (m, 4, 4) placements and returns ``m`` arrays (k_i, 6) of the chain's own angles.
-    Raises ``UnsupportedStructureError`` (from :class:`SixRSolver`) when the reversed chain has
-    no closed form either.
+    Raises ``UnsupportedStructureError`` (from :class:`~catenary_pin.decode.six_r.SixRSolver`)
+    when the reversed chain has no closed form either.
     """
 
     kind = "reversed"

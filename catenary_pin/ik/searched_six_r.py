@@ -45,7 +45,7 @@ TURN_SAMPLES = 16
 #: How much denser the searched joint's grid is made before a full pose is reported not found.
 DENSE = 8
 #: Position targets: sampled attitudes without an answer inside the limits before the repair
-#: (:meth:`SearchedSixRStrategy._repair`) is tried, and the seeds it starts from.
+#: (``SearchedSixRStrategy._repair``) is tried, and the seeds it starts from.
 PATIENCE, REPAIR_SEEDS = 48, 3
 #: Samples of the searched joint solved together when ``q_prev`` orders them.
 CHUNK = 6
@@ -146,9 +146,10 @@ class SearchedSixRStrategy:
         return a[np.argmin(key)]
 
     def _nodes(self, a: np.ndarray) -> np.ndarray:
-        """Node points (k, n_nodes, 3) of chain angles (k, n), as :meth:`Robot.nodes` gives
-        them, by the product of exponentials: a node carried by chain joint ``c`` (or the tip)
-        moves by ``E_1 ... E_c`` from its place at angles 0."""
+        """Node points (k, n_nodes, 3) of chain angles (k, n), as
+        :meth:`catenary_pin.robots.model.Robot.nodes` gives them, by the product of
+        exponentials: a node carried by chain joint ``c`` (or the tip) moves by ``E_1 ... E_c``
+        from its place at angles 0."""
         E = self.full.exponentials(a)
         P = np.empty_like(E)
         P[:, 0] = E[:, 0]

@@ -75,9 +75,11 @@ def test_centauro_loads_as_a_searched_yaw_ahead_of_a_spherical_shoulder(centauro
     assert centauro.chain_names == ["torso_yaw", "j_arm1_1", "j_arm1_2", "j_arm1_3", "j_arm1_4",
                                     "j_arm1_5", "j_arm1_6"]
     assert centauro.structure.groups == ((1, 2, 3),)
-    # its other arm's neutral 0 is outside that arm's limits: returned configurations move it in
+    # its other arm's neutral 0 is outside that arm's limits: configurations built from the
+    # chain's angles hold it inside them
     m = centauro.model
-    q = centauro.neutral()
+    lo, hi = centauro.chain_limits()
+    q = centauro.configuration(np.clip(np.zeros(7), lo, hi))
     assert np.all(q >= m.lowerPositionLimit) and np.all(q <= m.upperPositionLimit)
 
 

@@ -175,7 +175,8 @@ class Robot:
         return self.structure.reach
 
     def neutral(self) -> np.ndarray:
-        """Pinocchio's neutral configuration, each 1-DOF joint moved into its limits."""
+        """Pinocchio's neutral configuration, each 1-DOF joint off the chain moved into its
+        limits (the chain's joints at 0)."""
         return self._chain_slots()[2].copy()
 
     def fk_data(self) -> pin.Data:
@@ -241,7 +242,7 @@ class Robot:
             joints = [self.model.joints[j] for j in self.structure.joints]
             slots = (np.array([jm.idx_q for jm in joints], dtype=int),
                      np.array([jm.nq == 2 for jm in joints], dtype=bool),
-                     _neutral_inside(self.model))
+                     _neutral_inside(self.model, self.structure.joints))
             self.__dict__["_slots"] = slots
         return slots
 
@@ -310,14 +311,18 @@ class Robot:
         )
 
 
-def _neutral_inside(model: pin.Model) -> np.ndarray:
-    """The neutral configuration with each 1-DOF joint moved into its finite limits: the joints
-    off the chain (Centauro's other arm, whose neutral 0 is outside [-3.43, -0.014]) stay there
-    in every returned configuration."""
+def _neutral_inside(model: pin.Model, chain) -> np.ndarray:
+    """The neutral configuration with each 1-DOF joint off ``chain`` moved into its finite
+    limits: those joints (Centauro's other arm, whose neutral 0 is outside [-3.43, -0.014]) stay
+    there in every returned configuration. The chain's joints keep Pinocchio's neutral, the
+    reference of the kernels' placements."""
     q = pin.neutral(model)
     lo, hi = model.lowerPositionLimit, model.upperPositionLimit
-    for jm in model.joints[1:]:
+    on_chain = set(chain)
+    for j, jm in enumerate(model.joints):
         i = jm.idx_q
+        if j == 0 or j in on_chain:
+            continue
         if jm.nq == 1 and np.isfinite(lo[i]) and np.isfinite(hi[i]) and lo[i] <= hi[i]:
             q[i] = min(max(q[i], lo[i]), hi[i])
     return q

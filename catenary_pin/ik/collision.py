@@ -35,6 +35,10 @@ first: when its answer is clear it is the answer (the field's optimum). Otherwis
   :mod:`~catenary_pin.ik.collision_offset_position`; a sampled
   search, so ``collision`` there is not a certificate), then for position targets the fields.
 
+* **Searched arms** (Tiago, Baxter, Centauro, PR2, Romeo): the same choice among the exact
+  solutions at samples of the searched joints (and of attitudes, for a position target)
+  (:mod:`~catenary_pin.ik.collision_searched`; sampled), then the fields.
+
 ``geometry="urdf"`` (the default for a robot whose URDF has collision geometry) replaces the
 capsules by that geometry (:class:`~catenary_pin.obstacles.robot_geometry.RobotGeometry`: meshes
 as convex hulls, self-collision with adjacent and SRDF-disabled pairs skipped): the acceptance
@@ -67,6 +71,7 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.collision_offset import OffsetSearch
 from catenary_pin.ik.collision_offset_position import OffsetPositionSearch
 from catenary_pin.ik.collision_position import PositionSearch
+from catenary_pin.ik.collision_searched import SearchedSearch
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.options import IKOptions
 from catenary_pin.ik.result import IKResult
@@ -122,7 +127,7 @@ def segment_names(robot: Robot, with_base: bool) -> list[str]:
     return [f"link {i} (node {i}-node {i + 1})" for i in range(n - 1)]
 
 
-class CollisionSolver(PositionSearch, OffsetSearch, OffsetPositionSearch):
+class CollisionSolver(PositionSearch, OffsetSearch, OffsetPositionSearch, SearchedSearch):
     """The obstacle layer of one :class:`~catenary_pin.IKSolver` (see the module docstring).
 
     ``free_solve(position, rotation, q_prev, field, local, halfspaces)`` is the solver's
@@ -276,6 +281,12 @@ class CollisionSolver(PositionSearch, OffsetSearch, OffsetPositionSearch):
         elif r.kind == "offset_srs":
             out, msg = self._offset_position(p, prev, field, hs, res)
             if out is None:  # the fields' search finds other chains (Proposition 4's forces)
+                out, more = self._position(position, R, q_prev, prev, field, (halfspaces, hs),
+                                           res, why)
+                msg = msg if out is None else more
+        elif r.kind == "searched_six_r":
+            out, msg = self._searched(p, R, prev, field, hs)
+            if out is None:  # the fields' search with local constraints, as for other arms
                 out, more = self._position(position, R, q_prev, prev, field, (halfspaces, hs),
                                            res, why)
                 msg = msg if out is None else more

@@ -42,8 +42,9 @@ from catenary_pin.nodes.shape import NodeSolution
 Q1_SAMPLES, POSITION_Q1_SAMPLES, TORSO_SAMPLES = 24, 12, 5
 #: Samples of a first joint that turns (Romeo's trunk) where the reference reaches nothing.
 TURN_SAMPLES = 16
-#: How much denser the searched joint's grid is made before a full pose is reported not found.
-DENSE = 8
+#: How much denser the searched joint's grid is made before a full pose is reported not found,
+#: and the torso's (a Tiago pose reached only with the torso within 0.04 of 0.32 m).
+DENSE, DENSE_TORSO = 8, 4
 #: Position targets: sampled attitudes without an answer inside the limits before the repair
 #: (``SearchedSixRStrategy._repair``) is tried, and the seeds it starts from.
 PATIENCE, REPAIR_SEEDS = 48, 3
@@ -84,8 +85,9 @@ class SearchedSixRStrategy:
         if o == 2:
             lo0, hi0 = ctx.lo[0], ctx.hi[0]
             lo0, hi0 = (lo0, hi0) if np.isfinite(lo0) and np.isfinite(hi0) else (-np.pi, np.pi)
-            self.torso_grid = np.linspace(lo0, hi0, TURN_SAMPLES if full.revolute[0]
-                                          else TORSO_SAMPLES)
+            k = TURN_SAMPLES if full.revolute[0] else TORSO_SAMPLES
+            self.torso_grid = np.linspace(lo0, hi0, k)
+            self.torso_dense = np.linspace(lo0, hi0, DENSE_TORSO * (k - 1) + 1)
         joints = list(robot.structure.joints)
         self._node_joint = np.array([len(joints) - 1 if f is None else joints.index(f)
                                      for f in robot.structure.node_frames])
@@ -164,12 +166,20 @@ class SearchedSixRStrategy:
         else:
             c = self._candidates(T, ref, q1s)
             best = self._choose(c, ref, prev, field, hs) if len(c) else None
-        if best is None and self.o == 2:  # the torso over its range (Tiago's slide)
-            torsos = self.torso_grid[np.abs(self.torso_grid - ref[0]) > 1e-12]
+        tried = [ref[0]] if self.o == 2 else []
+        for grid in ((self.torso_grid, self.torso_dense) if self.o == 2 else ()):
+            if best is not None:  # the torso over its range (Tiago's slide), then finer
+                break
+            torsos = [d for d in grid if np.min(np.abs(np.subtract(tried, d))) > 1e-12]
+            tried += torsos
             c = np.concatenate([c, self._candidates(T, ref, q1s, torsos)])
             best = self._choose(c, ref, prev, field, hs) if len(c) else None
         if best is None:  # a self-motion within less than a grid step: a denser grid
             c = np.concatenate([c, self._candidates(T, ref, self.q1_dense)])
+            best = self._choose(c, ref, prev, field, hs) if len(c) else None
+        if best is None and self.o == 2:  # and a narrow window in both (about 40 ms)
+            torsos = [d for d in self.torso_dense if abs(d - ref[0]) > 1e-12]
+            c = np.concatenate([c, self._candidates(T, ref, self.q1_dense, torsos)])
             best = self._choose(c, ref, prev, field, hs) if len(c) else None
         return best, c
 

@@ -46,8 +46,10 @@ TURN_SAMPLES = 16
 #: and the torso's (a Tiago pose reached only with the torso within 0.04 of 0.32 m).
 DENSE, DENSE_TORSO = 8, 4
 #: Position targets: sampled attitudes without an answer inside the limits before the repair
-#: (``SearchedSixRStrategy._repair``) is tried, and the seeds it starts from.
-PATIENCE, REPAIR_SEEDS = 48, 3
+#: (``SearchedSixRStrategy._repair``) is tried, and the seeds it starts from. 16 rather than 48:
+#: Romeo 97 -> 33 ms and Centauro 21 -> 8 ms median, 150/150 both ways (its tight limits leave
+#: most attitudes without an answer; the repair settled 8 of 20 after 48 of them).
+PATIENCE, REPAIR_SEEDS = 16, 3
 #: Samples of the searched joint solved together when ``q_prev`` orders them.
 CHUNK = 6
 

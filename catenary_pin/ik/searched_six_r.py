@@ -32,7 +32,7 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.refine import refine_bounded
 from catenary_pin.ik.result import IKResult
-from catenary_pin.ik.six_r import ENOUGH, REPAIR_STEPS, attitude_set
+from catenary_pin.ik.six_r import ENOUGH, REPAIR_STEPS, attitude_set, middle
 from catenary_pin.nodes.shape import NodeSolution
 
 #: Samples of the searched joint (full pose; per attitude of a position target), and of the
@@ -280,6 +280,7 @@ class SearchedSixRStrategy:
             a = nearest_equivalent(np.concatenate(found), ref, ctx.lo, ctx.hi, ctx.revolute)
             out = np.sum(np.maximum(ctx.lo - a, 0) + np.maximum(a - ctx.hi, 0), axis=1)
             seeds = [*np.clip(a[np.argsort(out)[:REPAIR_SEEDS]], ctx.lo, ctx.hi), ref]
+        seeds.append(middle(ctx.lo, ctx.hi))  # targets behind the arm (Centauro: 2 of 1,000)
         for seed in seeds:
             q, err = refine_bounded(r, r.configuration(seed), position, rotation, REPAIR_STEPS)
             a = r.chain_angles(q)

@@ -49,6 +49,12 @@ ENOUGH = 2
 REPAIR_STEPS = 80
 
 
+def middle(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The middle of the joint limits (0 where a limit is infinite): a repair's last seed."""
+    m = 0.5 * (np.asarray(lo, dtype=float) + np.asarray(hi, dtype=float))
+    return np.where(np.isfinite(m), m, 0.0)
+
+
 def attitude_set(axes: int = AXES, rolls: int = ROLLS) -> np.ndarray:
     """Rotations (axes * rolls, 3, 3): tool z axes on a Fibonacci sphere, each with ``rolls``
     turns about itself."""
@@ -294,12 +300,14 @@ class SixRStrategy:
 
     def _repair(self, position, ref):
         """Chain angles reaching ``position`` inside the limits by limit-bounded Gauss-Newton
-        steps from the reference (:func:`~catenary_pin.ik.refine.refine_bounded`), or None.
+        steps from the reference, then from the middle of the limits
+        (:func:`~catenary_pin.ik.refine.refine_bounded`), or None.
         Near the edge of the workspace the attitudes that reach a point are a thin set the
         lattice can miss (Kinova: 5 of 1,000 random targets); the steps need no attitude."""
         ctx, r = self.ctx, self.ctx.robot
-        q, err = refine_bounded(r, r.configuration(ref), position, None, REPAIR_STEPS)
-        a = r.chain_angles(q)
-        if err <= ctx.pos_tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
-            return a
+        for seed in (ref, middle(ctx.lo, ctx.hi)):
+            q, err = refine_bounded(r, r.configuration(seed), position, None, REPAIR_STEPS)
+            a = r.chain_angles(q)
+            if err <= ctx.pos_tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
+                return a
         return None

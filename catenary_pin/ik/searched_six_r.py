@@ -280,7 +280,13 @@ class SearchedSixRStrategy:
             a = nearest_equivalent(np.concatenate(found), ref, ctx.lo, ctx.hi, ctx.revolute)
             out = np.sum(np.maximum(ctx.lo - a, 0) + np.maximum(a - ctx.hi, 0), axis=1)
             seeds = [*np.clip(a[np.argsort(out)[:REPAIR_SEEDS]], ctx.lo, ctx.hi), ref]
-        seeds.append(middle(ctx.lo, ctx.hi))  # targets behind the arm (Centauro: 2 of 1,000)
+        # targets behind the arm (Centauro: 3 of 1,100): the middle of the limits, and the
+        # reference turned by the searched joint over its range
+        seeds.append(middle(ctx.lo, ctx.hi))
+        j = self.o - 1
+        for v in self.q1_position[::3]:
+            seeds.append(np.array(ref, dtype=float))
+            seeds[-1][j] = v
         for seed in seeds:
             q, err = refine_bounded(r, r.configuration(seed), position, rotation, REPAIR_STEPS)
             a = r.chain_angles(q)

@@ -51,8 +51,9 @@ REPAIR_STEPS = 80
 
 def middle(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """The middle of the joint limits (0 where a limit is infinite): a repair's last seed."""
-    m = 0.5 * (np.asarray(lo, dtype=float) + np.asarray(hi, dtype=float))
-    return np.where(np.isfinite(m), m, 0.0)
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    both = np.isfinite(lo) & np.isfinite(hi)
+    return np.where(both, 0.5 * (np.where(both, lo, 0.0) + np.where(both, hi, 0.0)), 0.0)
 
 
 def attitude_set(axes: int = AXES, rolls: int = ROLLS) -> np.ndarray:

@@ -367,10 +367,9 @@ def _body_frame(model: pin.Model, joint: int) -> int | None:
     return ids[-1] if ids else None
 
 
-def _default_ee_frame(model: pin.Model) -> int:
-    """The arm's tip: the last body carried by the last joint of the longest chain of arm joints
-    (hand, finger and jaw joints excluded: a finger is never the tip). Several arms of
-    that length (Baxter) are refused: the caller names one with ``ee_frame``."""
+def arm_tips(model: pin.Model) -> tuple[int, list[int], list[int | None]]:
+    """The longest chains of arm joints (hand, finger and jaw joints excluded): their length,
+    their last joints and the default tip frame of each (None where the joint moves no body)."""
     hand = _hand_joints(model)
     depth = {0: 0}
     for j in range(1, model.njoints):
@@ -380,7 +379,14 @@ def _default_ee_frame(model: pin.Model) -> int:
         raise URDFError("the model has no moving body: no serial chain to solve for")
     deepest = max(depth[j] for j in arm)
     ends = [j for j in arm if depth[j] == deepest]
-    tips = [_body_frame(model, j) for j in ends]
+    return deepest, ends, [_body_frame(model, j) for j in ends]
+
+
+def _default_ee_frame(model: pin.Model) -> int:
+    """The arm's tip: the last body carried by the last joint of the longest chain of arm joints
+    (hand, finger and jaw joints excluded: a finger is never the tip). Several arms of
+    that length (Baxter) are refused: the caller names one with ``ee_frame``."""
+    deepest, ends, tips = arm_tips(model)
     if len(ends) > 1:
         names = [model.frames[f].name for f in tips if f is not None]
         raise InvalidArgumentError(

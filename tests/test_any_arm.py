@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import robot
+from conftest import fk_consistency, robot
 
 import catenary_pin as cp
 from catenary_pin.robots.model import example_robot_data_dir, resolve_urdf
@@ -27,29 +27,8 @@ def test_torso_arm_full_poses_are_solved():
     """Tiago: a prismatic torso and a joint ahead of a closed-form 6R arm, searched."""
     r = cp.load_robot("tiago_no_hand", ee_frame="arm_tool_link")
     assert r.kind == "searched_six_r"
-    ok, ep, er = _consistency(r, "pose", 6, 3)
+    ok, ep, er = fk_consistency(r, "pose", 6, 3)
     assert ok == 6 and ep <= 1e-6 and er <= 1e-6
-
-
-def _consistency(r, mode, count, seed):
-    """Success count, and the worst FK errors of the successes on the robot's own frame."""
-    s = cp.IKSolver(r)
-    rng = np.random.default_rng(seed)
-    lo, hi = r.chain_limits()
-    ok, worst_p, worst_r = 0, 0.0, 0.0
-    for _ in range(count):
-        M = r.ee_pose(r.random_configuration(rng))
-        res = s.solve(M.translation, M.rotation if mode == "pose" else None)
-        if not res.success:
-            continue
-        ok += 1
-        F = r.ee_pose(res.q)
-        worst_p = max(worst_p, float(np.linalg.norm(F.translation - M.translation)))
-        if mode == "pose":
-            worst_r = max(worst_r, float(np.linalg.norm(F.rotation - M.rotation)))
-        a = r.chain_angles(res.q)
-        assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
-    return ok, worst_p, worst_r
 
 
 @pytest.mark.parametrize("name, frame, kind", ARMS)
@@ -61,7 +40,7 @@ def test_arms_load_with_their_structure(name, frame, kind):
 @pytest.mark.parametrize("name, frame, kind", ARMS)
 def test_full_pose_fk_targets_are_solved_on_the_requested_frame(name, frame, kind):
     r = cp.load_robot(name, ee_frame=frame)
-    ok, ep, er = _consistency(r, "pose", 25, 7)
+    ok, ep, er = fk_consistency(r, "pose", 25, 7)
     print(f"{name} full pose: {ok}/25, worst {ep:.2g} m, {er:.2g}")
     assert ok == 25 and ep <= 1e-6 and er <= 1e-6
 
@@ -70,7 +49,7 @@ def test_full_pose_fk_targets_are_solved_on_the_requested_frame(name, frame, kin
                                          ("ur5", "tool0")])
 def test_position_fk_targets_are_solved(name, frame):
     r = cp.load_robot(name, ee_frame=frame)
-    ok, ep, _ = _consistency(r, "position", 15, 8)
+    ok, ep, _ = fk_consistency(r, "position", 15, 8)
     print(f"{name} position: {ok}/15, worst {ep:.2g} m")
     assert ok == 15 and ep <= 1e-6
 
@@ -81,7 +60,7 @@ def test_panda_tcp_thousand_targets(mode):
     """The issue's target: at least 99.5 % of 1,000 random in-limit FK targets, every success
     confirmed on ``panda_hand_tcp`` by Pinocchio FK (1e-6 m, 1e-6 rad)."""
     r = cp.load_robot("panda", ee_frame="panda_hand_tcp")
-    ok, ep, er = _consistency(r, mode, 1000, 11)
+    ok, ep, er = fk_consistency(r, mode, 1000, 11)
     print(f"panda {mode}: {ok}/1000, worst {ep:.2g} m, {er:.2g}")
     assert ok >= 995 and ep <= 1e-6 and er <= 1e-6
 
@@ -100,7 +79,7 @@ def test_thousand_targets(name, frame, mode):
     """At least 99.5 % of 1,000 random in-limit FK targets, each success confirmed on the
     requested frame by Pinocchio FK (1e-6 m, 1e-6 rad) and inside the limits."""
     r = cp.load_robot(name, ee_frame=frame)
-    ok, ep, er = _consistency(r, mode, 1000, 12)
+    ok, ep, er = fk_consistency(r, mode, 1000, 12)
     print(f"{name} {mode}: {ok}/1000, worst {ep:.2g} m, {er:.2g}")
     assert ok >= 995 and ep <= 1e-6 and er <= 1e-6
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import fk_consistency
 
 import catenary_pin as cp
 from catenary_pin.decode.paired_6r import PairedSixRSolver, paired_defect
@@ -86,23 +87,9 @@ def test_a_chain_without_meeting_pairs_is_refused(sub):
 
 @pytest.mark.parametrize("mode", ["pose", "position"])
 def test_baxter_fk_targets_are_solved_on_its_frame(baxter, mode):
-    s = cp.IKSolver(baxter)
-    rng = np.random.default_rng(9)
-    lo, hi = baxter.chain_limits()
-    n, ok = 12, 0
-    for _ in range(n):
-        M = baxter.ee_pose(baxter.random_configuration(rng))
-        res = s.solve(M.translation, M.rotation if mode == "pose" else None)
-        if not res.success:
-            continue
-        ok += 1
-        F = baxter.ee_pose(res.q)
-        assert np.linalg.norm(F.translation - M.translation) <= 1e-6
-        if mode == "pose":
-            assert np.linalg.norm(F.rotation - M.rotation) <= 1e-6
-        a = baxter.chain_angles(res.q)
-        assert np.all(a >= lo - 1e-9) and np.all(a <= hi + 1e-9)
-    assert ok >= (n if mode == "pose" else n - 1), ok
+    ok, ep, er = fk_consistency(baxter, mode, 12, 9)
+    assert ep <= 1e-6 and er <= 1e-6
+    assert ok >= (12 if mode == "pose" else 11), ok
 
 
 def test_q_prev_on_baxter_stays_on_the_path(baxter):
@@ -124,17 +111,6 @@ def test_q_prev_on_baxter_stays_on_the_path(baxter):
 def test_baxter_thousand_targets(baxter, mode):
     """The issue's target on Baxter: at least 99.5 % of 1,000 random in-limit FK targets,
     every success confirmed on the requested frame by Pinocchio FK (1e-6 m, 1e-6 rad)."""
-    s = cp.IKSolver(baxter)
-    rng = np.random.default_rng(11)
-    ok = 0
-    for _ in range(1000):
-        M = baxter.ee_pose(baxter.random_configuration(rng))
-        res = s.solve(M.translation, M.rotation if mode == "pose" else None)
-        if res.success:
-            F = baxter.ee_pose(res.q)
-            assert np.linalg.norm(F.translation - M.translation) <= 1e-6
-            if mode == "pose":
-                assert np.linalg.norm(F.rotation - M.rotation) <= 1e-6
-            ok += 1
-    print(f"baxter {mode}: {ok}/1000")
-    assert ok >= 995
+    ok, ep, er = fk_consistency(baxter, mode, 1000, 11)
+    print(f"baxter {mode}: {ok}/1000, worst {ep:.2g} m, {er:.2g}")
+    assert ok >= 995 and ep <= 1e-6 and er <= 1e-6

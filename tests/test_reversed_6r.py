@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import fk_consistency
 
 import catenary_pin as cp
 from catenary_pin.decode.reversed_6r import ReversedSixRSolver, reversed_chain
@@ -108,17 +109,6 @@ def test_centauro_fk_targets_are_solved_inside_every_limit(centauro, mode):
 def test_centauro_thousand_targets(centauro, mode):
     """The issue's target: at least 99.5 % of 1,000 random in-limit FK targets, each success
     confirmed on the requested frame by Pinocchio FK (1e-6 m, 1e-6 rad)."""
-    s = cp.IKSolver(centauro)
-    rng = np.random.default_rng(11)
-    ok = 0
-    for _ in range(1000):
-        M = centauro.ee_pose(centauro.random_configuration(rng))
-        res = s.solve(M.translation, M.rotation if mode == "pose" else None)
-        if res.success:
-            F = centauro.ee_pose(res.q)
-            assert np.linalg.norm(F.translation - M.translation) <= 1e-6
-            if mode == "pose":
-                assert np.linalg.norm(F.rotation - M.rotation) <= 1e-6
-            ok += 1
-    print(f"centauro {mode}: {ok}/1000")
-    assert ok >= 995
+    ok, ep, er = fk_consistency(centauro, mode, 1000, 11)
+    print(f"centauro {mode}: {ok}/1000, worst {ep:.2g} m, {er:.2g}")
+    assert ok >= 995 and ep <= 1e-6 and er <= 1e-6

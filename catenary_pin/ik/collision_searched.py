@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.ik.result import IKResult
-from catenary_pin.ik.six_r import attitude_set
 from catenary_pin.nodes.shape import NodeSolution
 
 __all__ = ["ATTITUDES", "MAX_CHECKS", "SearchedSearch"]
@@ -54,30 +52,11 @@ class SearchedSearch:
             return
         r = self.robot
         start = r.ee_pose(r.configuration(ref)).rotation
-        for R_k in (start, *attitude_set()[:ATTITUDES - 1]):
+        for R_k in (start, *st.attitudes[:ATTITUDES - 1]):
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R_k, p
             yield (st._candidates(T, ref, st.q1_position, torsos),
                    len(st.q1_position) * len(torsos or [0]))
-
-    def _searched_rank(self, cands, ref, prev, field, hs) -> np.ndarray:
-        """The candidates inside the limits (and half-spaces), best first."""
-        ctx, st = self.ctx, self.strategy
-        if not len(cands):
-            return cands
-        a = nearest_equivalent(cands, ref, ctx.lo, ctx.hi, ctx.revolute)
-        a = a[np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=-1)]
-        if not len(a):
-            return a
-        nodes = st._nodes(a)
-        keep = np.ones(len(a), dtype=bool)
-        for h in hs or ():
-            keep &= ~np.any(nodes @ h.normal > h.offset + ctx.eps, axis=1)
-        a, nodes = a[keep], nodes[keep]
-        f = np.asarray(field, dtype=float)
-        key = (np.max(np.abs(a - prev), axis=1) if prev is not None else
-               np.sum(nodes @ f, axis=1) if f.ndim == 1 else np.einsum("kij,ij->k", nodes, f))
-        return a[np.argsort(key, kind="stable")]
 
     def _searched_clear(self, q) -> bool:
         """The quick test of one configuration in the solver's collision model."""
@@ -93,7 +72,7 @@ class SearchedSearch:
         checks = total = samples = 0
         for cands, n in self._searched_stages(p, R, ref):
             samples += n
-            ranked = self._searched_rank(cands, ref, prev, common, hs)
+            ranked = st.ranked(cands, ref, prev, common, hs) if len(cands) else cands
             total += len(ranked)
             for a in ranked:
                 if checks >= MAX_CHECKS:

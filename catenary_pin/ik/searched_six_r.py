@@ -127,27 +127,36 @@ class SearchedSixRStrategy:
                     out.append(row)
         return np.concatenate(out) if out else np.empty((0, self.full.n))
 
-    def _choose(self, cands, ref, prev, field, hs):
+    def ranked(self, cands, ref, prev, field, hs) -> np.ndarray:
+        """The candidates inside the limits (and ``hs``), shifted next to ``ref``, best first:
+        the least node potential of ``field``, or with ``prev`` the least largest joint step."""
         ctx = self.ctx
         a = nearest_equivalent(cands, ref, ctx.lo, ctx.hi, ctx.revolute)
-        inside = np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=-1)
-        rows = np.flatnonzero(inside)
-        if not len(rows):
-            return None
-        if prev is not None and not hs:
-            return a[rows[np.argmin(np.max(np.abs(a[rows] - prev), axis=1))]]
-        a = a[rows]
+        a = a[np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9), axis=-1)]
+        if not len(a):
+            return a
+        if prev is not None and not hs:  # no node needed
+            return a[np.argsort(np.max(np.abs(a - prev), axis=1), kind="stable")]
         nodes = self._nodes(a)  # (k, n_nodes, 3)
         keep = np.ones(len(a), dtype=bool)
         for h in hs or ():
             keep &= ~np.any(nodes @ h.normal > h.offset + ctx.eps, axis=1)
-        if not keep.any():
-            return None
         a, nodes = a[keep], nodes[keep]
         key = (np.max(np.abs(a - prev), axis=1) if prev is not None else
                np.sum(nodes @ field, axis=1) if np.ndim(field) == 1 else
                np.einsum("kij,ij->k", nodes, field))
-        return a[np.argmin(key)]
+        return a[np.argsort(key, kind="stable")]
+
+    def _choose(self, cands, ref, prev, field, hs):
+        a = self.ranked(cands, ref, prev, field, hs)
+        return a[0] if len(a) else None
+
+    @property
+    def attitudes(self) -> np.ndarray:
+        """The sampled attitudes of position targets, built on first use."""
+        if self._attitudes is None:
+            self._attitudes = attitude_set()
+        return self._attitudes
 
     def _nodes(self, a: np.ndarray) -> np.ndarray:
         """Node points (k, n_nodes, 3) of chain angles (k, n), as
@@ -233,15 +242,13 @@ class SearchedSixRStrategy:
                                 "limit-bounded Gauss-Newton repair of the nearest (a sampled "
                                 "search: not a certificate)", prev)
             return self._finish(best, position, rotation, prev, "q1_search")
-        if self._attitudes is None:
-            self._attitudes = attitude_set()
         start = ctx.robot.ee_pose(ctx.robot.configuration(ref)).rotation
         q1s = self.q1_position
         torsos = None
         if self.o == 2:  # the torso at its reference, then over its range
             torsos = [ref[0], *np.linspace(ctx.lo[0], ctx.hi[0], 3)]
         found, useful = [], 0
-        for k, R in enumerate((start, *self._attitudes)):
+        for k, R in enumerate((start, *self.attitudes)):
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R, position
             c = self._candidates(T, ref, q1s, torsos)

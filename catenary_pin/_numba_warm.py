@@ -92,6 +92,13 @@ def warm() -> float:
         robot = cp.load_robot(name)
         M = robot.ee_pose(robot.random_configuration(rng))
         cp.IKSolver(robot).solve(M.translation, M.rotation)
+    # A searched arm's compiled scan (decode.searched_pose), with and without q_prev.
+    robot = cp.load_robot("tiago_no_hand")
+    solver = cp.IKSolver(robot)
+    q = robot.random_configuration(rng)
+    M = robot.ee_pose(q)
+    solver.solve(M.translation, M.rotation)
+    solver.solve(M.translation, M.rotation, q_prev=q)
     for name in ("planar7", "cart9"):
         robot = cp.load_robot(name)
         solver = cp.IKSolver(robot)

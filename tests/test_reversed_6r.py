@@ -112,3 +112,39 @@ def test_centauro_thousand_targets(centauro, mode):
     ok, ep, er = fk_consistency(centauro, mode, 1000, 11)
     print(f"centauro {mode}: {ok}/1000, worst {ep:.2g} m, {er:.2g}")
     assert ok >= 995 and ep <= 1e-6 and er <= 1e-6
+
+
+LEG = ("alexander_v1.lowerBodyOnly", "LEFT_FOOT_IMU_LINK")
+
+
+@pytest.fixture(scope="module")
+def leg():
+    if example_robot_data_dir() is None:
+        pytest.skip("example-robot-data's robots are not installed")
+    return cp.load_robot(LEG[0], ee_frame=LEG[1])
+
+
+def test_a_leg_with_three_parallel_axes_at_the_hip_end_is_a_6r_read_from_its_tip(leg):
+    """Alexander's leg: no three axes meet and axes 1-3 do not, but hip pitch, knee and ankle
+    pitch are parallel: read from the foot, axes 2-4 parallel (the UR family's quartic)."""
+    assert leg.kind == "six_r" and not leg.approximate
+    assert leg.structure.groups == ((2, 3, 4),)
+    s = cp.IKSolver(leg)
+    assert isinstance(s.strategy.solver, ReversedSixRSolver)
+    assert s.strategy.solver.reversed.kind == "three_parallel"
+    assert s.strategy.kernel is not None  # the compiled full pose
+
+
+@pytest.mark.parametrize("mode", ["pose", "position"])
+def test_leg_fk_targets(leg, mode):
+    ok, ep, er = fk_consistency(leg, mode, 60, 5)
+    assert ok == 60 and ep <= 1e-6 and er <= 1e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["pose", "position"])
+def test_leg_thousand_targets(leg, mode):
+    """The issue's target on the leg, as on Centauro."""
+    ok, ep, er = fk_consistency(leg, mode, 1000, 11)
+    print(f"alexander leg {mode}: {ok}/1000, worst {ep:.2g} m, {er:.2g}")
+    assert ok >= 995 and ep <= 1e-6 and er <= 1e-6

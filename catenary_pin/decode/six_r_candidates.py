@@ -131,7 +131,7 @@ def _parallel(Rg, pg, C, Q):
         ab, ag, bg = _d(al, be), _d(al, ga), _d(be, ga)
         poly = np.array([aa - 2 * ag + gg, -4 * ab + 4 * bg, -2 * aa + 4 * bb + 2 * gg,
                          4 * ab + 4 * bg, aa + 2 * ag + gg])
-        roots, n = np.roots(poly), 0
+        roots, n = np.roots(poly.astype(np.complex128)), 0  # numba: real input, real roots
         for i in range(len(roots) + 1):
             if i < len(roots):
                 if abs(roots[i].imag) > 1e-6 * (1 + abs(roots[i].real)):

@@ -9,7 +9,8 @@ checked by the kernel's own product of exponentials, polished as the reference p
 candidate within 1e-9 before a failed polish stays: at a singular wrist the steps can lose it)
 with ``sigma_min >= 1 / |J^-1|_F`` for the Jacobian's smallest singular value (where that bound
 cannot clear a candidate, it is polished). Vectors are 3-tuples, matrices row-major 9-tuples;
-only the quartic's ``np.roots`` and the polish's ``lstsq`` allocate. Each solution's node points
+only the quartic's ``np.roots`` and the polish's ``lstsq`` (for an ill-conditioned Jacobian)
+allocate. Each solution's node points
 (as :meth:`catenary_pin.robots.model.Robot.nodes`) come from the same FK; :func:`choose` picks.
 """
 
@@ -111,8 +112,46 @@ def _newton(C, q, R, p, Wk, N, row):
         s = 2.0 * (math.sin(ang) / ang if ang != 0.0 else 1.0)
         e = np.array([p[0] - Wk[9], p[1] - Wk[10], p[2] - Wk[11], (re[7] - re[5]) / s,
                       (re[2] - re[6]) / s, (re[3] - re[1]) / s])
-        q += np.linalg.lstsq(Wk[12:48].copy().reshape((6, 6)), e, RCOND)[0]
+        if _gauss6(Wk, e):
+            q += e
+        else:
+            q += np.linalg.lstsq(Wk[12:48].copy().reshape((6, 6)), e, RCOND)[0]
     return _fk(C, q, R, p, Wk, N, row) <= FK_TOL
+
+
+@_jit
+def _gauss6(Wk, e):
+    """``J^-1 e`` into ``e`` (``J``: the Jacobian in Wk[12:48], rows; Wk[48:84] scratch) by
+    Gaussian elimination with partial pivoting: lstsq's step for a well-conditioned J, without
+    its allocations and LAPACK call (7 us of the 9 us of a Tiago 6R solve went there). False,
+    ``e`` unusable, when a pivot falls below 1e-12 of J's largest entry: lstsq decides."""
+    scale = 0.0
+    for i in range(36):
+        Wk[48 + i] = Wk[12 + i]
+        scale = max(scale, abs(Wk[12 + i]))
+    for c in range(6):
+        piv = c
+        for r in range(c + 1, 6):
+            piv = r if abs(Wk[48 + 6 * r + c]) > abs(Wk[48 + 6 * piv + c]) else piv
+        a = Wk[48 + 6 * piv + c]
+        if not abs(a) > 1e-12 * scale:
+            return False
+        if piv != c:
+            for j in range(6):
+                t = Wk[48 + 6 * piv + j]
+                Wk[48 + 6 * piv + j], Wk[48 + 6 * c + j] = Wk[48 + 6 * c + j], t
+            e[piv], e[c] = e[c], e[piv]
+        for r in range(c + 1, 6):
+            f = Wk[48 + 6 * r + c] / a
+            for j in range(c, 6):
+                Wk[48 + 6 * r + j] -= f * Wk[48 + 6 * c + j]
+            e[r] -= f * e[c]
+    for c in range(5, -1, -1):
+        x = e[c]
+        for j in range(c + 1, 6):
+            x -= Wk[48 + 6 * c + j] * e[j]
+        e[c] = x / Wk[48 + 6 * c + c]
+    return True
 
 
 @_jit

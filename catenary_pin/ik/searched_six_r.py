@@ -25,14 +25,16 @@ from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.decode.paired_6r import PairedSixRSolver
 from catenary_pin.decode.reversed_6r import ReversedSixRSolver
 from catenary_pin.decode.screw import ScrewChain
+from catenary_pin.decode.searched_pose import SearchedPose
 from catenary_pin.decode.six_r import SixRSolver
 from catenary_pin.decode.six_r_kernel import SixRKernel
+from catenary_pin.decode.six_r_layout import MAX_NODES
 from catenary_pin.errors import UnsupportedStructureError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.refine import refine_bounded
 from catenary_pin.ik.result import IKResult
-from catenary_pin.ik.six_r import ENOUGH, REPAIR_STEPS, attitude_set, middle
+from catenary_pin.ik.six_r import ENOUGH, REPAIR_STEPS, attitude_set, compiled_pose, middle
 from catenary_pin.nodes.shape import NodeSolution
 
 #: Samples of the searched joint (full pose; per attitude of a position target), and of the
@@ -95,6 +97,35 @@ class SearchedSixRStrategy:
                                      for f in robot.structure.node_frames])
         self._node_home = robot.nodes(robot.configuration(np.zeros(len(joints))))
         self._attitudes = None
+        self.rot_tol = ctx.options.orientation_tolerance
+        self._slack = np.zeros(len(ctx.lengths))
+        self.error_bound = len(ctx.lengths) * ctx.eps
+        self.kernel = self._compiled_scan()
+
+    def _compiled_scan(self) -> SearchedPose | None:
+        """The first stage of the full pose (the reference's torso, the searched joint's grid)
+        in one compiled call, where the general path would only rank the exact solutions:
+        a closed-form 6R (from either end), the limits on, no node constraints."""
+        ctx, o = self.ctx, self.ctx.options
+        k6, rev = self.k6, isinstance(self.solver, ReversedSixRSolver)
+        if rev:
+            k6 = self.solver.kernel
+        n_post = int(np.sum(self._node_joint >= self.o))
+        if (k6 is None or not o.joint_limits or ctx.node_constraints or n_post > MAX_NODES
+                or (o.refine and ctx.robot.approximate)):
+            return None
+        field = np.broadcast_to(self.default_field, (len(self._node_joint), 3))
+        grids = (self.q1_grid, self.q1_dense, *((self.torso_grid, self.torso_dense)
+                                                 if self.o == 2 else ((), ())))
+        return SearchedPose(ctx.robot, self.full, self.o, k6, rev, grids, ctx.lo,
+                            ctx.hi, self.ref0, field, self._node_joint, self._node_home)
+
+    def solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
+        """The full pose's first stage in one kernel call
+        (:func:`~catenary_pin.decode.searched_pose.solve_searched_w`: the same samples, keys
+        and choice as :meth:`_full`'s first) and one Pinocchio FK; None where the general path
+        decides (:func:`~catenary_pin.ik.six_r.compiled_pose`)."""
+        return compiled_pose(self, position, rotation, q_prev, field, "q1_search")
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         return {"target": position}

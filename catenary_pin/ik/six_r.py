@@ -27,10 +27,13 @@ from functools import partial
 
 import numpy as np
 
+from catenary_pin.decode.reversed_6r import ReversedSixRSolver
 from catenary_pin.decode.screw import ScrewChain
+from catenary_pin.decode.searched_pose import SearchedPose
 from catenary_pin.decode.six_r import SixRSolver
 from catenary_pin.decode.six_r_kernel import MAX_NODES, SixRKernel, choose
 from catenary_pin.decode.six_r_pose import SixRPose
+from catenary_pin.errors import UnsupportedStructureError
 from catenary_pin.geometry import perpendicular
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
@@ -73,20 +76,30 @@ def attitude_set(axes: int = AXES, rolls: int = ROLLS) -> np.ndarray:
     return np.array(out)
 
 
-def robot_kernel(robot, solver: SixRSolver | None = None,
-                 rotation_tol: float = 1e-6) -> SixRKernel | None:
-    """The compiled solve of a ``six_r`` robot with its node points, or None when a node rides
-    on a frame that is not a chain joint's (or there are more than the kernel holds)."""
+def _kernel_nodes(robot) -> tuple[np.ndarray, np.ndarray] | None:
+    """The chain joint carrying each node and the nodes at angles 0, or None when a node
+    rides on a frame that is not a chain joint's (or there are more than the kernel holds)."""
     s = robot.structure
     joints = list(s.joints)
     if len(s.node_frames) > MAX_NODES or any(f is not None and f not in joints
                                               for f in s.node_frames):
         return None
+    node_joint = np.array([len(joints) - 1 if f is None else joints.index(f)
+                           for f in s.node_frames])
+    return node_joint, robot.nodes(robot.configuration(np.zeros(len(joints))))
+
+
+def robot_kernel(robot, solver: SixRSolver | None = None,
+                 rotation_tol: float = 1e-6) -> SixRKernel | None:
+    """The compiled solve of a ``six_r`` robot with its node points, or None when a node rides
+    on a frame that is not a chain joint's (or there are more than the kernel holds)."""
+    nodes = _kernel_nodes(robot)
+    if nodes is None:
+        return None
     if solver is None:
-        solver = SixRSolver(ScrewChain.from_robot(robot), tol=max(1e-9, s.tolerance))
-    counts = [6 if f is None else joints.index(f) + 1 for f in s.node_frames]
-    return SixRKernel(solver, (counts, robot.nodes(robot.configuration(np.zeros(len(joints))))),
-                      rotation_tol)
+        solver = SixRSolver(ScrewChain.from_robot(robot),
+                            tol=max(1e-9, robot.structure.tolerance))
+    return SixRKernel(solver, (nodes[0] + 1, nodes[1]), rotation_tol)
 
 
 #: The turn (rad) of a singular pose's neighbours (their solutions polish onto the pose).
@@ -107,9 +120,13 @@ class SixRStrategy:
         self.ctx = ctx
         robot = ctx.robot
         self.chain = ScrewChain.from_robot(robot)
-        self.solver = SixRSolver(self.chain, tol=max(1e-9, robot.structure.tolerance))
-        # Rotations are exact to 1e-12 here: the general path projects them onto SO(3) first.
-        self.k6 = robot_kernel(robot, self.solver, rotation_tol=1e-12)
+        tol = max(1e-9, robot.structure.tolerance)
+        try:
+            self.solver = SixRSolver(self.chain, tol=tol)
+            # Rotations are exact to 1e-12 here: the general path projects them onto SO(3).
+            self.k6 = robot_kernel(robot, self.solver, rotation_tol=1e-12)
+        except UnsupportedStructureError:  # a spherical shoulder: the chain read from its tip
+            self.solver, self.k6 = ReversedSixRSolver(self.chain, tol=tol), None
         o = ctx.options
         # The compiled full pose (IKSolver's hook for a strategy with a ``kernel``): where the
         # general path would only shift the angles into the limits and check them by FK.
@@ -129,6 +146,13 @@ class SixRStrategy:
         if plain and self.k6 is not None:
             F0 = np.broadcast_to(self.default_field, self.k6.nodes.shape[1:])
             self.kernel = SixRPose(robot, self.k6, ctx.lo, ctx.hi, self.ref0, F0)
+        elif plain and self.k6 is None and _kernel_nodes(robot) is not None:
+            # read from its tip: the searched scan's kernel with no joint searched
+            node_joint, home = _kernel_nodes(robot)
+            F0 = np.broadcast_to(self.default_field, home.shape)
+            none = (np.zeros(0),) * 4
+            self.kernel = SearchedPose(robot, self.chain, 0, self.solver.kernel, True, none,
+                                       ctx.lo, ctx.hi, self.ref0, F0, node_joint, home)
         self._attitudes = None
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
@@ -213,43 +237,8 @@ class SixRStrategy:
         """The regular full pose without the general path's Python: one kernel call
         (:func:`~catenary_pin.decode.six_r_pose.solve_pose_6r_w`) solves, shifts into the
         limits, chooses and writes the configuration; one Pinocchio ``forwardKinematics``
-        confirms it on the requested frame. None where the general path must decide: input
-        other than float64 arrays of the shapes (or a rotation off by more than 1e-12: the
-        general path projects it), no solution inside the limits (the singular-pose retry and
-        the reports are the general path's), or an FK check above tolerance."""
-        k, ctx = self.kernel, self.ctx
-        if not (type(position) is np.ndarray and type(rotation) is np.ndarray
-                and position.dtype is _F64 and rotation.dtype is _F64
-                and position.shape == (3,) and rotation.shape == (3, 3)):
-            return None
-        if position.strides != _P_STRIDES:
-            position = np.ascontiguousarray(position)
-        if rotation.strides != _R_STRIDES:
-            rotation = np.ascontiguousarray(rotation)  # Pinocchio's SE3.rotation is column-major
-        if q_prev is None and field is None:
-            k.set()
-        else:
-            r = ctx.robot
-            prev = None if q_prev is None else r.chain_angles(r.check_q(q_prev, "q_prev"))
-            F = None
-            if field is not None:
-                try:
-                    F = np.broadcast_to(ctx.check_field(field, 3), k.F.shape)
-                except ValueError:
-                    return None  # the general path decides (and names a bad field)
-            k.set(prev, F)
-        if k.solve(position, rotation) < 0:
-            return None
-        pos_err, rot_err = k.check()
-        if not (pos_err <= ctx.pos_tol and rot_err <= self.rot_tol):
-            return None
-        q = k.q.copy()
-        return st.compiled_success(
-            q=q, nodes=partial(ctx.robot.nodes, q.copy()), position_error=pos_err,
-            orientation_error=rot_err, link_slack=self._slack.copy(),
-            error_bound=self.error_bound, backend="closed_form",
-            extras={"node_solution": None, "admissibility": {"stage": "closed_form",
-                                                             "held": {}}})
+        confirms it on the requested frame (:func:`compiled_pose`)."""
+        return compiled_pose(self, position, rotation, q_prev, field, "closed_form")
 
     def solve(self, position, rotation, prev, field, local, hs) -> IKResult:
         ctx = self.ctx
@@ -312,3 +301,45 @@ class SixRStrategy:
             if err <= ctx.pos_tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
                 return a
         return None
+
+
+def compiled_pose(strategy, position, rotation, q_prev, field, stage: str) -> IKResult | None:
+    """A strategy's compiled full pose (its ``kernel``: a
+    :class:`~catenary_pin.decode.six_r_pose.SixRPose` or its searched twin): the kernel solves,
+    chooses and writes the configuration; one Pinocchio ``forwardKinematics`` confirms it on the
+    requested frame. None where the general path must decide: input other than float64 arrays
+    of the shapes (or a rotation off by more than 1e-12: the general path projects it), no
+    solution inside the limits (the retries and the reports are the general path's), or an FK
+    check above tolerance."""
+    k, ctx = strategy.kernel, strategy.ctx
+    if not (type(position) is np.ndarray and type(rotation) is np.ndarray
+            and position.dtype is _F64 and rotation.dtype is _F64
+            and position.shape == (3,) and rotation.shape == (3, 3)):
+        return None
+    if position.strides != _P_STRIDES:
+        position = np.ascontiguousarray(position)
+    if rotation.strides != _R_STRIDES:
+        rotation = np.ascontiguousarray(rotation)  # Pinocchio's SE3.rotation is column-major
+    if q_prev is None and field is None:
+        k.set()
+    else:
+        r = ctx.robot
+        prev = None if q_prev is None else r.chain_angles(r.check_q(q_prev, "q_prev"))
+        F = None
+        if field is not None:
+            try:
+                F = np.broadcast_to(ctx.check_field(field, 3), k.F.shape)
+            except ValueError:
+                return None  # the general path decides (and names a bad field)
+        k.set(prev, F)
+    if k.solve(position, rotation) < 0:
+        return None
+    pos_err, rot_err = k.check()
+    if not (pos_err <= ctx.pos_tol and rot_err <= strategy.rot_tol):
+        return None
+    q = k.q.copy()
+    return st.compiled_success(
+        q=q, nodes=partial(ctx.robot.nodes, q.copy()), position_error=pos_err,
+        orientation_error=rot_err, link_slack=strategy._slack.copy(),
+        error_bound=strategy.error_bound, backend="closed_form",
+        extras={"node_solution": None, "admissibility": {"stage": stage, "held": {}}})

@@ -75,7 +75,7 @@ class IKSolver:
         self._busy = threading.Lock()
         # Whether the compiled full-pose path may answer before the obstacle layer and the
         # option half-spaces (neither of which it knows).
-        self._pose_kernel = (self.kind in ("srs", "offset_srs", "six_r")
+        self._pose_kernel = (self.kind in ("srs", "offset_srs", "six_r", "searched_six_r")
                              and not self.options.obstacles and not self.options.certify
                              and not self.options.halfspaces)
         self._fast_pose = self._pose_kernel and getattr(self.strategy, "kernel", None) is not None

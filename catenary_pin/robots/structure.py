@@ -395,22 +395,28 @@ class _Analysis:
             par = max(np.linalg.norm(np.cross(sub[1].direction, ln.direction))
                       for ln in sub[2:4])
             defects["parallel 2-4"] = max(defects.get("parallel 2-4", 0.0), float(par))
+            # axes 3-5 parallel: the reversed chain's three parallel axes (a leg's hip)
+            par = max(np.linalg.norm(np.cross(sub[2].direction, ln.direction))
+                      for ln in sub[3:5])
+            defects["parallel 3-5"] = max(defects.get("parallel 3-5", 0.0), float(par))
             if kind == "searched_six_r":  # pairs meeting: a 1-D search per searched value
                 pair = max(closest_points(sub[i], sub[i + 1])[2] for i in (0, 2, 4))
                 defects["paired"] = max(defects.get("paired", 0.0), float(pair))
-                # axes 1-3 meeting, 4-5 or 5-6 meeting: the reversed chain's closed form
-                _, res = concurrent_point(sub[0:3])
-                tail = min(closest_points(sub[i], sub[i + 1])[2] for i in (3, 4))
-                defects["spherical shoulder"] = max(defects.get("spherical shoulder", 0.0),
-                                                    float(res), float(tail))
+            # axes 1-3 meeting, 4-5 or 5-6 meeting: the reversed chain's closed form
+            _, res = concurrent_point(sub[0:3])
+            tail = min(closest_points(sub[i], sub[i + 1])[2] for i in (3, 4))
+            defects["spherical shoulder"] = max(defects.get("spherical shoulder", 0.0),
+                                                float(res), float(tail))
         # A closed form before the paired family's search, where both fit.
         family = min(defects, key=lambda k: (defects[k] > self.tol, k == "paired", defects[k]))
         if defects[family] > self.tol:
             paired = (f", nor axes meeting in pairs ({n[0]}-{n[1]}, {n[2]}-{n[3]}, "
-                      f"{n[4]}-{n[5]}: miss {defects['paired']:.4g}), nor a spherical shoulder "
-                      f"({n[0]}, {n[1]}, {n[2]} meeting and {n[3]}-{n[4]} or {n[4]}-{n[5]}: "
-                      f"miss {defects['spherical shoulder']:.4g})" if "paired" in defects
+                      f"{n[4]}-{n[5]}: miss {defects['paired']:.4g})" if "paired" in defects
                       else "")
+            paired += (f", nor a spherical shoulder ({n[0]}, {n[1]}, {n[2]} meeting and "
+                       f"{n[3]}-{n[4]} or {n[4]}-{n[5]}: miss "
+                       f"{defects['spherical shoulder']:.4g}), nor parallel axes {n[2]}, "
+                       f"{n[3]}, {n[4]} (sine {defects['parallel 3-5']:.4g})")
             raise UnsupportedStructureError(
                 f"6R chain with neither a spherical wrist ({n[3]}, {n[4]}, {n[5]} meeting: miss "
                 f"{defects['spherical wrist']:.4g}) nor parallel axes {n[1]}, {n[2]}, {n[3]} "
@@ -438,7 +444,8 @@ class _Analysis:
         frames = [chain[i] if i < len(chain) else None for i in keep]
         nodes_per_q = [p[keep] for p in nodes_per_q]
         g = {"spherical wrist": ((3, 4, 5),), "parallel 2-4": ((1, 2, 3),),
-             "paired": ((0, 1), (2, 3), (4, 5)), "spherical shoulder": ((0, 1, 2),)}[family]
+             "paired": ((0, 1), (2, 3), (4, 5)), "spherical shoulder": ((0, 1, 2),),
+             "parallel 3-5": ((2, 3, 4),)}[family]
         return self._finish(kind, frames, nodes_per_q, defects[family], defects,
                             groups=tuple(tuple(o + i for i in gi) for gi in g))
 

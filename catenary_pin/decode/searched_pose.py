@@ -1,0 +1,477 @@
+"""One full pose of a searched arm (joints ahead of a closed-form 6R: Tiago's torso and first
+joint, PR2's, Romeo's trunk, Centauro's) in one compiled call: the scan over the searched
+joint's samples that :class:`catenary_pin.ik.searched_six_r.SearchedSixRStrategy` runs in
+Python first, with the same samples, keys and choice.
+
+At each sample ``s`` of the searched joints, :math:`G(s) = E_0(d)\\,E_1(q_1)` (rotation
+:math:`R_G`, translation :math:`t_G`) leaves the 6R pose :math:`G^{-1} T`, solved in closed form
+by the candidates of :func:`~catenary_pin.decode.six_r_candidates.raw_candidates` (on the chain
+read from its tip when its shoulder, not its wrist, is spherical:
+:mod:`catenary_pin.decode.reversed_6r`), each checked and polished as
+:func:`~catenary_pin.decode.six_r_pose._quick` checks them. A node ``x`` carried by the 6R
+sits at :math:`R_G x' + t_G` (``x'`` its place in the 6R's frame), so the field's potential
+:math:`\\sum_k f_k \\cdot x_k` is that of the rotated rows :math:`R_G^T f_k` plus
+:math:`\\sum_k f_k \\cdot t_G` and the nodes carried by the searched joints themselves: the 6R
+kernel's :func:`~catenary_pin.decode.six_r_kernel.choose` ranks each sample's solutions, and the
+least total wins. With ``q_prev`` the key is the largest joint step, and the samples are taken
+nearest first: the step of the searched joint alone bounds a sample's key from below, so the
+scan stops once that bound reaches the best key.
+
+The chosen solution gets solve_6r's accuracy bound; its configuration is written for one
+Pinocchio FK confirmation (:meth:`catenary_pin.decode.six_r_pose.SixRPose.check`, whose
+``check_pose_6r_w`` reads the frame and target at the same header entries). Where the scan finds
+nothing inside the limits, or the bound fails, the Python strategy decides (its denser grids,
+the torso's range and the repair).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from catenary_pin._numba_cache import jit
+from catenary_pin.decode.six_r_candidates import raw_candidates
+from catenary_pin.decode.six_r_kernel import _fk, _newton, _smin_above, choose
+from catenary_pin.decode.six_r_layout import (
+    ANGLE_TOL,
+    C_SIZE,
+    CAP,
+    FK_TOL,
+    O_DEFECT,
+    O_NN,
+    O_NODES,
+    O_R,
+    O_TIP,
+    O_W,
+    POLISH_TOL,
+    TWO_PI,
+    W_SIZE,
+)
+from catenary_pin.decode.six_r_pose import (
+    BAD_INPUT,
+    CHECK_ALL,
+    H_BYREF,
+    H_FRAME,
+    H_TARGET,
+    LIMITS,
+    NO_SOLUTION,
+    SixRPose,
+    _fk_nodes,
+)
+from catenary_pin.decode.six_r_subproblems import _add, _d, _mm, _mv, _sub, _v
+
+_jit = jit(nogil=True, fastmath=False)
+
+#: Header entries beyond six_r_pose's (whose H_FRAME, H_TARGET and H_BYREF keep their places):
+#: offsets of the reversed chain's constants, the searched joints, the samples, the nodes of
+#: the searched joints, the 6R's field rows, the best angles, the scratch pose, the
+#: configuration and its slots; the counts.
+(H_WK, H_Q, H_N, H_L, H_FP, H_SLOTS, _FRAME, _TARGET, H_OUT, H_NN, _BYREF, H_C2, H_S,
+ H_GRID, H_PRE, H_NPRE, H_BEST, H_X, H_REV, H_ORDER, H_FR) = range(21)
+HDR = 24
+#: Pose error (metres, rotation entries) beyond which a candidate is dropped unpolished: the
+#: least-squares branches of a 6R pose out of reach at that sample. Two Gauss-Newton steps
+#: rescued none of the 2,040 such candidates of 1,200 Tiago samples (all 1.6 mm off or more),
+#: and their singular Jacobians made the steps 90 % of the scan's time.
+FAR = 1e-3
+#: Per searched joint: revolute (1) or prismatic (0), axis, point at 0, lower, upper, reference.
+S_STRIDE = 10
+#: Per node carried by a searched joint: that joint's index, the point at 0, the field row.
+PRE_STRIDE = 7
+
+
+@_jit
+def _joint(G, a, S, j):
+    """``G`` composed with searched joint ``j``'s exponential at ``a`` (rotation row-major,
+    translation)."""
+    Rg, tg = G
+    b = j * S_STRIDE
+    w = (S[b + 1], S[b + 2], S[b + 3])
+    if S[b] == 0.0:  # a slide
+        return Rg, _add(_mv(Rg, (w[0] * a, w[1] * a, w[2] * a)), tg)
+    r = (S[b + 4], S[b + 5], S[b + 6])
+    c, s = math.cos(a), math.sin(a)
+    v = 1.0 - c
+    E = (c + v * w[0] * w[0], v * w[0] * w[1] - s * w[2], v * w[0] * w[2] + s * w[1],
+         v * w[1] * w[0] + s * w[2], c + v * w[1] * w[1], v * w[1] * w[2] - s * w[0],
+         v * w[2] * w[0] - s * w[1], v * w[2] * w[1] + s * w[0], c + v * w[2] * w[2])
+    return _mm(Rg, E), _add(_mv(Rg, _sub(r, _mv(E, r))), tg)
+
+
+@_jit
+def _near(a, lo, hi, ref, revolute):
+    """``a`` moved by 2 pi multiples into ``[lo, hi]`` nearest ``ref`` (angles.nearest_equivalent
+    for one value; choose's rule)."""
+    if not revolute:
+        return a
+    k0, bc, bk = float(round((ref - a) / TWO_PI)), a, math.inf
+    for s in range(-1, 2):
+        c = a + (k0 + s) * TWO_PI
+        kk = (0.0 if lo - 1e-9 <= c <= hi + 1e-9 else 1e9) + abs(c - ref)
+        bc, bk = (c, kk) if kk < bk else (bc, bk)
+    return bc
+
+
+@_jit
+def _sub_pose(p, R, W, vals, o, S, X):
+    """The 6R's target ``G^-1 T`` at searched values ``vals`` into ``X`` (position, rotation
+    row-major; then the same inverted when the chain is read from its tip), the 6R's field rows
+    rotated by ``R_G^T`` into the FR part, and the potential of ``G``'s own part."""
+    o_fp, o_fr, npost = int(W[H_FP]), int(W[H_FR]), int(W[H_NN])
+    o_pre, npre = int(W[H_PRE]), int(W[H_NPRE])
+    G = ((1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    const = 0.0
+    for j in range(o):
+        G = _joint(G, vals[j], S, j)
+        for k in range(npre):
+            b = o_pre + PRE_STRIDE * k
+            if W[b] == j:
+                x = _add(_mv(G[0], (W[b + 1], W[b + 2], W[b + 3])), G[1])
+                const += _d(x, (W[b + 4], W[b + 5], W[b + 6]))
+    Rg, tg = G
+    Rt = (Rg[0], Rg[3], Rg[6], Rg[1], Rg[4], Rg[7], Rg[2], Rg[5], Rg[8])
+    for k in range(npost):
+        f = _v(W, o_fp + 3 * k)
+        const += _d(f, tg)
+        fr = _mv(Rt, f)
+        W[o_fr + 3 * k], W[o_fr + 3 * k + 1], W[o_fr + 3 * k + 2] = fr[0], fr[1], fr[2]
+    Rs = _mm(Rt, (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1],
+                  R[2, 2]))
+    ps = _mv(Rt, _sub((p[0], p[1], p[2]), tg))
+    for i in range(3):
+        X[i] = ps[i]
+        for j in range(3):
+            X[3 + 3 * i + j] = Rs[3 * i + j]
+            X[15 + 3 * i + j] = Rs[3 * j + i]  # the inverse's rotation: Rs^T
+    pi_ = _mv((Rs[0], Rs[3], Rs[6], Rs[1], Rs[4], Rs[7], Rs[2], Rs[5], Rs[8]), ps)
+    X[12], X[13], X[14] = -pi_[0], -pi_[1], -pi_[2]
+    return const
+
+
+@_jit
+def _solutions(W, C, C2, Q, N, Wk, X, reversed_):
+    """The 6R's checked solutions of the pose in ``X`` into ``Q[:m]`` (nodes into ``N``): m."""
+    ps, Rs = X[0:3], X[3:12].reshape((3, 3))
+    k = (raw_candidates(X[12:15], X[15:24].reshape((3, 3)), C2, Q, Wk) if reversed_
+         else raw_candidates(ps, Rs, C, Q, Wk))
+    tol, q, m = max(POLISH_TOL, 20.0 * C[O_DEFECT]), Wk[120:126], 0
+    for i in range(k):
+        for j in range(6):
+            a = -Q[i, 5 - j] if reversed_ else Q[i, j]
+            q[j] = math.pi - ((math.pi - a) % TWO_PI)
+        err = _fk_nodes(C, q, Rs, ps, N, m)
+        if err > FAR:  # a least-squares branch: no solution within two Gauss-Newton steps
+            continue
+        if err > tol:
+            Wk[126:132] = q
+            if _newton(C, q, Rs, ps, Wk, N, m):
+                for j in range(6):
+                    q[j] = math.pi - ((math.pi - q[j]) % TWO_PI)
+            elif err <= FK_TOL:
+                q[:] = Wk[126:132]
+                _fk_nodes(C, q, Rs, ps, N, m)
+            else:
+                continue
+        Q[m], m = q, m + 1
+    return m
+
+
+@_jit
+def _sample(p, R, W, d, v, byref, best):
+    """One sample (torso ``d``, searched joint ``v``): its solutions ranked by the kernel's
+    choose and kept in the BEST part when its key is below ``best``. Returns the best key, and
+    whether the sample had a closed-form solution."""
+    o_s, o_b = int(W[H_S]), int(W[H_BEST])
+    o, npost = int(W[o_s]), int(W[H_NN])
+    S, X, vals = W[o_s + 1:o_s + 1 + S_STRIDE * o], W[int(W[H_X]):int(W[H_X]) + 24], \
+        W[o_b + 8:o_b + 10]
+    j1 = (o - 1) * S_STRIDE
+    lb = 0.0
+    if byref and o > 0:  # the searched joints' own steps bound the sample's key from below
+        lb = abs(v - S[j1 + 9])
+        if o == 2:
+            lb = max(lb, abs(d - S[9]))
+        if lb >= best:
+            return best, False
+    if o == 2:
+        vals[0], vals[1] = d, v
+    elif o == 1:
+        vals[0] = v
+    o_wk, o_q, o_n, o_l = int(W[H_WK]), int(W[H_Q]), int(W[H_N]), int(W[H_L])
+    const = _sub_pose(p, R, W, vals, o, S, X)
+    C, C2, Wk = W[HDR:int(W[H_C2])], W[int(W[H_C2]):o_s], W[o_wk:o_q]
+    Q, N = W[o_q:o_n].reshape((CAP, 6)), W[o_n:o_l].reshape((CAP, npost, 3))
+    m = _solutions(W, C, C2, Q, N, Wk, X, W[H_REV] != 0.0)
+    if m == 0:
+        return best, False
+    L = W[o_l:o_l + 18].reshape((3, 6))
+    FR = W[int(W[H_FR]):int(W[H_FR]) + 3 * npost].reshape((npost, 3))
+    b, _, key = choose(Q, N, m, L, FR, byref)
+    if b >= 0:
+        total = max(key, lb) if byref else key + const
+        if total < best:
+            best = total
+            for j in range(o):
+                W[o_b + j] = vals[j]
+            for j in range(6):
+                W[o_b + o + j] = Q[b, j]
+    return best, True
+
+
+@_jit
+def _stage(p, R, W, torsos, q1s, skip, byref, best):
+    """Every sample of ``torsos`` x ``q1s`` (a torso within 1e-12 of one in ``skip`` was
+    tried before); the best key and whether any sample had a solution."""
+    found = False
+    for d in torsos:
+        seen = False
+        for x in skip:
+            seen = seen or abs(d - x) <= 1e-12
+        if seen:
+            continue
+        for v in q1s:
+            best, f = _sample(p, R, W, d, v, byref, best)
+            found = found or f
+    return best, found
+
+
+@_jit
+def _scan(p, R, W, S, o, byref):
+    """The general path's stages over the searched joints' grids: the best key and whether
+    any sample had a closed-form solution."""
+    o_b, o_r, o_g = int(W[H_BEST]), int(W[H_ORDER]), int(W[H_GRID])
+    K = int(W[o_g])
+    j1 = (o - 1) * S_STRIDE
+    lo1, hi1, ref1, turn = S[j1 + 7], S[j1 + 8], S[j1 + 9], S[j1] != 0.0
+    # the grids (counts first): the searched joint's, its dense one, the torso's, its dense one
+    nd, ntg, ntd = int(W[o_g + 1]), int(W[o_g + 2]), int(W[o_g + 3])
+    g1 = W[o_g + 4:o_g + 4 + K]
+    dense = W[o_g + 4 + K:o_g + 4 + K + nd]
+    tgrid = W[o_g + 4 + K + nd:o_g + 4 + K + nd + ntg]
+    tdense = W[o_g + 4 + K + nd + ntg:o_g + 4 + K + nd + ntg + ntd]
+    order = W[o_r:o_r + K + 1]
+    n_s = 0  # the samples, moved next to the reference; with q_prev its own value first
+    if byref:
+        order[0], n_s = min(max(ref1, lo1), hi1), 1
+    for i in range(K):
+        order[n_s], n_s = _near(g1[i], lo1, hi1, ref1, turn), n_s + 1
+    if byref:  # nearest first: the bound then skips the rest
+        for i in range(1, n_s):
+            v, j = order[i], i - 1
+            while j >= 0 and abs(order[j] - ref1) > abs(v - ref1):
+                order[j + 1], j = order[j], j - 1
+            order[j + 1] = v
+    here = W[o_b + 10:o_b + 11]
+    here[0] = S[9] if o == 2 else 0.0  # the torso's reference
+    none = W[o_b + 11:o_b + 11]
+    best, found = _stage(p, R, W, here, order[:n_s], none, byref, math.inf)
+    if o == 2:  # the torso over its range, then finer (the general path's order)
+        if best == math.inf:
+            best, f = _stage(p, R, W, tgrid, g1, here, byref, best)
+            found = found or f
+        if best == math.inf:
+            W[o_b + 12:o_b + 12 + ntg] = tgrid
+            tried = W[o_b + 11:o_b + 12 + ntg]
+            tried[0] = here[0]
+            best, f = _stage(p, R, W, tdense, g1, tried, byref, best)
+            found = found or f
+    if best == math.inf:  # a self-motion within less than a grid step: the dense grid
+        best, f = _stage(p, R, W, here, dense, none, byref, best)
+        found = found or f
+    if best == math.inf and o == 2:  # and a narrow window in both
+        best, f = _stage(p, R, W, tdense, dense, here, byref, best)
+        found = found or f
+    return best, found
+
+
+@_jit
+def solve_searched_w(p, R, W):
+    """Scan the searched joint's samples for ``(p, R)`` in the general path's stages, choose,
+    and write the configuration into ``W``. Returns 0, or CHECK_ALL (the chosen solution fails
+    solve_6r's accuracy bound), BAD_INPUT (shapes, or a rotation off by more than ``Wk[132]``),
+    NO_SOLUTION (no closed-form solution at any sample) or LIMITS (none inside the limits): the
+    Python strategy decides (its reports and the repair are there)."""
+    if p.shape[0] != 3 or R.shape[0] != 3 or R.shape[1] != 3:
+        return BAD_INPUT
+    o_s, o_b, byref = int(W[H_S]), int(W[H_BEST]), W[H_BYREF] != 0.0
+    o = int(W[o_s])
+    S = W[o_s + 1:o_s + 1 + S_STRIDE * o]
+    dev = 0.0
+    for i in range(3):
+        for j in range(3):
+            x = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j]
+            dev = max(dev, abs(x - (1.0 if i == j else 0.0)))
+    if not (dev <= W[int(W[H_WK]) + 132] and math.isfinite(p[0] + p[1] + p[2])):
+        return BAD_INPUT
+    if o == 0:  # a 6R alone (read from its tip): one sample
+        best, found = _sample(p, R, W, 0.0, 0.0, byref, math.inf)
+    else:
+        best, found = _scan(p, R, W, S, o, byref)
+    if not found:
+        return NO_SOLUTION
+    if best == math.inf:
+        return LIMITS
+    vals = W[o_b + 8:o_b + 10]
+    for j in range(o):
+        vals[j] = W[o_b + j]
+    X = W[int(W[H_X]):int(W[H_X]) + 24]
+    _sub_pose(p, R, W, vals, o, S, X)
+    o_wk, o_q, o_n, o_l = int(W[H_WK]), int(W[H_Q]), int(W[H_N]), int(W[H_L])
+    C, Wk = W[HDR:int(W[H_C2])], W[o_wk:o_q]
+    N = W[o_n:o_l].reshape((CAP, int(W[H_NN]), 3))
+    q = W[o_b + o:o_b + o + 6]
+    err = _fk(C, q, X[3:12].reshape((3, 3)), X[0:3], Wk, N, 0)
+    if err > max(POLISH_TOL, 20.0 * C[O_DEFECT]) or (err > 0.0 and
+                                                    not _smin_above(Wk, err / ANGLE_TOL)):
+        return CHECK_ALL
+    o_sl, o_out = int(W[H_SLOTS]), int(W[H_OUT])
+    n = o + 6
+    for i in range(n):  # the configuration: (cos, sin) for a continuous joint
+        j, a = o_out + int(W[o_sl + i]), W[o_b + i]
+        if W[o_sl + n + i] != 0.0:
+            W[j], W[j + 1] = math.cos(a), math.sin(a)
+        else:
+            W[j] = a
+    o_t = int(W[H_TARGET])
+    for i in range(3):
+        W[o_t + i] = p[i]
+        for j in range(3):
+            W[o_t + 3 + 3 * i + j] = R[i, j]
+    return 0
+
+
+def chain_constants(chain, counts=(), points=None, defect: float = 0.0) -> np.ndarray:
+    """The 6R kernel's constants that its FK reads (axes, points, tip, nodes, defect), for a
+    chain whose own closed form is not the one solved (read from its tip instead)."""
+    C = np.zeros(C_SIZE)
+    C[O_W:O_W + 18], C[O_R:O_R + 18] = chain.axes.ravel(), chain.points.ravel()
+    C[O_TIP:O_TIP + 9], C[O_TIP + 9:O_TIP + 12] = chain.tip[:3, :3].ravel(), chain.tip[:3, 3]
+    C[O_DEFECT], C[O_NN] = defect, len(counts)
+    for k, (c, x) in enumerate(zip(counts, points if points is not None else (), strict=True)):
+        C[O_NODES + 4 * k], C[O_NODES + 4 * k + 1:O_NODES + 4 * k + 4] = c, x
+    return C
+
+
+class SearchedPose(SixRPose):
+    """The compiled full-pose scan of one searched strategy (its work array; the Pinocchio FK
+    confirmation is :class:`~catenary_pin.decode.six_r_pose.SixRPose`'s).
+
+    ``full``: the whole chain (a :class:`~catenary_pin.decode.screw.ScrewChain`), ``o`` the
+    number of searched joints, ``kernel`` the 6R's
+    :class:`~catenary_pin.decode.six_r_kernel.SixRKernel` (of the chain read from its tip when
+    ``reversed_``), ``lo``, ``hi``, ``ref`` the whole chain's limits and default reference,
+    ``field`` the default field (one row per node), ``node_joint`` the chain joint carrying each
+    node and ``home`` the nodes at angles 0. ``grids``: the searched joint's samples, its dense
+    grid, the torso's samples and its dense grid (the last two empty with one searched joint),
+    in the order :meth:`~catenary_pin.ik.searched_six_r.SearchedSixRStrategy._full` tries
+    them."""
+
+    def __init__(self, robot, full, o, kernel, reversed_, grids, lo, hi, ref, field,
+                 node_joint, home):
+        from catenary_pin.decode.kernel import joint_placement
+        from catenary_pin.decode.screw import ScrewChain
+
+        self.robot, self.model, self.n_searched = robot, robot.model, o
+        post = [k for k, j in enumerate(node_joint) if j >= o]
+        pre = [k for k, j in enumerate(node_joint) if j < o]
+        self._post, self._pre = np.array(post, dtype=int), np.array(pre, dtype=int)
+        npost = max(1, len(post))
+        sub = ScrewChain(full.axes[o:], full.points[o:], full.revolute[o:], full.tip,
+                         full.joints[o:])
+        counts = [int(node_joint[k]) - o + 1 for k in post]
+        C = chain_constants(sub, counts, home[post], kernel.solver.defect)
+        C2 = kernel.C
+        if not reversed_:  # the 6R's own constants, its nodes added
+            C = kernel.C.copy()
+            C[O_NN] = len(counts)
+            for k, (c, x) in enumerate(zip(counts, home[post], strict=True)):
+                C[O_NODES + 4 * k], C[O_NODES + 4 * k + 1:O_NODES + 4 * k + 4] = c, x
+            C2 = C
+        idx, two, q0 = robot._chain_slots()
+        n = o + 6
+        sizes = [("C", C_SIZE), ("C2", C_SIZE), ("S", 1 + S_STRIDE * o),
+                 ("grid", 4 + sum(map(len, grids))),
+                 ("Wk", W_SIZE), ("Q", CAP * 6), ("N", CAP * npost * 3), ("L", 18),
+                 ("FP", 3 * npost), ("FR", 3 * npost), ("pre", PRE_STRIDE * max(1, len(pre))),
+                 ("best", 13 + len(grids[2])), ("X", 24),
+                 ("order", len(grids[0]) + 1), ("slots", 2 * n),
+                 ("frame", 12), ("target", 12), ("out", len(q0))]
+        off, at = {}, HDR
+        for name, size in sizes:
+            off[name], at = at, at + size
+        W = np.zeros(at)
+        for h, name in ((H_WK, "Wk"), (H_Q, "Q"), (H_N, "N"), (H_L, "L"), (H_FP, "FP"),
+                        (H_SLOTS, "slots"), (H_FRAME, "frame"), (H_TARGET, "target"),
+                        (H_OUT, "out"), (H_C2, "C2"), (H_S, "S"), (H_GRID, "grid"),
+                        (H_PRE, "pre"), (H_BEST, "best"), (H_X, "X"), (H_ORDER, "order"),
+                        (H_FR, "FR")):
+            W[h] = off[name]
+        W[H_NN], W[H_NPRE], W[H_REV] = npost, len(pre), float(reversed_)
+        W[off["C"]:off["C"] + C_SIZE], W[off["C2"]:off["C2"] + C_SIZE] = C, C2
+        W[off["Wk"] + 132] = 1e-12  # the rotation tolerance (raw_candidates reads Wk[132])
+        s = off["S"]
+        W[s] = o
+        for j in range(o):
+            b = s + 1 + S_STRIDE * j
+            W[b] = float(full.revolute[j])
+            W[b + 1:b + 4], W[b + 4:b + 7] = full.axes[j], full.points[j]
+            W[b + 7], W[b + 8] = lo[j], hi[j]
+        g = off["grid"]
+        W[g:g + 4] = [len(x) for x in grids]
+        W[g + 4:g + 4 + sum(map(len, grids))] = np.concatenate(grids)
+        for k, i in enumerate(pre):
+            b = off["pre"] + PRE_STRIDE * k
+            W[b], W[b + 1:b + 4] = node_joint[i], home[i]
+        W[off["slots"]:off["slots"] + 2 * n] = np.concatenate([idx, two]).astype(float)
+        fid = robot.ee_frame_id
+        self.jid = self.model.frames[fid].parentJoint
+        Mf = self.model.frames[fid].placement
+        W[off["frame"]:off["frame"] + 12] = np.concatenate([Mf.rotation.ravel(order="F"),
+                                                           Mf.translation])
+        W[off["out"]:] = q0
+        self.W, self.off = W, off
+        self.o = {H_FRAME: off["frame"]}  # what SixRPose.check reads
+        self.L = W[off["L"]:off["L"] + 18].reshape(3, 6)
+        self.L[0], self.L[1] = lo[o:], hi[o:]
+        self.F = np.array(np.broadcast_to(field, (len(node_joint), 3)), dtype=float)
+        self.ref0, self.field0 = np.array(ref, dtype=float), self.F.copy()
+        self.q = W[off["out"]:]
+        self._set(self.ref0, self.field0, False)
+        self._dirty = False
+        self.fk_data, self.joint = joint_placement(self.model, self.jid, q0)
+        self._fk = pin.forwardKinematics
+
+    def _set(self, ref, field, byref) -> None:
+        W, off, o = self.W, self.off, self.n_searched
+        self.L[2] = ref[o:]
+        for j in range(o):
+            W[off["S"] + 1 + S_STRIDE * j + 9] = ref[j]
+        fp = W[off["FP"]:off["FP"] + 3 * max(1, len(self._post))].reshape(-1, 3)
+        fp[:len(self._post)] = field[self._post]
+        for k, i in enumerate(self._pre):
+            W[off["pre"] + PRE_STRIDE * k + 4:off["pre"] + PRE_STRIDE * k + 7] = field[i]
+        W[H_BYREF] = 1.0 if byref else 0.0
+
+    def set(self, ref=None, field=None) -> None:
+        """The reference (``q_prev``'s chain angles: the least joint motion chooses) and the
+        field of the next solve; None: the defaults (the field chooses)."""
+        if ref is None and field is None:
+            if self._dirty:
+                self._set(self.ref0, self.field0, False)
+                self._dirty = False
+            return
+        self._dirty = True
+        F = self.field0 if field is None else np.broadcast_to(field, self.F.shape)
+        self._set(self.ref0 if ref is None else ref, F, ref is not None)
+
+    def solve(self, p, R) -> int:
+        """:func:`solve_searched_w` on this work array (``p``, ``R``: float64, C order)."""
+        return solve_searched_w(p, R, self.W)
+
+    @property
+    def angles(self) -> np.ndarray:
+        """The chosen chain angles of the last successful solve."""
+        b = self.off["best"]
+        return self.W[b:b + self.n_searched + 6].copy()

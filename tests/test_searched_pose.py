@@ -1,0 +1,96 @@
+"""The compiled scan of a searched arm's full pose (decode.searched_pose) against the Python
+strategy it replaces: the same answers (up to ties of the key), on the same requested frame.
+Also the 6R read from its tip with no joint searched (alexander's leg: axes 3-5 parallel)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import catenary_pin as cp
+from catenary_pin.decode.searched_pose import LIMITS, NO_SOLUTION
+
+ARMS = [("tiago_no_hand", None), ("centauro", "ball1_tip"), ("pr2", "l_gripper_tool_frame"),
+        ("alexander_v1.lowerBodyOnly", "LEFT_FOOT_IMU_LINK")]
+
+
+def _targets(robot, solver, n, seed):
+    rng = np.random.default_rng(seed)
+    lo = np.maximum(solver.ctx.lo, -np.pi)
+    hi = np.minimum(solver.ctx.hi, np.pi)
+    qs = [robot.configuration(rng.uniform(lo, hi)) for _ in range(n)]
+    return qs, [robot.ee_pose(q) for q in qs]
+
+
+def _key(robot, q, field, prev):
+    a = robot.chain_angles(q)
+    if prev is not None:
+        return float(np.max(np.abs(a - robot.chain_angles(prev))))
+    return float(np.sum(robot.nodes(q) @ field))
+
+
+@pytest.fixture(scope="module", params=ARMS, ids=[a for a, _ in ARMS])
+def arm(request):
+    name, frame = request.param
+    robot = cp.load_robot(name, ee_frame=frame) if frame else cp.load_robot(name)
+    return robot, cp.IKSolver(robot)
+
+
+@pytest.mark.parametrize("tracking", [False, True], ids=["field", "q_prev"])
+def test_the_scan_gives_the_python_strategys_answer(arm, tracking):
+    robot, solver = arm
+    strategy = solver.strategy
+    kernel = strategy.kernel
+    assert kernel is not None
+    qs, poses = _targets(robot, solver, 40, 3)
+    field = strategy.default_field
+    served = 0
+    for i, M in enumerate(poses):
+        prev = qs[i - 1] if tracking and i else None
+        p, R = M.translation.copy(), np.ascontiguousarray(M.rotation)
+        fast = strategy.solve_pose_compiled(p, R, prev, None)
+        solver._kernel = None  # the Python strategy alone
+        try:
+            slow = solver.solve(p, R, q_prev=prev)
+        finally:
+            solver._kernel = kernel
+        assert slow.success, slow.message
+        if fast is None:  # the general path decided (a denser grid, the repair)
+            continue
+        served += 1
+        assert fast.success
+        stage = "closed_form" if robot.kind == "six_r" else "q1_search"
+        assert fast.extras["admissibility"]["stage"] == stage
+        # confirmed on the requested frame, inside the limits
+        got = robot.ee_pose(fast.q)
+        assert np.linalg.norm(got.translation - p) <= 1e-6
+        assert np.linalg.norm(got.rotation - R) <= 1e-6
+        a = robot.chain_angles(fast.q)
+        assert np.all((a >= solver.ctx.lo - 1e-9) & (a <= solver.ctx.hi + 1e-9))
+        # the same choice: equal keys (two solutions can tie, as a wrist flip's nodes do)
+        k_fast = _key(robot, fast.q, field, prev)
+        k_slow = _key(robot, slow.q, field, prev)
+        assert k_fast == pytest.approx(k_slow, abs=1e-8), i
+    assert served >= 36  # the scan serves almost every target itself
+
+
+def test_solve_goes_through_the_scan(arm):
+    robot, solver = arm
+    qs, poses = _targets(robot, solver, 5, 4)
+    for M in poses:
+        res = solver.solve(M.translation, M.rotation)
+        assert res.success
+        assert res.backend == "closed_form"
+
+
+def test_a_pose_out_of_reach_is_left_to_the_general_path(arm):
+    robot, solver = arm
+    strategy = solver.strategy
+    p = np.array([5.0, 0.0, 1.0])  # metres away from every arm here
+    R = np.eye(3)
+    assert strategy.kernel.solve(p, R) in (NO_SOLUTION, LIMITS)
+    assert strategy.solve_pose_compiled(p, R, None, None) is None
+    res = solver.solve(p, R)
+    assert not res.success
+    assert res.status in ("not_found", "infeasible", "joint_limits")
+    assert res.message

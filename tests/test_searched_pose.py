@@ -94,3 +94,40 @@ def test_a_pose_out_of_reach_is_left_to_the_general_path(arm):
     assert not res.success
     assert res.status in ("not_found", "infeasible", "joint_limits")
     assert res.message
+
+
+POSITION_ARMS = ARMS + [("ur5", "tool0"), ("kinova", None)]
+
+
+@pytest.mark.parametrize("name,frame", POSITION_ARMS, ids=[a for a, _ in POSITION_ARMS])
+@pytest.mark.parametrize("tracking", [False, True], ids=["field", "q_prev"])
+def test_the_position_scan_gives_the_python_strategys_answer(name, frame, tracking):
+    """Position targets: the attitudes' loop in one compiled call (solve_position_w) against
+    the Python loop it replaces: the same successes and keys."""
+    robot = cp.load_robot(name, ee_frame=frame) if frame else cp.load_robot(name)
+    solver = cp.IKSolver(robot)
+    strategy = solver.strategy
+    assert strategy.position_kernel is not None
+    qs, poses = _targets(robot, solver, 20, 6)
+    field, served = strategy.default_field, 0
+    for i, M in enumerate(poses):
+        prev = qs[i - 1] if tracking and i else None
+        p = M.translation.copy()
+        fast = strategy.solve_position_compiled(p, prev, None)
+        solver._fast_position = False
+        try:
+            slow = solver.solve(p, q_prev=prev)
+        finally:
+            solver._fast_position = True
+        assert slow.success, slow.message
+        if fast is None:  # the samples found none inside the limits: the general path repairs
+            assert slow.extras["admissibility"]["stage"] == "limit_repair"
+            continue
+        served += 1
+        assert fast.success and fast.extras["admissibility"]["stage"] == "attitude_search"
+        assert np.linalg.norm(robot.ee_pose(fast.q).translation - p) <= 1e-6
+        a = robot.chain_angles(fast.q)
+        assert np.all((a >= solver.ctx.lo - 1e-9) & (a <= solver.ctx.hi + 1e-9))
+        assert _key(robot, fast.q, field, prev) == pytest.approx(
+            _key(robot, slow.q, field, prev), abs=1e-8), i
+    assert served >= 5

@@ -20,8 +20,15 @@ scan stops once that bound reaches the best key.
 The chosen solution gets solve_6r's accuracy bound; its configuration is written for one
 Pinocchio FK confirmation (:meth:`catenary_pin.decode.six_r_pose.SixRPose.check`, whose
 ``check_pose_6r_w`` reads the frame and target at the same header entries). Where the scan finds
-nothing inside the limits, or the bound fails, the Python strategy decides (its denser grids,
-the torso's range and the repair).
+nothing inside the limits, or the bound fails, the Python strategy decides (its repair and its
+reports).
+
+With no joint searched (``o = 0``) the scan is one 6R solve: a 6R read from its tip (a spherical
+shoulder, or axes 3-5 parallel) gets its compiled full pose here. Position targets
+(:func:`solve_position_w`) run the general path's attitude search in the same call: the
+sampled attitudes in its order, each with every sample of the searched joints, until as many
+attitudes had an answer inside the limits as it asks for; the least key over all of them wins.
+That serves every 6R arm with a compiled full pose (``o = 0``) as well as the searched ones.
 """
 
 from __future__ import annotations
@@ -69,8 +76,12 @@ _jit = jit(nogil=True, fastmath=False)
 #: the searched joints, the 6R's field rows, the best angles, the scratch pose, the
 #: configuration and its slots; the counts.
 (H_WK, H_Q, H_N, H_L, H_FP, H_SLOTS, _FRAME, _TARGET, H_OUT, H_NN, _BYREF, H_C2, H_S,
- H_GRID, H_PRE, H_NPRE, H_BEST, H_X, H_REV, H_ORDER, H_FR) = range(21)
-HDR = 24
+ H_GRID, H_PRE, H_NPRE, H_BEST, H_X, H_REV, H_ORDER, H_FR, H_ATT, H_NATT, H_Q1P, H_NQ1P,
+ H_PATIENCE, H_ENOUGH, H_RS) = range(28)
+HDR = 32
+#: Code of :func:`solve_position_w`: ``patience`` attitudes without an answer inside the limits
+#: (the Python strategy repairs the nearest exact solutions).
+REPAIR = -5
 #: Pose error (metres, rotation entries) beyond which a candidate is dropped unpolished: the
 #: least-squares branches of a 6R pose out of reach at that sample. Two Gauss-Newton steps
 #: rescued none of the 2,040 such candidates of 1,200 Tiago samples (all 1.6 mm off or more),
@@ -179,10 +190,11 @@ def _solutions(W, C, C2, Q, N, Wk, X, reversed_):
 
 
 @_jit
-def _sample(p, R, W, d, v, byref, best):
+def _sample(p, R, W, d, v, byref, best, prune=True):
     """One sample (torso ``d``, searched joint ``v``): its solutions ranked by the kernel's
-    choose and kept in the BEST part when its key is below ``best``. Returns the best key, and
-    whether the sample had a closed-form solution."""
+    choose and kept in the BEST part when its key is below ``best`` (``prune``: skipped when
+    the searched joints' own steps already reach it). Returns the best key, whether the sample
+    had a closed-form solution, and whether one inside the limits."""
     o_s, o_b = int(W[H_S]), int(W[H_BEST])
     o, npost = int(W[o_s]), int(W[H_NN])
     S, X, vals = W[o_s + 1:o_s + 1 + S_STRIDE * o], W[int(W[H_X]):int(W[H_X]) + 24], \
@@ -193,8 +205,8 @@ def _sample(p, R, W, d, v, byref, best):
         lb = abs(v - S[j1 + 9])
         if o == 2:
             lb = max(lb, abs(d - S[9]))
-        if lb >= best:
-            return best, False
+        if prune and lb >= best:
+            return best, False, False
     if o == 2:
         vals[0], vals[1] = d, v
     elif o == 1:
@@ -205,7 +217,7 @@ def _sample(p, R, W, d, v, byref, best):
     Q, N = W[o_q:o_n].reshape((CAP, 6)), W[o_n:o_l].reshape((CAP, npost, 3))
     m = _solutions(W, C, C2, Q, N, Wk, X, W[H_REV] != 0.0)
     if m == 0:
-        return best, False
+        return best, False, False
     L = W[o_l:o_l + 18].reshape((3, 6))
     FR = W[int(W[H_FR]):int(W[H_FR]) + 3 * npost].reshape((npost, 3))
     b, _, key = choose(Q, N, m, L, FR, byref)
@@ -217,7 +229,7 @@ def _sample(p, R, W, d, v, byref, best):
                 W[o_b + j] = vals[j]
             for j in range(6):
                 W[o_b + o + j] = Q[b, j]
-    return best, True
+    return best, True, b >= 0
 
 
 @_jit
@@ -232,7 +244,7 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best):
         if seen:
             continue
         for v in q1s:
-            best, f = _sample(p, R, W, d, v, byref, best)
+            best, f, _ = _sample(p, R, W, d, v, byref, best)
             found = found or f
     return best, found
 
@@ -295,7 +307,7 @@ def solve_searched_w(p, R, W):
     Python strategy decides (its reports and the repair are there)."""
     if p.shape[0] != 3 or R.shape[0] != 3 or R.shape[1] != 3:
         return BAD_INPUT
-    o_s, o_b, byref = int(W[H_S]), int(W[H_BEST]), W[H_BYREF] != 0.0
+    o_s, byref = int(W[H_S]), W[H_BYREF] != 0.0
     o = int(W[o_s])
     S = W[o_s + 1:o_s + 1 + S_STRIDE * o]
     dev = 0.0
@@ -306,13 +318,21 @@ def solve_searched_w(p, R, W):
     if not (dev <= W[int(W[H_WK]) + 132] and math.isfinite(p[0] + p[1] + p[2])):
         return BAD_INPUT
     if o == 0:  # a 6R alone (read from its tip): one sample
-        best, found = _sample(p, R, W, 0.0, 0.0, byref, math.inf)
+        best, found, _ = _sample(p, R, W, 0.0, 0.0, byref, math.inf)
     else:
         best, found = _scan(p, R, W, S, o, byref)
     if not found:
         return NO_SOLUTION
     if best == math.inf:
         return LIMITS
+    return _finish(p, R, W, o)
+
+
+@_jit
+def _finish(p, R, W, o):
+    """solve_6r's accuracy bound on the chosen solution (CHECK_ALL where it fails), then its
+    configuration and the target (``R``: the attitude solved) into ``W``; 0."""
+    o_b, S = int(W[H_BEST]), W[int(W[H_S]) + 1:int(W[H_S]) + 1 + S_STRIDE * o]
     vals = W[o_b + 8:o_b + 10]
     for j in range(o):
         vals[j] = W[o_b + j]
@@ -342,6 +362,56 @@ def solve_searched_w(p, R, W):
     return 0
 
 
+@_jit
+def solve_position_w(p, W):
+    """A position target: the sampled attitudes in the general path's order (the first, the
+    reference's own attitude, written by the caller), each with every sample of the searched
+    joints (the torso at its reference, its limits and their middle), until ``enough``
+    attitudes had an answer inside the limits (or one had and ``patience`` were tried); the
+    least key over all of them. Returns 0 (the configuration written, the target's rotation
+    the attitude solved), REPAIR (``patience`` attitudes without an answer inside the limits),
+    BAD_INPUT, NO_SOLUTION or LIMITS."""
+    if p.shape[0] != 3 or not math.isfinite(p[0] + p[1] + p[2]):
+        return BAD_INPUT
+    o_s, byref = int(W[H_S]), W[H_BYREF] != 0.0
+    o = int(W[o_s])
+    S = W[o_s + 1:o_s + 1 + S_STRIDE * o]
+    o_att, n_att = int(W[H_ATT]), int(W[H_NATT])
+    q1p = W[int(W[H_Q1P]):int(W[H_Q1P]) + int(W[H_NQ1P])]
+    patience, enough = int(W[H_PATIENCE]), int(W[H_ENOUGH])
+    R = W[int(W[H_RS]):int(W[H_RS]) + 9].reshape((3, 3))
+    tors = W[int(W[H_RS]) + 9:int(W[H_RS]) + 13]
+    if o == 2:  # the torso at its reference, then over its range (lower, middle, upper)
+        tors[0], tors[1], tors[3] = S[9], S[7], S[8]
+        tors[2] = S[7] + (S[8] - S[7]) / 2.0
+    nt = 4 if o == 2 else 1
+    best, useful, found, at = math.inf, 0, False, -1
+    for k in range(n_att):
+        for i in range(9):
+            R[i // 3, i % 3] = W[o_att + 9 * k + i]
+        inside = False
+        for t in range(nt):
+            for iv in range(len(q1p) if o > 0 else 1):
+                v = q1p[iv] if o > 0 else 0.0
+                b0 = best
+                best, f, ins = _sample(p, R, W, tors[t], v, byref, best, False)
+                found, inside = found or f, inside or ins
+                if best < b0:
+                    at = k
+        useful += inside
+        if useful >= enough or (useful and k + 1 >= patience):
+            break
+        if k + 1 == patience:
+            return REPAIR
+    if not found:
+        return NO_SOLUTION
+    if best == math.inf:
+        return LIMITS
+    for i in range(9):
+        R[i // 3, i % 3] = W[o_att + 9 * at + i]
+    return _finish(p, R, W, o)
+
+
 def chain_constants(chain, counts=(), points=None, defect: float = 0.0) -> np.ndarray:
     """The 6R kernel's constants that its FK reads (axes, points, tip, nodes, defect), for a
     chain whose own closed form is not the one solved (read from its tip instead)."""
@@ -366,10 +436,12 @@ class SearchedPose(SixRPose):
     node and ``home`` the nodes at angles 0. ``grids``: the searched joint's samples, its dense
     grid, the torso's samples and its dense grid (the last two empty with one searched joint),
     in the order :meth:`~catenary_pin.ik.searched_six_r.SearchedSixRStrategy._full` tries
-    them."""
+    them. ``position``: ``(attitudes, samples, patience, enough)`` for position targets
+    (:meth:`solve_position`): the sampled attitudes (k, 3, 3), the searched joint's samples,
+    and the general path's rules for stopping."""
 
     def __init__(self, robot, full, o, kernel, reversed_, grids, lo, hi, ref, field,
-                 node_joint, home):
+                 node_joint, home, position=None):
         from catenary_pin.decode.kernel import joint_placement
         from catenary_pin.decode.screw import ScrewChain
 
@@ -391,13 +463,17 @@ class SearchedPose(SixRPose):
             C2 = C
         idx, two, q0 = robot._chain_slots()
         n = o + 6
+        atts, q1p, patience, enough = position if position is not None else (
+            np.zeros((0, 3, 3)), np.zeros(0), 0, 0)
+        n_att = len(atts)
         sizes = [("C", C_SIZE), ("C2", C_SIZE), ("S", 1 + S_STRIDE * o),
                  ("grid", 4 + sum(map(len, grids))),
                  ("Wk", W_SIZE), ("Q", CAP * 6), ("N", CAP * npost * 3), ("L", 18),
                  ("FP", 3 * npost), ("FR", 3 * npost), ("pre", PRE_STRIDE * max(1, len(pre))),
                  ("best", 13 + len(grids[2])), ("X", 24),
                  ("order", len(grids[0]) + 1), ("slots", 2 * n),
-                 ("frame", 12), ("target", 12), ("out", len(q0))]
+                 ("frame", 12), ("target", 12), ("att", 9 * (1 + n_att)),
+                 ("q1p", len(q1p)), ("rs", 13), ("out", len(q0))]
         off, at = {}, HDR
         for name, size in sizes:
             off[name], at = at, at + size
@@ -406,9 +482,12 @@ class SearchedPose(SixRPose):
                         (H_SLOTS, "slots"), (H_FRAME, "frame"), (H_TARGET, "target"),
                         (H_OUT, "out"), (H_C2, "C2"), (H_S, "S"), (H_GRID, "grid"),
                         (H_PRE, "pre"), (H_BEST, "best"), (H_X, "X"), (H_ORDER, "order"),
-                        (H_FR, "FR")):
+                        (H_FR, "FR"), (H_ATT, "att"), (H_Q1P, "q1p"), (H_RS, "rs")):
             W[h] = off[name]
         W[H_NN], W[H_NPRE], W[H_REV] = npost, len(pre), float(reversed_)
+        W[H_NATT], W[H_NQ1P], W[H_PATIENCE], W[H_ENOUGH] = 1 + n_att, len(q1p), patience, enough
+        W[off["att"] + 9:off["att"] + 9 * (1 + n_att)] = np.ravel(atts)
+        W[off["q1p"]:off["q1p"] + len(q1p)] = q1p
         W[off["C"]:off["C"] + C_SIZE], W[off["C2"]:off["C2"] + C_SIZE] = C, C2
         W[off["Wk"] + 132] = 1e-12  # the rotation tolerance (raw_candidates reads Wk[132])
         s = off["S"]
@@ -469,6 +548,12 @@ class SearchedPose(SixRPose):
     def solve(self, p, R) -> int:
         """:func:`solve_searched_w` on this work array (``p``, ``R``: float64, C order)."""
         return solve_searched_w(p, R, self.W)
+
+    def solve_position(self, p, start) -> int:
+        """:func:`solve_position_w` on this work array, ``start`` the first attitude (the
+        reference's own); ``p`` float64, C order."""
+        self.W[self.off["att"]:self.off["att"] + 9] = start.ravel()
+        return solve_position_w(p, self.W)
 
     @property
     def angles(self) -> np.ndarray:

@@ -34,7 +34,15 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.refine import refine_bounded
 from catenary_pin.ik.result import IKResult
-from catenary_pin.ik.six_r import ENOUGH, REPAIR_STEPS, attitude_set, compiled_pose, middle
+from catenary_pin.ik.six_r import (
+    ENOUGH,
+    REPAIR_STEPS,
+    attitude_set,
+    compiled_pose,
+    compiled_position,
+    middle,
+    position_kernel,
+)
 from catenary_pin.nodes.shape import NodeSolution
 
 #: Samples of the searched joint (full pose; per attitude of a position target), and of the
@@ -101,6 +109,13 @@ class SearchedSixRStrategy:
         self._slack = np.zeros(len(ctx.lengths))
         self.error_bound = len(ctx.lengths) * ctx.eps
         self.kernel = self._compiled_scan()
+        self._start0 = None
+        self.position_kernel = None
+        if self.kernel is not None:
+            k6 = self.solver.kernel if self.k6 is None else self.k6
+            self.position_kernel = position_kernel(
+                self, self.full, self.o, k6, self.k6 is None, (np.zeros(0),) * 4,
+                self.q1_position, PATIENCE)
 
     def _compiled_scan(self) -> SearchedPose | None:
         """The first stage of the full pose (the reference's torso, the searched joint's grid)
@@ -119,6 +134,12 @@ class SearchedSixRStrategy:
                                                  if self.o == 2 else ((), ())))
         return SearchedPose(ctx.robot, self.full, self.o, k6, rev, grids, ctx.lo,
                             ctx.hi, self.ref0, field, self._node_joint, self._node_home)
+
+    def solve_position_compiled(self, position, q_prev, field) -> IKResult | None:
+        """A position target's attitude search in one kernel call
+        (:func:`~catenary_pin.decode.searched_pose.solve_position_w`: the same attitudes,
+        samples, stopping rules and choice as :meth:`solve`'s) and one Pinocchio FK."""
+        return compiled_position(self, position, q_prev, field)
 
     def solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
         """The full pose's first stage in one kernel call

@@ -18,7 +18,11 @@ least potential, so that no Pinocchio FK runs before the final check of the chos
 whose nodes the kernel cannot follow keeps SixRSolver and the Pinocchio nodes. A single full
 pose is one compiled call (:mod:`catenary_pin.decode.six_r_pose`: solve, choose, write the
 Pinocchio configuration) and one Pinocchio ``forwardKinematics`` that confirms it on the
-requested frame; anything unusual goes to the general path.
+requested frame; anything unusual goes to the general path. A position target's attitude search
+is one compiled call too (:func:`compiled_position`, :mod:`catenary_pin.decode.searched_pose`
+with no joint searched: the same attitudes, order and choice). A chain with no closed form from
+its base, but one from its tip (a spherical shoulder; axes 3-5 parallel, as in a leg's hip,
+knee and ankle pitch) is solved read from its tip (:mod:`catenary_pin.decode.reversed_6r`).
 """
 
 from __future__ import annotations
@@ -154,9 +158,22 @@ class SixRStrategy:
             self.kernel = SearchedPose(robot, self.chain, 0, self.solver.kernel, True, none,
                                        ctx.lo, ctx.hi, self.ref0, F0, node_joint, home)
         self._attitudes = None
+        # Position targets: the attitudes' loop in one compiled call (decode.searched_pose,
+        # no joint searched), where the full pose has one.
+        self._start0 = None
+        none = (np.zeros(0),) * 4
+        self.position_kernel = position_kernel(
+            self, self.chain, 0, self.k6 if self.k6 is not None else self.solver.kernel,
+            self.k6 is None, none, np.zeros(0), 1 << 30)
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         return {"target": position}
+
+    def solve_position_compiled(self, position, q_prev, field) -> IKResult | None:
+        """The position target's attitude search in one kernel call
+        (:func:`~catenary_pin.decode.searched_pose.solve_position_w`: the same attitudes,
+        order, stopping rule and choice as :meth:`solve`'s) and one Pinocchio FK."""
+        return compiled_position(self, position, q_prev, field)
 
     def _candidates(self, position, rotation) -> int:
         """Solves the pose into ``self.bufs`` (solutions, node points); returns how many. The
@@ -343,3 +360,65 @@ def compiled_pose(strategy, position, rotation, q_prev, field, stage: str) -> IK
         orientation_error=rot_err, link_slack=strategy._slack.copy(),
         error_bound=strategy.error_bound, backend="closed_form",
         extras={"node_solution": None, "admissibility": {"stage": stage, "held": {}}})
+
+
+def compiled_position(strategy, position, q_prev, field) -> IKResult | None:
+    """A strategy's compiled position target (its ``position_kernel``: a
+    :class:`~catenary_pin.decode.searched_pose.SearchedPose`): the general path's attitudes
+    and samples in one call, one Pinocchio FK confirming the position on the requested frame.
+    None where the general path decides (input other than a float64 (3,) array, no answer
+    inside the limits, a repair, an FK check above tolerance)."""
+    k, ctx = strategy.position_kernel, strategy.ctx
+    if not (type(position) is np.ndarray and position.dtype is _F64 and position.shape == (3,)):
+        return None
+    if position.strides != _P_STRIDES:
+        position = np.ascontiguousarray(position)
+    prev = None
+    if q_prev is None and field is None:
+        k.set()
+    else:
+        r = ctx.robot
+        prev = None if q_prev is None else r.chain_angles(r.check_q(q_prev, "q_prev"))
+        F = None
+        if field is not None:
+            try:
+                F = np.broadcast_to(ctx.check_field(field, 3), k.F.shape)
+            except ValueError:
+                return None
+        k.set(prev, F)
+    if prev is None:  # the reference's own attitude: the general path's first
+        if strategy._start0 is None:
+            strategy._start0 = _attitude_of(ctx.robot, strategy.ref0)
+        start = strategy._start0
+    else:
+        start = _attitude_of(ctx.robot, prev)
+    if k.solve_position(position, start) < 0:
+        return None
+    pos_err, _ = k.check()
+    if not pos_err <= ctx.pos_tol:
+        return None
+    q = k.q.copy()
+    return st.compiled_success(
+        q=q, nodes=partial(ctx.robot.nodes, q.copy()), position_error=pos_err,
+        orientation_error=0.0, link_slack=strategy._slack.copy(),
+        error_bound=strategy.error_bound, backend="closed_form",
+        extras={"node_solution": None, "admissibility": {"stage": "attitude_search",
+                                                         "held": {}}})
+
+
+def _attitude_of(robot, angles) -> np.ndarray:
+    return np.ascontiguousarray(robot.ee_pose(robot.configuration(angles)).rotation)
+
+
+def position_kernel(strategy, chain, o, k6, reversed_, grids, q1_position, patience):
+    """The compiled position scan of a 6R strategy (``o = 0``) or a searched one, where its
+    full pose has a compiled path (the same conditions), or None."""
+    nodes = _kernel_nodes(strategy.ctx.robot)
+    if strategy.kernel is None or nodes is None:
+        return None
+    ctx = strategy.ctx
+    node_joint, home = nodes
+    F0 = np.broadcast_to(strategy.default_field, home.shape)
+    return SearchedPose(ctx.robot, chain, o, k6, reversed_, grids, ctx.lo, ctx.hi,
+                        strategy.ref0, F0, node_joint, home,
+                        position=(attitude_set(), q1_position, patience, ENOUGH))

@@ -79,6 +79,8 @@ class IKSolver:
                              and not self.options.obstacles and not self.options.certify
                              and not self.options.halfspaces)
         self._fast_pose = self._pose_kernel and getattr(self.strategy, "kernel", None) is not None
+        self._fast_position = (self._pose_kernel
+                               and getattr(self.strategy, "position_kernel", None) is not None)
         # A kernel not compiled yet: the numpy path pays for it first (ik.compile_policy).
         policy = getattr(self.strategy, "compile_policy", None)
         self._policy = policy if policy is not None and policy.pending else None
@@ -187,6 +189,13 @@ class IKSolver:
                     res.solve_time = _clock() - t0
                     return res
                 return self._solve(position, rotation, q_prev, field, local, halfspaces, True)
+            if (self._fast_position and rotation is None and local is None
+                    and halfspaces is None):  # a 6R's or searched arm's position target
+                t0 = _clock()
+                res = self.strategy.solve_position_compiled(position, q_prev, field)
+                if res is not None:
+                    res.solve_time = _clock() - t0
+                    return res
             res = self._solve(position, rotation, q_prev, field, local, halfspaces)
             if self._policy is not None:
                 kernel = self._policy.charge(res.solve_time)

@@ -32,16 +32,15 @@ from catenary_pin.decode.six_r_layout import MAX_NODES
 from catenary_pin.errors import UnsupportedStructureError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext
-from catenary_pin.ik.refine import refine_bounded
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.six_r import (
     ENOUGH,
-    REPAIR_STEPS,
     attitude_set,
     compiled_pose,
     compiled_position,
     middle,
     position_kernel,
+    repair,
 )
 from catenary_pin.nodes.shape import NodeSolution
 
@@ -330,7 +329,7 @@ class SearchedSixRStrategy:
         search found that leave the limits least (moved into them) and the reference:
         limit-bounded Gauss-Newton steps (:func:`~catenary_pin.ik.refine.refine_bounded`); the
         field's choice is not made here. ``None`` when none reaches it."""
-        ctx, r = self.ctx, self.ctx.robot
+        ctx = self.ctx
         seeds = [ref]
         tol = ctx.pos_tol if rotation is None else min(ctx.pos_tol, self.ctx.options
                                                        .orientation_tolerance)
@@ -346,9 +345,4 @@ class SearchedSixRStrategy:
         for v in self.q1_position[::3]:
             seeds.append(np.array(ref, dtype=float))
             seeds[-1][j] = v
-        for seed in seeds:
-            q, err = refine_bounded(r, r.configuration(seed), position, rotation, REPAIR_STEPS)
-            a = r.chain_angles(q)
-            if err <= tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
-                return a
-        return None
+        return repair(ctx, seeds, position, rotation, tol)

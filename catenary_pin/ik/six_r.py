@@ -311,13 +311,39 @@ class SixRStrategy:
         (:func:`~catenary_pin.ik.refine.refine_bounded`), or None.
         Near the edge of the workspace the attitudes that reach a point are a thin set the
         lattice can miss (Kinova: 5 of 1,000 random targets); the steps need no attitude."""
-        ctx, r = self.ctx, self.ctx.robot
-        for seed in (ref, middle(ctx.lo, ctx.hi)):
-            q, err = refine_bounded(r, r.configuration(seed), position, None, REPAIR_STEPS)
-            a = r.chain_angles(q)
-            if err <= ctx.pos_tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
-                return a
-        return None
+        return repair(self.ctx, (ref, middle(self.ctx.lo, self.ctx.hi)), position, None,
+                      self.ctx.pos_tol)
+
+
+def repair(ctx, seeds, position, rotation, tol) -> np.ndarray | None:
+    """The chain angles of the first seed whose limit-bounded Gauss-Newton steps
+    (:func:`~catenary_pin.ik.refine.refine_bounded`, ``REPAIR_STEPS`` of them) reach the target
+    within ``tol`` inside the limits, or None: the repairs of the 6R and searched strategies."""
+    r = ctx.robot
+    for seed in seeds:
+        q, err = refine_bounded(r, r.configuration(seed), position, rotation, REPAIR_STEPS)
+        a = r.chain_angles(q)
+        if err <= tol and np.all((a >= ctx.lo - 1e-9) & (a <= ctx.hi + 1e-9)):
+            return a
+    return None
+
+
+def _set(k, ctx, q_prev, field) -> tuple[bool, np.ndarray | None]:
+    """The kernel's reference (``q_prev``'s chain angles, returned) and field for the next
+    solve; False for a field the general path must judge (and name, if it is bad)."""
+    if q_prev is None and field is None:
+        k.set()
+        return True, None
+    r = ctx.robot
+    prev = None if q_prev is None else r.chain_angles(r.check_q(q_prev, "q_prev"))
+    F = None
+    if field is not None:
+        try:
+            F = np.broadcast_to(ctx.check_field(field, 3), k.F.shape)
+        except ValueError:
+            return False, None
+    k.set(prev, F)
+    return True, prev
 
 
 def compiled_pose(strategy, position, rotation, q_prev, field, stage: str) -> IKResult | None:
@@ -337,19 +363,7 @@ def compiled_pose(strategy, position, rotation, q_prev, field, stage: str) -> IK
         position = np.ascontiguousarray(position)
     if rotation.strides != _R_STRIDES:
         rotation = np.ascontiguousarray(rotation)  # Pinocchio's SE3.rotation is column-major
-    if q_prev is None and field is None:
-        k.set()
-    else:
-        r = ctx.robot
-        prev = None if q_prev is None else r.chain_angles(r.check_q(q_prev, "q_prev"))
-        F = None
-        if field is not None:
-            try:
-                F = np.broadcast_to(ctx.check_field(field, 3), k.F.shape)
-            except ValueError:
-                return None  # the general path decides (and names a bad field)
-        k.set(prev, F)
-    if k.solve(position, rotation) < 0:
+    if not _set(k, ctx, q_prev, field)[0] or k.solve(position, rotation) < 0:
         return None
     pos_err, rot_err = k.check()
     if not (pos_err <= ctx.pos_tol and rot_err <= strategy.rot_tol):
@@ -373,19 +387,9 @@ def compiled_position(strategy, position, q_prev, field) -> IKResult | None:
         return None
     if position.strides != _P_STRIDES:
         position = np.ascontiguousarray(position)
-    prev = None
-    if q_prev is None and field is None:
-        k.set()
-    else:
-        r = ctx.robot
-        prev = None if q_prev is None else r.chain_angles(r.check_q(q_prev, "q_prev"))
-        F = None
-        if field is not None:
-            try:
-                F = np.broadcast_to(ctx.check_field(field, 3), k.F.shape)
-            except ValueError:
-                return None
-        k.set(prev, F)
+    ok, prev = _set(k, ctx, q_prev, field)
+    if not ok:
+        return None
     if prev is None:  # the reference's own attitude: the general path's first
         if strategy._start0 is None:
             strategy._start0 = _attitude_of(ctx.robot, strategy.ref0)

@@ -48,16 +48,31 @@ def is_kernel(obj) -> bool:
 
 
 def callees(fn) -> list:
-    """The kernels of other source files that ``fn`` names: globals, or ``module.attr``."""
+    """The kernels of other source files that ``fn`` names (globals, or ``module.attr``),
+    directly or through the kernels of its own file that it names, recursively: a kernel that
+    reaches another file's kernel only through a helper of its own file keeps a compiled copy
+    of it too (searched_pose.solve_searched_w reached six_r_candidates.raw_candidates through
+    three helpers, and kept a stale copy after raw_candidates changed)."""
     own = inspect.getfile(fn)
-    names = set(fn.__code__.co_names)
-    out = []
-    for name in sorted(names):
-        obj = fn.__globals__.get(name)
-        cands = ([getattr(obj, n, None) for n in sorted(names)]
-                 if isinstance(obj, types.ModuleType) else [obj])
-        out.extend(c for c in cands if is_kernel(c) and inspect.getfile(c.py_func) != own)
-    return out
+    out, seen, todo = {}, set(), [fn]
+    while todo:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        names = set(f.__code__.co_names)
+        for name in sorted(names):
+            obj = f.__globals__.get(name)
+            cands = ([getattr(obj, n, None) for n in sorted(names)]
+                     if isinstance(obj, types.ModuleType) else [obj])
+            for c in cands:
+                if not is_kernel(c):
+                    continue
+                if inspect.getfile(c.py_func) != own:
+                    out.setdefault(id(c), c)
+                else:
+                    todo.append(c.py_func)
+    return list(out.values())
 
 
 def _stamp_of(kernel) -> object:

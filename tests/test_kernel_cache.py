@@ -64,3 +64,31 @@ def test_a_callee_edit_recompiles_its_callers(tmp_path):
     (pkg / "callee.py").write_text(CALLEE.format(v=21))  # the caller's file is unchanged
     edited = _run(tmp_path)
     assert edited["out"] == 42 and edited["caller"]["misses"] == 1
+
+
+CALLER_THROUGH_HELPER = """
+from catenary_pin._numba_cache import jit
+from kpkg.callee import value
+
+@jit()
+def helper():
+    return value()
+
+@jit()
+def twice():
+    return 2 * helper()
+"""
+
+
+def test_a_callee_reached_through_a_helper_of_the_callers_file_recompiles_it(tmp_path):
+    """The caller names only a kernel of its own file, which names the other file's kernel:
+    the edit of that file still reaches the caller (it once kept the stale copy)."""
+    pkg = tmp_path / "kpkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "callee.py").write_text(CALLEE.format(v=1))
+    (pkg / "caller.py").write_text(CALLER_THROUGH_HELPER)
+    assert _run(tmp_path)["out"] == 2
+    (pkg / "callee.py").write_text(CALLEE.format(v=21))
+    edited = _run(tmp_path)
+    assert edited["out"] == 42 and edited["caller"]["misses"] == 1

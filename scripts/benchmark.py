@@ -159,7 +159,8 @@ TRACIK_EPS = 0.5e-6 / np.sqrt(3.0)
 ARMS = (("panda", "panda_hand_tcp"), ("xarm7", "link_eef"), ("ur5", "tool0"),
         ("kinova", "j2s6s200_end_effector"), ("z1", "link06"),
         ("baxter", "left_gripper_base_link"), ("tiago_no_hand", "arm_tool_link"),
-        ("centauro", "ball1_tip"))
+        ("centauro", "ball1_tip"), ("pr2", "l_gripper_tool_frame"),
+        ("alexander_v1.lowerBodyOnly", "LEFT_FOOT_IMU_LINK"))
 ARM_PEERS = ("fk-floor", "catenary-auto", "rtb-lm", "trac-ik")
 SHORT_ARM_TARGETS = 5  # --short: targets per arm and mode
 THIRD_PARTY = ROOT.parent / "shared" / "real-robots"

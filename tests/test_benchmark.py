@@ -21,7 +21,9 @@ ARMS = (("panda", "panda_hand_tcp", "offset_srs"), ("xarm7", "link_eef", "offset
         ("ur5", "tool0", "six_r"), ("kinova", "j2s6s200_end_effector", "six_r"),
         ("z1", "link06", "six_r"), ("baxter", "left_gripper_base_link", "searched_six_r"),
         ("tiago_no_hand", "arm_tool_link", "searched_six_r"),
-        ("centauro", "ball1_tip", "searched_six_r"))
+        ("centauro", "ball1_tip", "searched_six_r"),
+        ("pr2", "l_gripper_tool_frame", "searched_six_r"),
+        ("alexander_v1.lowerBodyOnly", "LEFT_FOOT_IMU_LINK", "six_r"))
 CASES = ("pa10/pose", "pa10/position", "iiwa14/pose", "iiwa14/position")
 THIRD_PARTY = ROOT.parent / "shared" / "real-robots" / "iiwa14_drake.urdf"
 ROW_KEYS = {"case", "robot", "mode", "peer", "status", "reason", "n_targets", "n_success",

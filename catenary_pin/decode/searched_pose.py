@@ -162,16 +162,30 @@ def _sub_pose(p, R, W, vals, o, S, X):
 
 
 @_jit
-def _solutions(W, C, C2, Q, N, Wk, X, reversed_):
-    """The 6R's checked solutions of the pose in ``X`` into ``Q[:m]`` (nodes into ``N``): m."""
+def _fits(a, lo, hi):
+    """Whether a 2 pi shift of angle ``a`` lies in ``[lo, hi]`` (with 1e-6 to spare: the
+    polish moves a solution by far less, and choose decides exactly)."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return True
+    return a + math.ceil((lo - 1e-6 - a) / TWO_PI) * TWO_PI <= hi + 1e-6
+
+
+@_jit
+def _solutions(W, C, C2, Q, N, Wk, X, reversed_, L):
+    """The 6R's checked solutions of the pose in ``X`` that fit the limits ``L`` (the others
+    could never be chosen, and skip the FK check) into ``Q[:m]`` (nodes into ``N``): m."""
     ps, Rs = X[0:3], X[3:12].reshape((3, 3))
     k = (raw_candidates(X[12:15], X[15:24].reshape((3, 3)), C2, Q, Wk) if reversed_
          else raw_candidates(ps, Rs, C, Q, Wk))
     tol, q, m = max(POLISH_TOL, 20.0 * C[O_DEFECT]), Wk[120:126], 0
     for i in range(k):
+        fits = True
         for j in range(6):
             a = -Q[i, 5 - j] if reversed_ else Q[i, j]
             q[j] = math.pi - ((math.pi - a) % TWO_PI)
+            fits = fits and _fits(q[j], L[0, j], L[1, j])
+        if not fits:
+            continue
         err = _fk_nodes(C, q, Rs, ps, N, m)
         if err > FAR:  # a least-squares branch: no solution within two Gauss-Newton steps
             continue
@@ -215,10 +229,10 @@ def _sample(p, R, W, d, v, byref, best, prune=True):
     const = _sub_pose(p, R, W, vals, o, S, X)
     C, C2, Wk = W[HDR:int(W[H_C2])], W[int(W[H_C2]):o_s], W[o_wk:o_q]
     Q, N = W[o_q:o_n].reshape((CAP, 6)), W[o_n:o_l].reshape((CAP, npost, 3))
-    m = _solutions(W, C, C2, Q, N, Wk, X, W[H_REV] != 0.0)
+    L = W[o_l:o_l + 18].reshape((3, 6))
+    m = _solutions(W, C, C2, Q, N, Wk, X, W[H_REV] != 0.0, L)
     if m == 0:
         return best, False, False
-    L = W[o_l:o_l + 18].reshape((3, 6))
     FR = W[int(W[H_FR]):int(W[H_FR]) + 3 * npost].reshape((npost, 3))
     b, _, key = choose(Q, N, m, L, FR, byref)
     if b >= 0:

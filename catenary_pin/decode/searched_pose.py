@@ -317,8 +317,9 @@ def solve_searched_w(p, R, W):
     """Scan the searched joint's samples for ``(p, R)`` in the general path's stages, choose,
     and write the configuration into ``W``. Returns 0, or CHECK_ALL (the chosen solution fails
     solve_6r's accuracy bound), BAD_INPUT (shapes, or a rotation off by more than ``Wk[132]``),
-    NO_SOLUTION (no closed-form solution at any sample) or LIMITS (none inside the limits): the
-    Python strategy decides (its reports and the repair are there)."""
+    NO_SOLUTION (no closed-form solution that fits the limits at any sample) or LIMITS (none
+    inside them after all): the Python strategy decides (its reports and the repair are
+    there)."""
     if p.shape[0] != 3 or R.shape[0] != 3 or R.shape[1] != 3:
         return BAD_INPUT
     o_s, byref = int(W[H_S]), W[H_BYREF] != 0.0

@@ -65,6 +65,7 @@ from catenary_pin.decode.six_r_pose import (
     LIMITS,
     NO_SOLUTION,
     SixRPose,
+    _fits,
     _fk_nodes,
 )
 from catenary_pin.decode.six_r_subproblems import _add, _d, _mm, _mv, _sub, _v
@@ -159,15 +160,6 @@ def _sub_pose(p, R, W, vals, o, S, X):
     pi_ = _mv((Rs[0], Rs[3], Rs[6], Rs[1], Rs[4], Rs[7], Rs[2], Rs[5], Rs[8]), ps)
     X[12], X[13], X[14] = -pi_[0], -pi_[1], -pi_[2]
     return const
-
-
-@_jit
-def _fits(a, lo, hi):
-    """Whether a 2 pi shift of angle ``a`` lies in ``[lo, hi]`` (with 1e-6 to spare: the
-    polish moves a solution by far less, and choose decides exactly)."""
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        return True
-    return a + math.ceil((lo - 1e-6 - a) / TWO_PI) * TWO_PI <= hi + 1e-6
 
 
 @_jit

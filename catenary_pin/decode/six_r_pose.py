@@ -95,6 +95,15 @@ def _fk_nodes(C, q, R, p, N, row):
 
 
 @_jit
+def _fits(a, lo, hi):
+    """Whether a 2 pi shift of angle ``a`` lies in ``[lo, hi]`` (with 1e-6 to spare: the
+    polish moves a solution by far less, and choose decides exactly)."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return True
+    return a + math.ceil((lo - 1e-6 - a) / TWO_PI) * TWO_PI <= hi + 1e-6
+
+
+@_jit
 def _quick(p, R, C, Q, N, Wk, L, F, by_ref):
     """The choice with solve_6r's accuracy check on the chosen solution only. Each candidate
     is treated as solve_6r treats it (its FK error within the polish tolerance: kept as it
@@ -105,10 +114,15 @@ def _quick(p, R, C, Q, N, Wk, L, F, by_ref):
     k = raw_candidates(p, R, C, Q, Wk)
     if k < 0:
         return BAD_INPUT
-    tol, q, m = max(POLISH_TOL, 20.0 * C[O_DEFECT]), Wk[120:126], 0
+    tol, q, m, fit = max(POLISH_TOL, 20.0 * C[O_DEFECT]), Wk[120:126], 0, 0
     for i in range(k):
+        fits = True
         for j in range(6):
             q[j] = math.pi - ((math.pi - Q[i, j]) % TWO_PI)
+            fits = fits and _fits(q[j], L[0, j], L[1, j])
+        if not fits:  # it could never be chosen: no FK check
+            continue
+        fit += 1
         err = _fk_nodes(C, q, R, p, N, m)
         if err > tol:
             Wk[126:132] = q
@@ -121,8 +135,8 @@ def _quick(p, R, C, Q, N, Wk, L, F, by_ref):
             else:
                 continue
         Q[m], m = q, m + 1
-    if m == 0:
-        return NO_SOLUTION
+    if m == 0:  # none fits the limits, or none is a solution: the general path decides
+        return NO_SOLUTION if fit else LIMITS
     best, _, _ = choose(Q, N, m, L, F, by_ref)
     if best < 0:
         return LIMITS

@@ -120,14 +120,17 @@ def test_the_position_scan_gives_the_python_strategys_answer(name, frame, tracki
         finally:
             solver._fast_position = True
         assert slow.success, slow.message
-        if fast is None:  # the samples found none inside the limits: the general path repairs
-            assert slow.extras["admissibility"]["stage"] == "limit_repair"
-            continue
-        served += 1
-        assert fast.success and fast.extras["admissibility"]["stage"] == "attitude_search"
+        assert fast is not None, i
+        assert fast.success
         assert np.linalg.norm(robot.ee_pose(fast.q).translation - p) <= 1e-6
         a = robot.chain_angles(fast.q)
         assert np.all((a >= solver.ctx.lo - 1e-9) & (a <= solver.ctx.hi + 1e-9))
+        stage = fast.extras["admissibility"]["stage"]
+        assert stage == slow.extras["admissibility"]["stage"]
+        if stage == "limit_repair":  # the same search found nothing: both repaired (the
+            continue                 # repair reaches the target, it does not choose)
+        served += 1
+        assert stage == "attitude_search"
         assert _key(robot, fast.q, field, prev) == pytest.approx(
             _key(robot, slow.q, field, prev), abs=1e-8), i
     assert served >= 5

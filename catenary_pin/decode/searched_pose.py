@@ -78,7 +78,7 @@ _jit = jit(nogil=True, fastmath=False)
 #: configuration and its slots; the counts.
 (H_WK, H_Q, H_N, H_L, H_FP, H_SLOTS, _FRAME, _TARGET, H_OUT, H_NN, _BYREF, H_C2, H_S,
  H_GRID, H_PRE, H_NPRE, H_BEST, H_X, H_REV, H_ORDER, H_FR, H_ATT, H_NATT, H_Q1P, H_NQ1P,
- H_PATIENCE, H_ENOUGH, H_RS) = range(28)
+ H_PATIENCE, H_ENOUGH, H_RS, H_NEAR) = range(29)
 HDR = 32
 #: Code of :func:`solve_position_w`: ``patience`` attitudes without an answer inside the limits
 #: (the Python strategy repairs the nearest exact solutions).
@@ -88,6 +88,9 @@ REPAIR = -5
 #: rescued none of the 2,040 such candidates of 1,200 Tiago samples (all 1.6 mm off or more),
 #: and their singular Jacobians made the steps 90 % of the scan's time.
 FAR = 1e-3
+#: Candidates kept that leave the limits least (unchecked; the repair's seeds, checked by the
+#: caller): a row of the sum of their excursions beyond the limits, then the chain's angles.
+NEAR, NEAR_ROW = 8, 9
 #: Per searched joint: revolute (1) or prismatic (0), axis, point at 0, lower, upper, reference.
 S_STRIDE = 10
 #: Per node carried by a searched joint: that joint's index, the point at 0, the field row.
@@ -163,9 +166,35 @@ def _sub_pose(p, R, W, vals, o, S, X):
 
 
 @_jit
-def _solutions(W, C, C2, Q, N, Wk, X, reversed_, L):
+def _keep_near(W, q, L, vals, o, base):
+    """Keeps ``q`` (the 6R's angles, after the searched values ``vals``) among the NEAR
+    candidates that leave the limits least, shifted as angles.nearest_equivalent shifts them;
+    ``base``: the searched values' own excursion."""
+    out = base
+    for j in range(6):
+        c = _near(q[j], L[0, j], L[1, j], L[2, j], True)
+        out += max(L[0, j] - c, 0.0) + max(c - L[1, j], 0.0)
+    o_k = int(W[H_NEAR])
+    if not out < W[o_k + NEAR_ROW * (NEAR - 1)]:
+        return
+    i = NEAR - 1
+    while i > 0 and W[o_k + NEAR_ROW * (i - 1)] > out:  # sorted insertion
+        W[o_k + NEAR_ROW * i:o_k + NEAR_ROW * (i + 1)] = \
+            W[o_k + NEAR_ROW * (i - 1):o_k + NEAR_ROW * i]
+        i -= 1
+    b = o_k + NEAR_ROW * i
+    W[b] = out
+    for j in range(o):
+        W[b + 1 + j] = vals[j]
+    for j in range(6):
+        W[b + 1 + o + j] = _near(q[j], L[0, j], L[1, j], L[2, j], True)
+
+
+@_jit
+def _solutions(W, C, C2, Q, N, Wk, X, reversed_, L, vals, o, base):
     """The 6R's checked solutions of the pose in ``X`` that fit the limits ``L`` (the others
-    could never be chosen, and skip the FK check) into ``Q[:m]`` (nodes into ``N``): m."""
+    could never be chosen, and skip the FK check: the least excursions are kept, unchecked,
+    for the repair) into ``Q[:m]`` (nodes into ``N``): m."""
     ps, Rs = X[0:3], X[3:12].reshape((3, 3))
     k = (raw_candidates(X[12:15], X[15:24].reshape((3, 3)), C2, Q, Wk) if reversed_
          else raw_candidates(ps, Rs, C, Q, Wk))
@@ -177,6 +206,7 @@ def _solutions(W, C, C2, Q, N, Wk, X, reversed_, L):
             q[j] = math.pi - ((math.pi - a) % TWO_PI)
             fits = fits and _fits(q[j], L[0, j], L[1, j])
         if not fits:
+            _keep_near(W, q, L, vals, o, base)
             continue
         err = _fk_nodes(C, q, Rs, ps, N, m)
         if err > FAR:  # a least-squares branch: no solution within two Gauss-Newton steps
@@ -222,7 +252,10 @@ def _sample(p, R, W, d, v, byref, best, prune=True):
     C, C2, Wk = W[HDR:int(W[H_C2])], W[int(W[H_C2]):o_s], W[o_wk:o_q]
     Q, N = W[o_q:o_n].reshape((CAP, 6)), W[o_n:o_l].reshape((CAP, npost, 3))
     L = W[o_l:o_l + 18].reshape((3, 6))
-    m = _solutions(W, C, C2, Q, N, Wk, X, W[H_REV] != 0.0, L)
+    base = 0.0
+    for j in range(o):  # the searched values' own excursion (a torso's reference may leave)
+        base += max(S[S_STRIDE * j + 7] - vals[j], 0.0) + max(vals[j] - S[S_STRIDE * j + 8], 0.0)
+    m = _solutions(W, C, C2, Q, N, Wk, X, W[H_REV] != 0.0, L, vals, o, base)
     if m == 0:
         return best, False, False
     FR = W[int(W[H_FR]):int(W[H_FR]) + 3 * npost].reshape((npost, 3))
@@ -253,6 +286,13 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best):
             best, f, _ = _sample(p, R, W, d, v, byref, best)
             found = found or f
     return best, found
+
+
+@_jit
+def _reset_near(W):
+    o_k = int(W[H_NEAR])
+    for i in range(NEAR):
+        W[o_k + NEAR_ROW * i] = math.inf
 
 
 @_jit
@@ -324,6 +364,7 @@ def solve_searched_w(p, R, W):
             dev = max(dev, abs(x - (1.0 if i == j else 0.0)))
     if not (dev <= W[int(W[H_WK]) + 132] and math.isfinite(p[0] + p[1] + p[2])):
         return BAD_INPUT
+    _reset_near(W)
     if o == 0:  # a 6R alone (read from its tip): one sample
         best, found, _ = _sample(p, R, W, 0.0, 0.0, byref, math.inf)
     else:
@@ -392,6 +433,7 @@ def solve_position_w(p, W):
         tors[0], tors[1], tors[3] = S[9], S[7], S[8]
         tors[2] = S[7] + (S[8] - S[7]) / 2.0
     nt = 4 if o == 2 else 1
+    _reset_near(W)
     best, useful, found, at = math.inf, 0, False, -1
     for k in range(n_att):
         for i in range(9):
@@ -480,7 +522,8 @@ class SearchedPose(SixRPose):
                  ("best", 13 + len(grids[2])), ("X", 24),
                  ("order", len(grids[0]) + 1), ("slots", 2 * n),
                  ("frame", 12), ("target", 12), ("att", 9 * (1 + n_att)),
-                 ("q1p", len(q1p)), ("rs", 13), ("out", len(q0))]
+                 ("q1p", len(q1p)), ("rs", 13), ("near", NEAR * NEAR_ROW),
+                 ("out", len(q0))]
         off, at = {}, HDR
         for name, size in sizes:
             off[name], at = at, at + size
@@ -489,7 +532,8 @@ class SearchedPose(SixRPose):
                         (H_SLOTS, "slots"), (H_FRAME, "frame"), (H_TARGET, "target"),
                         (H_OUT, "out"), (H_C2, "C2"), (H_S, "S"), (H_GRID, "grid"),
                         (H_PRE, "pre"), (H_BEST, "best"), (H_X, "X"), (H_ORDER, "order"),
-                        (H_FR, "FR"), (H_ATT, "att"), (H_Q1P, "q1p"), (H_RS, "rs")):
+                        (H_FR, "FR"), (H_ATT, "att"), (H_Q1P, "q1p"), (H_RS, "rs"),
+                        (H_NEAR, "near")):
             W[h] = off[name]
         W[H_NN], W[H_NPRE], W[H_REV] = npost, len(pre), float(reversed_)
         W[H_NATT], W[H_NQ1P], W[H_PATIENCE], W[H_ENOUGH] = 1 + n_att, len(q1p), patience, enough
@@ -561,6 +605,13 @@ class SearchedPose(SixRPose):
         reference's own); ``p`` float64, C order."""
         self.W[self.off["att"]:self.off["att"] + 9] = start.ravel()
         return solve_position_w(p, self.W)
+
+    def nearest(self) -> np.ndarray:
+        """The chain angles (k, n) of the last solve's candidates that leave the limits least,
+        least first (not checked by FK: the caller checks them)."""
+        b, n = self.off["near"], self.n_searched + 6
+        rows = self.W[b:b + NEAR * NEAR_ROW].reshape(NEAR, NEAR_ROW)
+        return rows[np.isfinite(rows[:, 0]), 1:1 + n].copy()
 
     @property
     def angles(self) -> np.ndarray:

@@ -25,7 +25,7 @@ from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.decode.paired_6r import PairedSixRSolver
 from catenary_pin.decode.reversed_6r import ReversedSixRSolver
 from catenary_pin.decode.screw import ScrewChain
-from catenary_pin.decode.searched_pose import SearchedPose
+from catenary_pin.decode.searched_pose import LIMITS, NO_SOLUTION, REPAIR, SearchedPose
 from catenary_pin.decode.six_r import SixRSolver
 from catenary_pin.decode.six_r_kernel import SixRKernel
 from catenary_pin.decode.six_r_layout import MAX_NODES
@@ -139,6 +139,41 @@ class SearchedSixRStrategy:
         (:func:`~catenary_pin.decode.searched_pose.solve_position_w`: the same attitudes,
         samples, stopping rules and choice as :meth:`solve`'s) and one Pinocchio FK."""
         return compiled_position(self, position, q_prev, field)
+
+    def _near_found(self, position, rotation) -> list[np.ndarray]:
+        """The kernel's candidates that leave the limits least, those that reach the target
+        (by the chain's FK to 1e-9): the repair's seeds, as :meth:`_repair` takes them."""
+        a = self.kernel.nearest() if rotation is not None else self.position_kernel.nearest()
+        if not len(a):
+            return []
+        T = self.full.fk_many(a)
+        err = np.max(np.abs(T[:, :3, 3] - position), axis=1)
+        if rotation is not None:
+            err = np.maximum(err, np.max(np.abs(T[:, :3, :3] - rotation).reshape(len(a), -1),
+                                         axis=1))
+        return [a[err <= 1e-9]]
+
+    def pose_miss(self, code, position, rotation, prev) -> IKResult | None:
+        """The scan's stages found nothing inside the limits: :meth:`solve`'s repair from the
+        candidates that leave them least, straight away; None (the general path decides and
+        reports) where it fails, or the kernel declined."""
+        if code not in (LIMITS, NO_SOLUTION):
+            return None
+        ref = prev if prev is not None else self.ref0
+        repaired = self._repair(self._near_found(position, rotation), position, ref, rotation)
+        return None if repaired is None else self._finish(repaired, position, rotation, prev,
+                                                          "limit_repair")
+
+    def position_miss(self, code, position, prev) -> IKResult | None:
+        """``PATIENCE`` attitudes without an answer inside the limits: :meth:`solve`'s repair
+        from the candidates that leave them least, straight away; None (the general path goes
+        on with the attitudes) where it fails."""
+        if code != REPAIR:
+            return None
+        ref = prev if prev is not None else self.ref0
+        repaired = self._repair(self._near_found(position, None), position, ref)
+        return None if repaired is None else self._finish(repaired, position, None, prev,
+                                                          "limit_repair")
 
     def solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
         """The full pose's first stage in one kernel call

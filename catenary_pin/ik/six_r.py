@@ -33,7 +33,7 @@ import numpy as np
 
 from catenary_pin.decode.reversed_6r import ReversedSixRSolver
 from catenary_pin.decode.screw import ScrewChain
-from catenary_pin.decode.searched_pose import SearchedPose
+from catenary_pin.decode.searched_pose import LIMITS, NO_SOLUTION, SearchedPose
 from catenary_pin.decode.six_r import SixRSolver
 from catenary_pin.decode.six_r_kernel import MAX_NODES, SixRKernel, choose
 from catenary_pin.decode.six_r_pose import SixRPose
@@ -174,6 +174,16 @@ class SixRStrategy:
         (:func:`~catenary_pin.decode.searched_pose.solve_position_w`: the same attitudes,
         order, stopping rule and choice as :meth:`solve`'s) and one Pinocchio FK."""
         return compiled_position(self, position, q_prev, field)
+
+    def position_miss(self, code, position, prev) -> IKResult | None:
+        """No attitude had an answer inside the limits: :meth:`solve`'s repair, straight away
+        (its search would find the same nothing); None (the general path reports) where the
+        repair fails too, or the input was not the kernel's to judge."""
+        if code not in (LIMITS, NO_SOLUTION):
+            return None
+        repaired = self._repair(position, prev if prev is not None else self.ref0)
+        return None if repaired is None else self._finish(repaired, position, None, prev,
+                                                          "limit_repair")
 
     def _candidates(self, position, rotation) -> int:
         """Solves the pose into ``self.bufs`` (solutions, node points); returns how many. The
@@ -363,8 +373,13 @@ def compiled_pose(strategy, position, rotation, q_prev, field, stage: str) -> IK
         position = np.ascontiguousarray(position)
     if rotation.strides != _R_STRIDES:
         rotation = np.ascontiguousarray(rotation)  # Pinocchio's SE3.rotation is column-major
-    if not _set(k, ctx, q_prev, field)[0] or k.solve(position, rotation) < 0:
+    ok, prev = _set(k, ctx, q_prev, field)
+    if not ok:
         return None
+    code = k.solve(position, rotation)
+    if code < 0:
+        miss = getattr(strategy, "pose_miss", None)
+        return None if miss is None else miss(code, position, rotation, prev)
     pos_err, rot_err = k.check()
     if not (pos_err <= ctx.pos_tol and rot_err <= strategy.rot_tol):
         return None
@@ -396,8 +411,9 @@ def compiled_position(strategy, position, q_prev, field) -> IKResult | None:
         start = strategy._start0
     else:
         start = _attitude_of(ctx.robot, prev)
-    if k.solve_position(position, start) < 0:
-        return None
+    code = k.solve_position(position, start)
+    if code < 0:  # the strategy may repair without the general path's second search
+        return strategy.position_miss(code, position, prev)
     pos_err, _ = k.check()
     if not pos_err <= ctx.pos_tol:
         return None

@@ -1,7 +1,7 @@
 """One full pose of a searched arm (joints ahead of a closed-form 6R: Tiago's torso and first
 joint, PR2's, Romeo's trunk, Centauro's) in one compiled call: the scan over the searched
-joint's samples that :class:`catenary_pin.ik.searched_six_r.SearchedSixRStrategy` runs in
-Python first, with the same samples, keys and choice.
+joints' samples that :class:`catenary_pin.ik.searched_six_r.SearchedSixRStrategy` runs in
+Python, in the same stages, with the same samples, keys and choice.
 
 At each sample ``s`` of the searched joints, :math:`G(s) = E_0(d)\\,E_1(q_1)` (rotation
 :math:`R_G`, translation :math:`t_G`) leaves the 6R pose :math:`G^{-1} T`, solved in closed form

@@ -15,6 +15,10 @@ limits, the exact solutions that leave them least, moved into them, seed a limit
 Gauss-Newton repair (stage ``limit_repair``, confirmed by FK like every answer); a miss after
 that is ``not_found`` (a sampled search, not a certificate). Position targets add the attitude
 search of :mod:`catenary_pin.ik.six_r`, with the same repair after ``PATIENCE`` attitudes.
+Where the 6R has a closed form (from either end), the whole scan of a full pose, and the
+attitude search of a position target, run in one compiled call
+(:mod:`catenary_pin.decode.searched_pose`: the same samples, stages, keys and choice), and a
+miss goes to the repair from the candidates the kernel kept, without a second search.
 """
 
 from __future__ import annotations
@@ -117,9 +121,9 @@ class SearchedSixRStrategy:
                 self.q1_position, PATIENCE)
 
     def _compiled_scan(self) -> SearchedPose | None:
-        """The first stage of the full pose (the reference's torso, the searched joint's grid)
-        in one compiled call, where the general path would only rank the exact solutions:
-        a closed-form 6R (from either end), the limits on, no node constraints."""
+        """The full pose's scan (every stage of :meth:`_full`) in one compiled call, where the
+        general path would only rank the exact solutions: a closed-form 6R (from either end),
+        the limits on, no node constraints."""
         ctx, o = self.ctx, self.ctx.options
         k6, rev = self.k6, isinstance(self.solver, ReversedSixRSolver)
         if rev:
@@ -176,10 +180,11 @@ class SearchedSixRStrategy:
                                                           "limit_repair")
 
     def solve_pose_compiled(self, position, rotation, q_prev, field) -> IKResult | None:
-        """The full pose's first stage in one kernel call
-        (:func:`~catenary_pin.decode.searched_pose.solve_searched_w`: the same samples, keys
-        and choice as :meth:`_full`'s first) and one Pinocchio FK; None where the general path
-        decides (:func:`~catenary_pin.ik.six_r.compiled_pose`)."""
+        """The full pose's scan in one kernel call
+        (:func:`~catenary_pin.decode.searched_pose.solve_searched_w`: the same samples, stages,
+        keys and choice as :meth:`_full`) and one Pinocchio FK; a miss is repaired
+        (:meth:`pose_miss`); None where the general path decides
+        (:func:`~catenary_pin.ik.six_r.compiled_pose`)."""
         return compiled_pose(self, position, rotation, q_prev, field, "q1_search")
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:

@@ -129,8 +129,9 @@ class SixRStrategy:
             self.solver = SixRSolver(self.chain, tol=tol)
             # Rotations are exact to 1e-12 here: the general path projects them onto SO(3).
             self.k6 = robot_kernel(robot, self.solver, rotation_tol=1e-12)
-        except UnsupportedStructureError:  # a spherical shoulder: the chain read from its tip
-            self.solver, self.k6 = ReversedSixRSolver(self.chain, tol=tol), None
+        except UnsupportedStructureError:  # read from its tip (a spherical shoulder, or
+            self.solver, self.k6 = ReversedSixRSolver(self.chain, tol=tol), None  # 3-5 parallel)
+        rev = isinstance(self.solver, ReversedSixRSolver)
         o = ctx.options
         # The compiled full pose (IKSolver's hook for a strategy with a ``kernel``): where the
         # general path would only shift the angles into the limits and check them by FK.
@@ -150,7 +151,7 @@ class SixRStrategy:
         if plain and self.k6 is not None:
             F0 = np.broadcast_to(self.default_field, self.k6.nodes.shape[1:])
             self.kernel = SixRPose(robot, self.k6, ctx.lo, ctx.hi, self.ref0, F0)
-        elif plain and self.k6 is None and _kernel_nodes(robot) is not None:
+        elif plain and rev and _kernel_nodes(robot) is not None:
             # read from its tip: the searched scan's kernel with no joint searched
             node_joint, home = _kernel_nodes(robot)
             F0 = np.broadcast_to(self.default_field, home.shape)
@@ -163,8 +164,8 @@ class SixRStrategy:
         self._start0 = None
         none = (np.zeros(0),) * 4
         self.position_kernel = position_kernel(
-            self, self.chain, 0, self.k6 if self.k6 is not None else self.solver.kernel,
-            self.k6 is None, none, np.zeros(0), 1 << 30)
+            self, self.chain, 0, self.solver.kernel if rev else self.k6, rev, none,
+            np.zeros(0), 1 << 30)
 
     def held_points(self, position, rotation) -> dict[str, np.ndarray]:
         return {"target": position}

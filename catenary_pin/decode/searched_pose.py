@@ -86,7 +86,7 @@ REPAIR = -5
 #: Pose error (metres, rotation entries) beyond which a candidate is dropped unpolished: the
 #: least-squares branches of a 6R pose out of reach at that sample. Two Gauss-Newton steps
 #: rescued none of the 2,040 such candidates of 1,200 Tiago samples (all 1.6 mm off or more),
-#: and their singular Jacobians made the steps 90 % of the scan's time.
+#: and their singular Jacobians (lstsq in LAPACK) made the scan 4x slower (Tiago: 537 -> 124 us).
 FAR = 1e-3
 #: Candidates kept that leave the limits least (unchecked; the repair's seeds, checked by the
 #: caller): a row of the sum of their excursions beyond the limits, then the chain's angles.

@@ -123,7 +123,7 @@ def _newton(C, q, R, p, Wk, N, row):
 def _gauss6(Wk, e):
     """``J^-1 e`` into ``e`` (``J``: the Jacobian in Wk[12:48], rows; Wk[48:84] scratch) by
     Gaussian elimination with partial pivoting: lstsq's step for a well-conditioned J, without
-    its allocations and LAPACK call (7 us of the 9 us of a Tiago 6R solve went there). False,
+    its allocations and LAPACK call (two steps on a Tiago candidate: 15 -> 1.2 us). False,
     ``e`` unusable, when a pivot falls below 1e-12 of J's largest entry: lstsq decides."""
     scale = 0.0
     for i in range(36):

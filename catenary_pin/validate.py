@@ -202,3 +202,26 @@ def as_point(name: str, value) -> np.ndarray:
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InvalidArgumentError(name, f"expected 3 finite numbers, got {value!r}")
     return p
+
+
+_F64 = np.dtype(np.float64)
+
+
+def kernel_pose(position, rotation=None) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """A compiled path's target as float64 C-order arrays, a position (3,) and, unless None, a
+    rotation (3, 3) (Pinocchio's SE3.rotation, column-major, is copied); None for anything else,
+    which the general path validates and names. A few attribute tests, no conversion: the
+    compiled full poses run in microseconds."""
+    if not (type(position) is np.ndarray and position.dtype is _F64
+            and position.shape == (3,)):
+        return None
+    if position.strides != (8,):
+        position = np.ascontiguousarray(position)
+    if rotation is None:
+        return position, None
+    if not (type(rotation) is np.ndarray and rotation.dtype is _F64
+            and rotation.shape == (3, 3)):
+        return None
+    if rotation.strides != (24, 8):
+        rotation = np.ascontiguousarray(rotation)
+    return position, rotation

@@ -16,6 +16,11 @@
   scripts/bootstrap.py --no-system && .venv/bin/python -m catenary_pin.track ellipse``, timed in
   its phases (pip, the numba warm-up, the main job): the time to a result should be pip's.
 
+* ``--arm NAME[:FRAME][:position]`` (repeatable): the first solve of that arm in a fresh process
+  (load it, make an ``IKSolver``, solve one FK target, full pose unless ``position``) with an
+  empty numba cache, then with the cache that run filled: the 6-DOF and searched arms compile
+  their kernels at their first solve.
+
 Prints a table and, with ``--json``, writes the figures. No threshold is asserted anywhere.
 """
 
@@ -97,6 +102,32 @@ def main_job(checkout: bool, tmp: Path) -> dict:
             "eager_first_compile_line": eager_lines[0] if eager_lines else None}
 
 
+FIRST_SOLVE = """
+import sys, numpy as np, catenary_pin as cp
+name, frame, mode = sys.argv[1], sys.argv[2] or None, sys.argv[3]
+r = cp.load_robot(name, ee_frame=frame) if frame else cp.load_robot(name)
+M = r.ee_pose(r.random_configuration(np.random.default_rng(0)))
+res = cp.IKSolver(r).solve(M.translation, M.rotation if mode == "pose" else None)
+assert res.success, res.message
+"""
+
+
+def first_solve(spec: str, tmp: Path, k: int) -> dict:
+    """One arm's first solve (``NAME[:FRAME][:position]``) from the checkout in a fresh process,
+    with an empty numba cache (the ``k``-th of ``tmp``), then with the cache that run filled."""
+    parts = spec.split(":")
+    mode = "position" if parts[-1] == "position" else "pose"
+    parts = parts[:-1] if parts[-1] in ("pose", "position") else parts
+    name, frame = parts[0], (parts[1] if len(parts) > 1 else "")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT),
+                                                       sysconfig.get_paths()["purelib"]]),
+               NUMBA_CACHE_DIR=str(tmp / f"numba-cache-{k}"))
+    cmd = [sys.executable, "-c", FIRST_SOLVE, name, frame, mode]
+    cold, _ = _timed(cmd, env, tmp)
+    warm, _ = _timed(cmd, env, tmp)
+    return {"arm": spec, "mode": mode, "cold_s": cold, "warm_s": warm}
+
+
 def fresh_clone(tmp: Path) -> dict:
     """A clone's bootstrap and main job, in phases (the bootstrap's own lines mark them)."""
     clone = tmp / "clone"
@@ -133,6 +164,9 @@ def table(res: dict) -> str:
         rows.append((f"track ellipse, cold, compiling ({job['source']})",
                      f"{job['eager_cold_s']:.1f} s",
                      f"{job['eager_ratio']:.2f}x warm (CATENARY_PIN_COMPILE=eager)"))
+    for f in res.get("first_solve", ()):
+        rows.append((f"first solve of {f['arm']} ({f['mode']}), cold cache", f"{f['cold_s']:.1f} s",
+                     f"warm {f['warm_s']:.1f} s"))
     if "clone" in res:
         c = res["clone"]
         rows.append(("fresh clone: bootstrap pip", f"{c['pip_s']:.0f} s", ""))
@@ -151,6 +185,8 @@ def main(argv=None) -> int:
                    help="run the main job from the checkout instead of a wheel")
     p.add_argument("--no-job", action="store_true", help="skip the cold/warm main job")
     p.add_argument("--clone", action="store_true", help="also time a fresh clone's bootstrap")
+    p.add_argument("--arm", action="append", default=[], metavar="NAME[:FRAME][:position]",
+                   help="also time this arm's first solve, cold and warm cache (repeatable)")
     a = p.parse_args(argv)
     if a.repeats < 1:
         p.error("--repeats must be at least 1")
@@ -163,6 +199,11 @@ def main(argv=None) -> int:
         res["import"] = import_times(sys.executable, a.repeats, dict(os.environ), outside)
         if not a.no_job:
             res["main_job"] = main_job(a.checkout, tmp)
+        if a.arm:
+            solves = tmp / "first_solve"
+            solves.mkdir()
+            res["first_solve"] = [first_solve(spec, solves, k)
+                                 for k, spec in enumerate(a.arm)]
         if a.clone:
             res["clone"] = fresh_clone(tmp)
     print(table(res))

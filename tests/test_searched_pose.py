@@ -75,12 +75,19 @@ def test_the_scan_gives_the_python_strategys_answer(arm, tracking):
 
 
 def test_solve_goes_through_the_scan(arm):
+    """IKSolver.solve answers a Pinocchio pose (column-major rotation) from the kernel's call:
+    the configuration is the one the kernel wrote."""
     robot, solver = arm
+    kernel = solver.strategy.kernel
+    idx, two, _ = robot._chain_slots()
+    slots = np.concatenate([idx, idx[two] + 1])  # the chain's entries of a configuration
     qs, poses = _targets(robot, solver, 5, 4)
     for M in poses:
+        kernel.q[slots] = np.nan  # only the kernel's call can fill them again
         res = solver.solve(M.translation, M.rotation)
-        assert res.success
-        assert res.backend == "closed_form"
+        assert res.success and res.backend == "closed_form"
+        assert np.all(np.isfinite(kernel.q))
+        np.testing.assert_array_equal(res.q, kernel.q)
 
 
 def test_a_pose_out_of_reach_is_left_to_the_general_path(arm):

@@ -461,14 +461,20 @@ def solve_position_w(p, W):
     return _finish(p, R, W, o)
 
 
-def chain_constants(chain, counts=(), points=None, defect: float = 0.0) -> np.ndarray:
-    """The 6R kernel's constants that its FK reads (axes, points, tip, nodes, defect), for a
-    chain whose own closed form is not the one solved (read from its tip instead)."""
+def chain_constants(chain, defect: float = 0.0) -> np.ndarray:
+    """The 6R kernel's constants that its FK reads (axes, points, tip, defect), for a chain
+    whose own closed form is not the one solved (read from its tip instead)."""
     C = np.zeros(C_SIZE)
     C[O_W:O_W + 18], C[O_R:O_R + 18] = chain.axes.ravel(), chain.points.ravel()
     C[O_TIP:O_TIP + 9], C[O_TIP + 9:O_TIP + 12] = chain.tip[:3, :3].ravel(), chain.tip[:3, 3]
-    C[O_DEFECT], C[O_NN] = defect, len(counts)
-    for k, (c, x) in enumerate(zip(counts, points if points is not None else (), strict=True)):
+    C[O_DEFECT] = defect
+    return C
+
+
+def _with_nodes(C, counts, points) -> np.ndarray:
+    """``C`` with the nodes its FK follows: per node the joints it follows and its point."""
+    C[O_NN] = len(counts)
+    for k, (c, x) in enumerate(zip(counts, points, strict=True)):
         C[O_NODES + 4 * k], C[O_NODES + 4 * k + 1:O_NODES + 4 * k + 4] = c, x
     return C
 
@@ -502,14 +508,10 @@ class SearchedPose(SixRPose):
         sub = ScrewChain(full.axes[o:], full.points[o:], full.revolute[o:], full.tip,
                          full.joints[o:])
         counts = [int(node_joint[k]) - o + 1 for k in post]
-        C = chain_constants(sub, counts, home[post], kernel.solver.defect)
-        C2 = kernel.C
-        if not reversed_:  # the 6R's own constants, its nodes added
-            C = kernel.C.copy()
-            C[O_NN] = len(counts)
-            for k, (c, x) in enumerate(zip(counts, home[post], strict=True)):
-                C[O_NODES + 4 * k], C[O_NODES + 4 * k + 1:O_NODES + 4 * k + 4] = c, x
-            C2 = C
+        # FK and nodes on the chain itself; the candidates from the chain solved (C2)
+        C = chain_constants(sub, kernel.solver.defect) if reversed_ else kernel.C.copy()
+        C = _with_nodes(C, counts, home[post])
+        C2 = kernel.C if reversed_ else C
         idx, two, q0 = robot._chain_slots()
         n = o + 6
         atts, q1p, patience, enough = position if position is not None else (

@@ -41,9 +41,7 @@ from catenary_pin.ik import result as st
 from catenary_pin.ik.context import SolveContext, slots
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.shape import NodeSolution, ProblemShape
-
-_F64 = np.dtype(np.float64)
-_P_STRIDES, _R_STRIDES = (8,), (24, 8)
+from catenary_pin.validate import kernel_pose
 
 #: Samples of q7 over its range (the full pose's search), and of the turn about S-T.
 Q7_SAMPLES = 64
@@ -185,14 +183,10 @@ class OffsetSRSStrategy:
         strategy's own Data confirms it on the requested frame. None hands over to the general
         path (which validates the input and names a bad argument, and reports failures)."""
         k, ctx = self.pose, self.ctx
-        if not (type(position) is np.ndarray and type(rotation) is np.ndarray
-                and position.dtype is _F64 and rotation.dtype is _F64
-                and position.shape == (3,) and rotation.shape == (3, 3)):
+        target = kernel_pose(position, rotation) if rotation is not None else None
+        if target is None:
             return None
-        if position.strides != _P_STRIDES:
-            position = np.ascontiguousarray(position)
-        if rotation.strides != _R_STRIDES:
-            rotation = np.ascontiguousarray(rotation)  # Pinocchio's SE3.rotation is column-major
+        position, rotation = target
         if q_prev is None and field is None:
             k.set()
         else:

@@ -44,9 +44,7 @@ from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.refine import refine_bounded
 from catenary_pin.ik.result import IKResult
 from catenary_pin.nodes.shape import NodeSolution
-
-_F64 = np.dtype(np.float64)
-_P_STRIDES, _R_STRIDES = (8,), (24, 8)
+from catenary_pin.validate import kernel_pose
 
 #: Tool axes and rolls of the position target's attitude search.
 AXES, ROLLS = 96, 6
@@ -151,9 +149,9 @@ class SixRStrategy:
         if plain and self.k6 is not None:
             F0 = np.broadcast_to(self.default_field, self.k6.nodes.shape[1:])
             self.kernel = SixRPose(robot, self.k6, ctx.lo, ctx.hi, self.ref0, F0)
-        elif plain and rev and _kernel_nodes(robot) is not None:
+        elif plain and rev and (nodes := _kernel_nodes(robot)) is not None:
             # read from its tip: the searched scan's kernel with no joint searched
-            node_joint, home = _kernel_nodes(robot)
+            node_joint, home = nodes
             F0 = np.broadcast_to(self.default_field, home.shape)
             none = (np.zeros(0),) * 4
             self.kernel = SearchedPose(robot, self.chain, 0, self.solver.kernel, True, none,
@@ -366,14 +364,10 @@ def compiled_pose(strategy, position, rotation, q_prev, field, stage: str) -> IK
     solution inside the limits (the retries and the reports are the general path's), or an FK
     check above tolerance."""
     k, ctx = strategy.kernel, strategy.ctx
-    if not (type(position) is np.ndarray and type(rotation) is np.ndarray
-            and position.dtype is _F64 and rotation.dtype is _F64
-            and position.shape == (3,) and rotation.shape == (3, 3)):
+    target = kernel_pose(position, rotation) if rotation is not None else None
+    if target is None:
         return None
-    if position.strides != _P_STRIDES:
-        position = np.ascontiguousarray(position)
-    if rotation.strides != _R_STRIDES:
-        rotation = np.ascontiguousarray(rotation)  # Pinocchio's SE3.rotation is column-major
+    position, rotation = target
     ok, prev = _set(k, ctx, q_prev, field)
     if not ok:
         return None
@@ -399,10 +393,10 @@ def compiled_position(strategy, position, q_prev, field) -> IKResult | None:
     None where the general path decides (input other than a float64 (3,) array, no answer
     inside the limits, a repair, an FK check above tolerance)."""
     k, ctx = strategy.position_kernel, strategy.ctx
-    if not (type(position) is np.ndarray and position.dtype is _F64 and position.shape == (3,)):
+    target = kernel_pose(position)
+    if target is None:
         return None
-    if position.strides != _P_STRIDES:
-        position = np.ascontiguousarray(position)
+    position = target[0]
     ok, prev = _set(k, ctx, q_prev, field)
     if not ok:
         return None

@@ -52,6 +52,7 @@ from catenary_pin.decode.six_r_layout import (
     O_R,
     O_TIP,
     O_W,
+    O_WC,
     POLISH_TOL,
     TWO_PI,
     W_SIZE,
@@ -196,6 +197,12 @@ def _solutions(W, C, C2, Q, N, Wk, X, reversed_, L, vals, o, base):
     could never be chosen, and skip the FK check: the least excursions are kept, unchecked,
     for the repair) into ``Q[:m]`` (nodes into ``N``): m."""
     ps, Rs = X[0:3], X[3:12].reshape((3, 3))
+    # A candidate within FAR (largest entry) of the 6R's pose, whose inverse the reversed chain
+    # solves, has its wrist centre within FAR (2 + 3 (|ps| + |tip - wc|)) of the target's:
+    # a wrist whose subproblems miss by more writes nothing.
+    Cs = C2 if reversed_ else C
+    Wk[133] = FAR * (2.0 + 3.0 * (math.sqrt(_d(_v(X, 0), _v(X, 0))) + math.sqrt(_d(
+        _sub(_v(Cs, O_TIP + 9), _v(Cs, O_WC)), _sub(_v(Cs, O_TIP + 9), _v(Cs, O_WC))))))
     k = (raw_candidates(X[12:15], X[15:24].reshape((3, 3)), C2, Q, Wk) if reversed_
          else raw_candidates(ps, Rs, C, Q, Wk))
     tol, q, m = max(POLISH_TOL, 20.0 * C[O_DEFECT]), Wk[120:126], 0

@@ -43,6 +43,7 @@ from catenary_pin.decode.six_r_subproblems import (
     _sp1,
     _sp2,
     _sp3,
+    _sp3_gap,
     _sub,
     _trig,
     _v,
@@ -59,36 +60,50 @@ def _put(Q, k, t1, t2, t3, t4, t5, t6):
 
 
 @_jit
-def _spherical(Rg, pg, C, Q):
-    """A spherical wrist's candidates into ``Q`` (shoulder rows ``i``, then ``2i, 2i + 1``)."""
+def _far(g, gap):
+    return gap > 0.0 and g > gap
+
+
+@_jit
+def _spherical(Rg, pg, C, Q, gap):
+    """A spherical wrist's candidates into ``Q`` (shoulder rows ``i``, then ``2i, 2i + 1``).
+    ``gap > 0``: a position subproblem whose target distance (or component) lies more than
+    ``gap`` outside what it reaches writes nothing, since any configuration's wrist centre
+    misses its target by at least that much."""
     w1, w2, w3, w4, w5, w6 = _v(C, 0), _v(C, 3), _v(C, 6), _v(C, 9), _v(C, 12), _v(C, 15)
     r1, r2, r3, wc, s, v6 = _v(C, 18), _v(C, 21), _v(C, 24), _v(C, O_WC), _v(C, O_S), _v(C, 66)
     pw, case, n = _add(_mv(Rg, wc), pg), C[O_CASE], 0
     if case == 0:  # axes 2, 3 parallel: SP4 in t1, SP3 in t3, SP1 in t2
         z = _sub(pw, r1)
         zp = _lc(1.0, z, -_d(w1, z), w1)
-        a, b, ls = _trig(_d(w2, zp), _d(w2, _x(w1, zp)),
-                         _d(w2, _sub(wc, r1)) - _d(w1, z) * _d(w2, w1))
-        for i in range(1 if ls else 2):
+        ta, tb, tc = _d(w2, zp), _d(w2, _x(w1, zp)), _d(w2, _sub(wc, r1)) - _d(w1, z) * _d(w2, w1)
+        a, b, ls = _trig(ta, tb, tc)
+        for i in range(0 if _far(abs(tc) - math.hypot(ta, tb), gap) else (1 if ls else 2)):
             t1 = -(a if i == 0 else b)
             e = _sub(_add(_rot(w1, -t1, z), r1), r2)
-            c3, d3, ls3 = _sp3(w3, _sub(wc, r3), _sub(r2, r3), math.sqrt(_d(e, e)))
+            de = math.sqrt(_d(e, e))
+            if _far(_sp3_gap(w3, _sub(wc, r3), _sub(r2, r3), de), gap):
+                continue
+            c3, d3, ls3 = _sp3(w3, _sub(wc, r3), _sub(r2, r3), de)
             for j in range(1 if ls3 else 2):
                 t3 = c3 if j == 0 else d3
                 x3 = _sub(_add(_rot(w3, t3, _sub(wc, r3)), r3), r2)
                 n = _put(Q, n, t1, _sp1(w2, x3, e), t3, 0.0, 0.0, 0.0)
     elif case == 1:  # axes 1, 2 meet at s: SP3 in t3, SP2 in (t1, t2)
         e = _sub(pw, s)
-        c3, d3, ls3 = _sp3(w3, _sub(wc, r3), _sub(s, r3), math.sqrt(_d(e, e)))
-        for j in range(1 if ls3 else 2):
+        de = math.sqrt(_d(e, e))
+        c3, d3, ls3 = _sp3(w3, _sub(wc, r3), _sub(s, r3), de)
+        far = _far(_sp3_gap(w3, _sub(wc, r3), _sub(s, r3), de), gap)
+        for j in range(0 if far else (1 if ls3 else 2)):
             t3 = c3 if j == 0 else d3
             a1, a2, b1, b2, one = _sp2(w1, w2, _add(_rot(w3, t3, _sub(wc, r3)), _sub(r3, s)), e)
             n = _put(Q, n, a1, a2, t3, 0.0, 0.0, 0.0)
             n = n if one else _put(Q, n, b1, b2, t3, 0.0, 0.0, 0.0)
     else:  # axes 2, 3 meet at s: SP3 in t1, SP2 in (t2, t3)
         z, e = _sub(pw, r1), _sub(wc, s)
-        a, b, ls = _sp3(w1, z, _sub(s, r1), math.sqrt(_d(e, e)))
-        for i in range(1 if ls else 2):
+        de = math.sqrt(_d(e, e))
+        a, b, ls = _sp3(w1, z, _sub(s, r1), de)
+        for i in range(0 if _far(_sp3_gap(w1, z, _sub(s, r1), de), gap) else (1 if ls else 2)):
             t1 = -(a if i == 0 else b)
             a2, a3, b2, b3, one = _sp2(w2, w3, e, _add(_rot(w1, -t1, z), _sub(r1, s)))
             n = _put(Q, n, t1, a2, a3, 0.0, 0.0, 0.0)
@@ -168,7 +183,8 @@ def _parallel(Rg, pg, C, Q):
 @_jit
 def raw_candidates(p, R, C, Q, Wk):
     """The subproblems' candidates of ``(p, R)`` into ``Q``, unchecked: how many (-1: not
-    finite, or not a rotation to ``Wk[132]``)."""
+    finite, or not a rotation to ``Wk[132]``; a spherical wrist's beyond the gap ``Wk[133]``
+    are not written)."""
     Rt, dev = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1],
                R[2, 2]), 0.0
     for i in range(9):
@@ -180,5 +196,5 @@ def raw_candidates(p, R, C, Q, Wk):
         return -1
     Rg = _mm(Rt, C[O_TINV:O_TINV + 9])
     pg = _add(_mv(Rt, _v(C, O_TINV + 9)), (p[0], p[1], p[2]))
-    return _spherical(Rg, pg, C, Q) if C[O_KIND] == 0.0 else _parallel(Rg, pg, C, Q)
+    return _spherical(Rg, pg, C, Q, Wk[133]) if C[O_KIND] == 0.0 else _parallel(Rg, pg, C, Q)
 

@@ -100,6 +100,15 @@ def _sp2(k1, k2, p, q):
 
 
 @_jit
+def _sp3_gap(k, p, q, d):
+    """How far ``d`` lies outside the distances ``|q - rot(k, t) p|`` reaches (0 inside)."""
+    kp, kq = _d(k, p), _d(k, q)
+    pp, qq = _lc(1.0, p, -kp, k), _lc(1.0, q, -kq, k)
+    npp, nqq, h = math.sqrt(_d(pp, pp)), math.sqrt(_d(qq, qq)), (kp - kq) ** 2
+    return max(math.sqrt(h + (npp - nqq) ** 2) - d, d - math.sqrt(h + (npp + nqq) ** 2), 0.0)
+
+
+@_jit
 def _sp3(k, p, q, d):
     """subproblems.sp3: ``|q - rot(k, t) p| = d``; (first, second, least squares)."""
     kp, kq = _d(k, p), _d(k, q)

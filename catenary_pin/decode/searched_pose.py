@@ -39,6 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin._numba_cache import jit
+from catenary_pin.decode.potential_bound import B_STRIDE, bound_rows, lower_bound
 from catenary_pin.decode.six_r_candidates import raw_candidates
 from catenary_pin.decode.six_r_kernel import _fk, _newton, _smin_above, choose
 from catenary_pin.decode.six_r_layout import (
@@ -76,10 +77,12 @@ _jit = jit(nogil=True, fastmath=False)
 #: Header entries beyond six_r_pose's (whose H_FRAME, H_TARGET and H_BYREF keep their places):
 #: offsets of the reversed chain's constants, the searched joints, the samples, the nodes of
 #: the searched joints, the 6R's field rows, the best angles, the scratch pose, the
-#: configuration and its slots; the counts.
+#: configuration and its slots; the counts; whether the candidates nearest the limits are kept
+#: (on a second pass after a miss only: keeping them cost about 1 us a sample); the tip's
+#: inverse placement at angles 0 and the rows of the potential's lower bound.
 (H_WK, H_Q, H_N, H_L, H_FP, H_SLOTS, _FRAME, _TARGET, H_OUT, H_NN, _BYREF, H_C2, H_S,
  H_GRID, H_PRE, H_NPRE, H_BEST, H_X, H_REV, H_ORDER, H_FR, H_ATT, H_NATT, H_Q1P, H_NQ1P,
- H_PATIENCE, H_ENOUGH, H_RS, H_NEAR) = range(29)
+ H_PATIENCE, H_ENOUGH, H_RS, H_NEAR, H_KEEP, H_MINV, H_BOUND) = range(32)
 HDR = 32
 #: Code of :func:`solve_position_w`: ``patience`` attitudes without an answer inside the limits
 #: (the Python strategy repairs the nearest exact solutions).
@@ -131,11 +134,9 @@ def _near(a, lo, hi, ref, revolute):
 
 
 @_jit
-def _sub_pose(p, R, W, vals, o, S, X):
-    """The 6R's target ``G^-1 T`` at searched values ``vals`` into ``X`` (position, rotation
-    row-major; then the same inverted when the chain is read from its tip), the 6R's field rows
-    rotated by ``R_G^T`` into the FR part, and the potential of ``G``'s own part."""
-    o_fp, o_fr, npost = int(W[H_FP]), int(W[H_FR]), int(W[H_NN])
+def _frame(W, vals, o, S):
+    """``G`` (the searched joints' motion at ``vals``) and the potential of the nodes that
+    the searched joints carry."""
     o_pre, npre = int(W[H_PRE]), int(W[H_NPRE])
     G = ((1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
     const = 0.0
@@ -146,6 +147,16 @@ def _sub_pose(p, R, W, vals, o, S, X):
             if W[b] == j:
                 x = _add(_mv(G[0], (W[b + 1], W[b + 2], W[b + 3])), G[1])
                 const += _d(x, (W[b + 4], W[b + 5], W[b + 6]))
+    return G, const
+
+
+@_jit
+def _sub_pose(p, R, W, vals, o, S, X):
+    """The 6R's target ``G^-1 T`` at searched values ``vals`` into ``X`` (position, rotation
+    row-major; then the same inverted when the chain is read from its tip), the 6R's field rows
+    rotated by ``R_G^T`` into the FR part, and the potential of ``G``'s own part."""
+    o_fp, o_fr, npost = int(W[H_FP]), int(W[H_FR]), int(W[H_NN])
+    G, const = _frame(W, vals, o, S)
     Rg, tg = G
     Rt = (Rg[0], Rg[3], Rg[6], Rg[1], Rg[4], Rg[7], Rg[2], Rg[5], Rg[8])
     for k in range(npost):
@@ -213,7 +224,8 @@ def _solutions(W, C, C2, Q, N, Wk, X, reversed_, L, vals, o, base):
             q[j] = math.pi - ((math.pi - a) % TWO_PI)
             fits = fits and _fits(q[j], L[0, j], L[1, j])
         if not fits:
-            _keep_near(W, q, L, vals, o, base)
+            if W[H_KEEP] != 0.0:
+                _keep_near(W, q, L, vals, o, base)
             continue
         err = _fk_nodes(C, q, Rs, ps, N, m)
         if err > FAR:  # a least-squares branch: no solution within two Gauss-Newton steps
@@ -281,17 +293,40 @@ def _sample(p, R, W, d, v, byref, best, prune=True):
 @_jit
 def _stage(p, R, W, torsos, q1s, skip, byref, best):
     """Every sample of ``torsos`` x ``q1s`` (a torso within 1e-12 of one in ``skip`` was
-    tried before); the best key and whether any sample had a solution."""
-    found = False
-    for d in torsos:
+    tried before); the best key and whether any sample had a solution. With the field, the
+    samples go in the order of their potential's lower bound (potential_bound), and stop
+    where it reaches the best potential found."""
+    found, nq = False, len(q1s)
+    lbs = np.empty(len(torsos) * nq)
+    o = int(W[int(W[H_S])])
+    S = W[int(W[H_S]) + 1:int(W[H_S]) + 1 + S_STRIDE * o]
+    Rt = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2])
+    o_m, o_bd = int(W[H_MINV]), int(W[H_BOUND])
+    T = (_mm(Rt, W[o_m:o_m + 9]), _add(_mv(Rt, _v(W, o_m + 9)), (p[0], p[1], p[2])))
+    F, B, npost = W[int(W[H_FP]):], W[o_bd:], int(W[H_NN])
+    vals = np.empty(2)
+    for i, d in enumerate(torsos):
         seen = False
         for x in skip:
             seen = seen or abs(d - x) <= 1e-12
-        if seen:
+        for iv in range(nq):
+            if seen:
+                lbs[i * nq + iv] = math.inf
+            elif byref:
+                lbs[i * nq + iv] = 0.0
+            else:
+                vals[0], vals[o - 1] = d, q1s[iv]
+                G, c = _frame(W, vals, o, S)
+                lb = c + lower_bound(G, T, F, B, npost)  # inf: no solution here
+                lbs[i * nq + iv] = -math.inf if math.isnan(lb) else lb
+    order = np.arange(len(lbs)) if byref else np.argsort(lbs, kind="mergesort")
+    for i in order:
+        if lbs[i] == math.inf:  # a torso tried before, or no solution at this sample
             continue
-        for v in q1s:
-            best, f, _ = _sample(p, R, W, d, v, byref, best)
-            found = found or f
+        if not lbs[i] < best:  # no sample left can beat the best
+            break
+        best, f, _ = _sample(p, R, W, torsos[i // nq], q1s[i % nq], byref, best)
+        found = found or f
     return best, found
 
 
@@ -371,11 +406,15 @@ def solve_searched_w(p, R, W):
             dev = max(dev, abs(x - (1.0 if i == j else 0.0)))
     if not (dev <= W[int(W[H_WK]) + 132] and math.isfinite(p[0] + p[1] + p[2])):
         return BAD_INPUT
-    _reset_near(W)
-    if o == 0:  # a 6R alone (read from its tip): one sample
-        best, found, _ = _sample(p, R, W, 0.0, 0.0, byref, math.inf)
-    else:
-        best, found = _scan(p, R, W, S, o, byref)
+    for keep in range(2):  # a miss: the same samples again, keeping the repair's seeds
+        W[H_KEEP] = float(keep)
+        _reset_near(W)
+        if o == 0:  # a 6R alone (read from its tip): one sample
+            best, found, _ = _sample(p, R, W, 0.0, 0.0, byref, math.inf)
+        else:
+            best, found = _scan(p, R, W, S, o, byref)
+        if found and best < math.inf:
+            break
     if not found:
         return NO_SOLUTION
     if best == math.inf:
@@ -440,7 +479,28 @@ def solve_position_w(p, W):
         tors[0], tors[1], tors[3] = S[9], S[7], S[8]
         tors[2] = S[7] + (S[8] - S[7]) / 2.0
     nt = 4 if o == 2 else 1
-    _reset_near(W)
+    for keep in range(2):  # a miss: the same attitudes again, keeping the repair's seeds
+        W[H_KEEP] = float(keep)
+        _reset_near(W)
+        best, found, at, code = _attitudes(p, R, W, tors, nt, q1p, o, byref, n_att, o_att,
+                                           patience, enough)
+        if code == 0 and found and best < math.inf:
+            break
+    if code != 0:
+        return code
+    if not found:
+        return NO_SOLUTION
+    if best == math.inf:
+        return LIMITS
+    for i in range(9):
+        R[i // 3, i % 3] = W[o_att + 9 * at + i]
+    return _finish(p, R, W, o)
+
+
+@_jit
+def _attitudes(p, R, W, tors, nt, q1p, o, byref, n_att, o_att, patience, enough):
+    """solve_position_w's search: the best key, whether any sample had a closed-form
+    solution, the attitude of the best, and 0 or REPAIR."""
     best, useful, found, at = math.inf, 0, False, -1
     for k in range(n_att):
         for i in range(9):
@@ -458,14 +518,8 @@ def solve_position_w(p, W):
         if useful >= enough or (useful and k + 1 >= patience):
             break
         if k + 1 == patience:
-            return REPAIR
-    if not found:
-        return NO_SOLUTION
-    if best == math.inf:
-        return LIMITS
-    for i in range(9):
-        R[i // 3, i % 3] = W[o_att + 9 * at + i]
-    return _finish(p, R, W, o)
+            return best, found, at, REPAIR
+    return best, found, at, 0
 
 
 def chain_constants(chain, defect: float = 0.0) -> np.ndarray:
@@ -532,6 +586,7 @@ class SearchedPose(SixRPose):
                  ("order", len(grids[0]) + 1), ("slots", 2 * n),
                  ("frame", 12), ("target", 12), ("att", 9 * (1 + n_att)),
                  ("q1p", len(q1p)), ("rs", 13), ("near", NEAR * NEAR_ROW),
+                 ("minv", 12), ("bound", B_STRIDE * npost),
                  ("out", len(q0))]
         off, at = {}, HDR
         for name, size in sizes:
@@ -542,13 +597,19 @@ class SearchedPose(SixRPose):
                         (H_OUT, "out"), (H_C2, "C2"), (H_S, "S"), (H_GRID, "grid"),
                         (H_PRE, "pre"), (H_BEST, "best"), (H_X, "X"), (H_ORDER, "order"),
                         (H_FR, "FR"), (H_ATT, "att"), (H_Q1P, "q1p"), (H_RS, "rs"),
-                        (H_NEAR, "near")):
+                        (H_NEAR, "near"), (H_MINV, "minv"), (H_BOUND, "bound")):
             W[h] = off[name]
         W[H_NN], W[H_NPRE], W[H_REV] = npost, len(pre), float(reversed_)
         W[H_NATT], W[H_NQ1P], W[H_PATIENCE], W[H_ENOUGH] = 1 + n_att, len(q1p), patience, enough
         W[off["att"] + 9:off["att"] + 9 * (1 + n_att)] = np.ravel(atts)
         W[off["q1p"]:off["q1p"] + len(q1p)] = q1p
         W[off["C"]:off["C"] + C_SIZE], W[off["C2"]:off["C2"] + C_SIZE] = C, C2
+        Minv = np.linalg.inv(full.tip)
+        W[off["minv"]:off["minv"] + 12] = np.concatenate([Minv[:3, :3].ravel(), Minv[:3, 3]])
+        if post:
+            W[off["bound"]:off["bound"] + B_STRIDE * len(post)] = bound_rows(
+                full.axes, full.points, o, np.asarray(node_joint)[post], home[post],
+                full.tip[:3, 3], FAR).ravel()
         W[off["Wk"] + 132] = 1e-12  # the rotation tolerance (raw_candidates reads Wk[132])
         s = off["S"]
         W[s] = o

@@ -1,0 +1,143 @@
+"""A lower bound on a searched arm's node potential at one sample of its searched joints,
+before the 6R behind them is solved: the compiled scan
+(:mod:`catenary_pin.decode.searched_pose`) takes the samples in the order of this bound and
+stops once it reaches the best potential found, which no sample left can then beat.
+
+The 6R's joints are ``o .. n - 1``. A point on a joint's axis is fixed in both links that the
+joint joins, so its distance to any point of either link is constant. A path of such points
+(the feet of the common perpendiculars of consecutive axes) bounds the distance of node
+``x_k``, carried by joint ``j``, from a point ``a`` on axis ``o`` (placed by the sample) by
+``r_a``, the sum of the path's segments through axes ``o .. j``, and from a point ``b`` on the
+last axis (placed by the target) by ``r_b``, through axes ``j + 1 .. n - 1``. So ``x_k`` lies in
+the lens of two balls, and for the field row ``f`` the least of ``f . x`` over it is one of
+
+- ``f . (a - r_a u)`` or ``f . (b - r_b u)``, ``u = f / |f|``, where that point lies in the
+  other ball;
+- else ``f . c - rho |f - (f . n) n|`` on the circle where the spheres meet (centre ``c``,
+  normal ``n``, radius ``rho``).
+
+A node carried by joint ``o`` lies on a circle about axis ``o``, one carried by joint ``n - 2``
+on a circle about axis ``n - 1`` fixed to the target, and one carried by the last joint is
+placed by the target: those terms are exact. The bound holds for every configuration at the
+sample, the joint limits aside; where a lens is empty (its balls apart by more than a pose
+error of ``far`` allows), the sample has no solution, and the bound is infinite.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from catenary_pin._numba_cache import jit
+from catenary_pin.decode.six_r_subproblems import _add, _d, _lc, _mv, _sub, _v
+
+_jit = jit(nogil=True, fastmath=False)
+
+#: Per node: its kind, then a point (the ball's centre ``a``, or a circle's centre), a radius,
+#: a second point (``b``, or the node itself when the target places it), its radius, an axis.
+TIP, FIRST, LAST, LENS = 1.0, 2.0, 3.0, 4.0
+B_STRIDE = 12
+
+
+def _feet(w1, r1, w2, r2) -> tuple[np.ndarray, np.ndarray]:
+    """Points on the axis lines ``(w1, r1)`` and ``(w2, r2)`` at their common perpendicular
+    (parallel axes: ``r1`` and its foot on the second)."""
+    c = np.cross(w1, w2)
+    d = r2 - r1
+    if c @ c < 1e-18:
+        return r1, r1 + (d - (d @ w2) * w2)
+    return (r1 + np.cross(d, w2) @ c / (c @ c) * w1,
+            r2 + np.cross(d, w1) @ c / (c @ c) * w2)
+
+
+def bound_rows(axes, points, o, node_joint, home, tip, far) -> np.ndarray:
+    """The rows (one per node carried by the 6R, in order) that :func:`lower_bound` reads:
+    ``axes``, ``points`` the whole chain's axis lines at angles 0, ``o`` the searched joints,
+    ``node_joint`` the chain joint carrying each of these nodes, ``home`` their places at 0,
+    ``tip`` the tip's position at 0. ``far``: the largest pose error (largest entry) of a
+    configuration that counts as a solution; balls further apart than that allows mark the
+    sample as having none."""
+    n = len(axes)
+    fp, fm = {}, {}  # the feet on axis i towards i + 1, and on axis i + 1 towards i
+    for i in range(n - 1):
+        fp[i], fm[i + 1] = _feet(axes[i], points[i], axes[i + 1], points[i + 1])
+    rows = np.zeros((len(node_joint), B_STRIDE))
+    for k, (j, x) in enumerate(zip(node_joint, home, strict=True)):
+        row = rows[k]
+        if j == n - 1:
+            row[0], row[5:8] = TIP, x
+            continue
+        if j in (o, n - 2):
+            i = o if j == o else n - 1
+            c = points[i] + ((x - points[i]) @ axes[i]) * axes[i]
+            row[0] = FIRST if j == o else LAST
+            row[1:4], row[4], row[9:12] = c, np.linalg.norm(x - c), axes[i]
+            continue
+        ra, cur = 0.0, fp[o]
+        for i in range(o + 1, j + 1):
+            ra, cur = ra + np.linalg.norm(fm[i] - cur), fm[i]
+            if i < j:
+                ra, cur = ra + np.linalg.norm(fp[i] - cur), fp[i]
+        ra += np.linalg.norm(x - cur)
+        rb, cur = 0.0, x
+        for i in range(j + 1, n):
+            rb, cur = rb + np.linalg.norm(fm[i] - cur), fm[i]
+            if i < n - 1:
+                rb, cur = rb + np.linalg.norm(fp[i] - cur), fp[i]
+        # a pose within far moves b by at most far (sqrt 3 + 3 |b - tip|)
+        row[0], row[1:4], row[4], row[5:8], row[8] = LENS, fp[o], ra, cur, rb
+        row[9] = far * (2.0 + 3.0 * np.linalg.norm(cur - tip))
+    return rows
+
+
+@_jit
+def _circle_min(f, c, w, rho):
+    g = _lc(1.0, f, -_d(f, w), w)
+    return _d(f, c) - rho * math.sqrt(_d(g, g))
+
+
+@_jit
+def _lens_min(f, a, ra, b, rb, slack):
+    e = _sub(b, a)
+    dist = math.sqrt(_d(e, e))
+    if dist > ra + rb + slack:  # no configuration at this sample
+        return math.inf
+    nf = math.sqrt(_d(f, f))
+    if nf == 0.0:
+        return 0.0
+    xa, xb = _lc(1.0, a, -ra / nf, f), _lc(1.0, b, -rb / nf, f)
+    ea, eb = _sub(xa, b), _sub(xb, a)
+    if _d(ea, ea) <= rb * rb:
+        return _d(f, xa)
+    if _d(eb, eb) <= ra * ra:
+        return _d(f, xb)
+    if dist >= ra + rb or dist == 0.0:  # apart by less than the slack
+        return max(_d(f, xa), _d(f, xb))
+    h = (dist * dist + ra * ra - rb * rb) / (2.0 * dist)
+    nv = _lc(1.0 / dist, e, 0.0, e)
+    return _circle_min(f, _lc(1.0, a, h, nv), nv, math.sqrt(max(ra * ra - h * h, 0.0)))
+
+
+@_jit
+def lower_bound(G, T, F, B, n):
+    """The least node potential ``sum_k F[k] . x_k`` of the ``n`` nodes of rows ``B`` over
+    every configuration at a sample: ``G`` places axis ``o`` (the searched joints' motion),
+    ``T`` the last link (the target times the tip's inverse placement at 0); each a rotation
+    (9, row-major) and a translation. Infinite where two balls lie too far apart for any
+    configuration within ``far`` of the target (:func:`bound_rows`)."""
+    out = 0.0
+    for k in range(n):
+        f, b = _v(F, 3 * k), B_STRIDE * k
+        kind = B[b]
+        if kind == TIP:
+            out += _d(f, _add(_mv(T[0], _v(B, b + 5)), T[1]))
+            continue
+        M = G if kind == FIRST or kind == LENS else T
+        c = _add(_mv(M[0], _v(B, b + 1)), M[1])
+        if kind == LENS:
+            out += _lens_min(f, c, B[b + 4], _add(_mv(T[0], _v(B, b + 5)), T[1]), B[b + 8],
+                             B[b + 9])
+        else:
+            out += _circle_min(f, c, _mv(M[0], _v(B, b + 9)), B[b + 4])
+    return out

@@ -30,14 +30,15 @@ import math
 import numpy as np
 
 from catenary_pin._numba_cache import jit
-from catenary_pin.decode.six_r_subproblems import _add, _d, _lc, _mv, _sub, _v
+from catenary_pin.decode.six_r_subproblems import _add, _d, _lc, _mv, _sub, _v, _x
 
 _jit = jit(nogil=True, fastmath=False)
 
-#: Per node: its kind, then a point (the ball's centre ``a``, or a circle's centre), a radius,
-#: a second point (``b``, or the node itself when the target places it), its radius, an axis.
+#: Per node: its kind; a point ``a`` on axis ``o`` and its radius; a point ``b`` on the last axis
+#: (or the node itself, where the target places it) and its radius; a circle's centre, axis
+#: and radius; the slack of an empty set.
 TIP, FIRST, LAST, LENS = 1.0, 2.0, 3.0, 4.0
-B_STRIDE = 12
+B_STRIDE = 17
 
 
 def _feet(w1, r1, w2, r2) -> tuple[np.ndarray, np.ndarray]:
@@ -68,12 +69,6 @@ def bound_rows(axes, points, o, node_joint, home, tip, far) -> np.ndarray:
         if j == n - 1:
             row[0], row[5:8] = TIP, x
             continue
-        if j in (o, n - 2):
-            i = o if j == o else n - 1
-            c = points[i] + ((x - points[i]) @ axes[i]) * axes[i]
-            row[0] = FIRST if j == o else LAST
-            row[1:4], row[4], row[9:12] = c, np.linalg.norm(x - c), axes[i]
-            continue
         ra, cur = 0.0, fp[o]
         for i in range(o + 1, j + 1):
             ra, cur = ra + np.linalg.norm(fm[i] - cur), fm[i]
@@ -85,9 +80,16 @@ def bound_rows(axes, points, o, node_joint, home, tip, far) -> np.ndarray:
             rb, cur = rb + np.linalg.norm(fm[i] - cur), fm[i]
             if i < n - 1:
                 rb, cur = rb + np.linalg.norm(fp[i] - cur), fp[i]
-        # a pose within far moves b by at most far (sqrt 3 + 3 |b - tip|)
-        row[0], row[1:4], row[4], row[5:8], row[8] = LENS, fp[o], ra, cur, rb
-        row[9] = far * (2.0 + 3.0 * np.linalg.norm(cur - tip))
+        row[0] = FIRST if j == o else LAST if j == n - 2 else LENS
+        row[1:4], row[4], row[5:8], row[8] = fp[o], ra, cur, rb
+        if j in (o, n - 2):
+            i = o if j == o else n - 1
+            c = points[i] + ((x - points[i]) @ axes[i]) * axes[i]
+            row[9:12], row[12:15], row[15] = c, axes[i], np.linalg.norm(x - c)
+        # a pose within far moves a point y of the last link by far (sqrt 3 + 3 |y - tip|)
+        # at most: b, and the points of a circle about the last axis
+        row[16] = far * (2.0 + 3.0 * (np.linalg.norm(cur - tip) + np.linalg.norm(x - tip)
+                                      + row[15]))
     return rows
 
 
@@ -95,6 +97,27 @@ def bound_rows(axes, points, o, node_joint, home, tip, far) -> np.ndarray:
 def _circle_min(f, c, w, rho):
     g = _lc(1.0, f, -_d(f, w), w)
     return _d(f, c) - rho * math.sqrt(_d(g, g))
+
+
+@_jit
+def _arc_min(f, c, w, rho, m, r):
+    """The least ``f . x`` over the circle (centre ``c``, unit normal ``w``, radius ``rho``)
+    within the ball (``m``, ``r``); infinite where none of it is."""
+    e = _sub(c, m)
+    h = _lc(1.0, e, -_d(e, w), w)  # in the circle's plane: |x - m|^2 grows along h
+    nh, kap = math.sqrt(_d(h, h)), r * r - _d(e, e) - rho * rho
+    g = _lc(1.0, f, -_d(f, w), w)
+    ng = math.sqrt(_d(g, g))
+    if rho == 0.0 or nh == 0.0:  # the whole circle, or none of it, is inside
+        return _d(f, c) - rho * ng if kap >= 2.0 * rho * nh else math.inf
+    cap = kap / (2.0 * rho * nh)  # inside: the unit direction u of x - c has u . h / |h| <= cap
+    if cap < -1.0:
+        return math.inf
+    if ng == 0.0 or cap >= 1.0 or -_d(g, h) / (ng * nh) <= cap:
+        return _d(f, c) - rho * ng
+    hu = _lc(1.0 / nh, h, 0.0, h)  # the arc's ends: u = cap hu +- sqrt(1 - cap^2) (w x hu)
+    hp, sn = _x(w, hu), math.sqrt(max(1.0 - cap * cap, 0.0))
+    return _d(f, c) + rho * min(cap * _d(g, hu) + sn * _d(g, hp), cap * _d(g, hu) - sn * _d(g, hp))
 
 
 @_jit
@@ -120,24 +143,29 @@ def _lens_min(f, a, ra, b, rb, slack):
 
 
 @_jit
+def _at(M, B, b):
+    return _add(_mv(M[0], _v(B, b)), M[1])
+
+
+@_jit
 def lower_bound(G, T, F, B, n):
     """The least node potential ``sum_k F[k] . x_k`` of the ``n`` nodes of rows ``B`` over
     every configuration at a sample: ``G`` places axis ``o`` (the searched joints' motion),
     ``T`` the last link (the target times the tip's inverse placement at 0); each a rotation
-    (9, row-major) and a translation. Infinite where two balls lie too far apart for any
+    (9, row-major) and a translation. Infinite where a node's set is empty for any
     configuration within ``far`` of the target (:func:`bound_rows`)."""
     out = 0.0
     for k in range(n):
         f, b = _v(F, 3 * k), B_STRIDE * k
-        kind = B[b]
+        kind, slack = B[b], B[b + 16]
         if kind == TIP:
-            out += _d(f, _add(_mv(T[0], _v(B, b + 5)), T[1]))
-            continue
-        M = G if kind == FIRST or kind == LENS else T
-        c = _add(_mv(M[0], _v(B, b + 1)), M[1])
-        if kind == LENS:
-            out += _lens_min(f, c, B[b + 4], _add(_mv(T[0], _v(B, b + 5)), T[1]), B[b + 8],
-                             B[b + 9])
-        else:
-            out += _circle_min(f, c, _mv(M[0], _v(B, b + 9)), B[b + 4])
+            out += _d(f, _at(T, B, b + 5))
+        elif kind == LENS:
+            out += _lens_min(f, _at(G, B, b + 1), B[b + 4], _at(T, B, b + 5), B[b + 8], slack)
+        elif kind == FIRST:  # the circle about axis o, in the ball about b
+            out += _arc_min(f, _at(G, B, b + 9), _mv(G[0], _v(B, b + 12)), B[b + 15],
+                            _at(T, B, b + 5), B[b + 8] + slack)
+        elif kind == LAST:  # the circle about the last axis, in the ball about a
+            out += _arc_min(f, _at(T, B, b + 9), _mv(T[0], _v(B, b + 12)), B[b + 15],
+                            _at(G, B, b + 1), B[b + 4] + slack)
     return out

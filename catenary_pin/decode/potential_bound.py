@@ -52,43 +52,72 @@ def _feet(w1, r1, w2, r2) -> tuple[np.ndarray, np.ndarray]:
             r2 + np.cross(d, w1) @ c / (c @ c) * w2)
 
 
+class _Reach:
+    """Upper bounds on the distance between a point fixed in link ``j`` (moved by joints up to
+    ``j``) and one fixed in link ``m > j``, over every angle of joints ``j + 1 .. m``.
+
+    Across one joint (``m = j + 1``) the greatest distance is exact:
+    ``sqrt(h^2 + (rho_x + rho_y)^2)``, ``h`` their separation along the axis and ``rho`` their
+    distances from it. Across more, a point ``z`` on an axis ``i`` in between is fixed in links
+    ``i - 1`` and ``i``, so ``|x - y| <= |x - z| + |z - y|`` over joints ``j + 1 .. i - 1`` and
+    ``i + 1 .. m``; ``z`` is taken among the feet of the common perpendiculars on that axis and
+    the feet of ``x`` and ``y``, the least sum kept."""
+
+    def __init__(self, axes, points):
+        self.w, self.r, n = np.asarray(axes), np.asarray(points), len(axes)
+        self.feet = [[] for _ in range(n)]
+        for i in range(n - 1):
+            a, b = _feet(axes[i], points[i], axes[i + 1], points[i + 1])
+            self.feet[i].append(a)
+            self.feet[i + 1].append(b)
+
+    def on(self, i, x):
+        """The foot of ``x`` on axis ``i``."""
+        return self.r[i] + ((x - self.r[i]) @ self.w[i]) * self.w[i]
+
+    def __call__(self, x, j, y, m) -> float:
+        if m <= j:
+            return float(np.linalg.norm(x - y))
+        if m == j + 1:
+            w, r = self.w[m], self.r[m]
+            h = (x - y) @ w
+            rx = np.linalg.norm((x - r) - ((x - r) @ w) * w)
+            ry = np.linalg.norm((y - r) - ((y - r) @ w) * w)
+            return float(np.hypot(h, rx + ry))
+        return min(self(x, j, z, i - 1) + self(z, i, y, m) for i in range(j + 2, m + 1)
+                   for z in (*self.feet[i], self.on(i, x), self.on(i, y)))
+
+
 def bound_rows(axes, points, o, node_joint, home, tip, far) -> np.ndarray:
     """The rows (one per node carried by the 6R, in order) that :func:`lower_bound` reads:
     ``axes``, ``points`` the whole chain's axis lines at angles 0, ``o`` the searched joints,
     ``node_joint`` the chain joint carrying each of these nodes, ``home`` their places at 0,
     ``tip`` the tip's position at 0. ``far``: the largest pose error (largest entry) of a
     configuration that counts as a solution; balls further apart than that allows mark the
-    sample as having none."""
-    n = len(axes)
-    fp, fm = {}, {}  # the feet on axis i towards i + 1, and on axis i + 1 towards i
-    for i in range(n - 1):
-        fp[i], fm[i + 1] = _feet(axes[i], points[i], axes[i + 1], points[i + 1])
+    sample as having none. ``a`` (on axis ``o``) and ``b`` (on the last axis) are each the
+    foot, or the node's own foot, that gives the smaller radius."""
+    n, reach = len(axes), _Reach(axes, points)
     rows = np.zeros((len(node_joint), B_STRIDE))
     for k, (j, x) in enumerate(zip(node_joint, home, strict=True)):
         row = rows[k]
         if j == n - 1:
             row[0], row[5:8] = TIP, x
             continue
-        ra, cur = 0.0, fp[o]
-        for i in range(o + 1, j + 1):
-            ra, cur = ra + np.linalg.norm(fm[i] - cur), fm[i]
-            if i < j:
-                ra, cur = ra + np.linalg.norm(fp[i] - cur), fp[i]
-        ra += np.linalg.norm(x - cur)
-        rb, cur = 0.0, x
-        for i in range(j + 1, n):
-            rb, cur = rb + np.linalg.norm(fm[i] - cur), fm[i]
-            if i < n - 1:
-                rb, cur = rb + np.linalg.norm(fp[i] - cur), fp[i]
+        # a: fixed in link o, so joints o + 1 .. j; b: fixed in link n - 2, so j + 1 .. n - 2
+        ra, a = min(((reach(z, o, x, j), z) for z in (*reach.feet[o], reach.on(o, x))),
+                    key=lambda t: t[0])
+        rb, b = min(((reach(x, j, z, n - 2), z) for z in (*reach.feet[n - 1],
+                                                           reach.on(n - 1, x))),
+                    key=lambda t: t[0])
         row[0] = FIRST if j == o else LAST if j == n - 2 else LENS
-        row[1:4], row[4], row[5:8], row[8] = fp[o], ra, cur, rb
+        row[1:4], row[4], row[5:8], row[8] = a, ra, b, rb
         if j in (o, n - 2):
             i = o if j == o else n - 1
-            c = points[i] + ((x - points[i]) @ axes[i]) * axes[i]
+            c = reach.on(i, x)
             row[9:12], row[12:15], row[15] = c, axes[i], np.linalg.norm(x - c)
         # a pose within far moves a point y of the last link by far (sqrt 3 + 3 |y - tip|)
         # at most: b, and the points of a circle about the last axis
-        row[16] = far * (2.0 + 3.0 * (np.linalg.norm(cur - tip) + np.linalg.norm(x - tip)
+        row[16] = far * (2.0 + 3.0 * (np.linalg.norm(b - tip) + np.linalg.norm(x - tip)
                                       + row[15]))
     return rows
 

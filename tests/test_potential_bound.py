@@ -31,8 +31,9 @@ def test_the_bound_never_exceeds_a_configurations_potential(name, frame):
     strategy = cp.IKSolver(robot).strategy
     full, o = strategy.full, strategy.o
     post = np.flatnonzero(strategy._node_joint >= o)
-    rows = bound_rows(full.axes, full.points, o, strategy._node_joint[post],
-                      strategy._node_home[post], full.tip[:3, 3], sp.FAR)
+    rows = bound_rows(full.axes, full.points, strategy.ctx.lo, strategy.ctx.hi, o,
+                      strategy._node_joint[post], strategy._node_home[post], full.tip[:3, 3],
+                      sp.FAR)
     rng = np.random.default_rng(7)
     pin.seed(7)
     slack, n = [], len(post)
@@ -59,8 +60,9 @@ def test_the_scan_skips_samples_whose_balls_are_apart():
     strategy = cp.IKSolver(robot).strategy
     full, o = strategy.full, strategy.o
     post = np.flatnonzero(strategy._node_joint >= o)
-    rows = bound_rows(full.axes, full.points, o, strategy._node_joint[post],
-                      strategy._node_home[post], full.tip[:3, 3], sp.FAR)
+    rows = bound_rows(full.axes, full.points, strategy.ctx.lo, strategy.ctx.hi, o,
+                      strategy._node_joint[post], strategy._node_home[post], full.tip[:3, 3],
+                      sp.FAR)
     q = pin.neutral(robot.model)
     a = robot.chain_angles(q)
     pose = robot.ee_pose(q)

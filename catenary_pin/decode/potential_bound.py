@@ -36,9 +36,9 @@ _jit = jit(nogil=True, fastmath=False)
 
 #: Per node: its kind; a point ``a`` on axis ``o`` and its radius; a point ``b`` on the last axis
 #: (or the node itself, where the target places it) and its radius; a circle's centre, axis
-#: and radius; the slack of an empty set.
+#: and radius; the slack of an empty set; the inner radii about ``a`` and ``b``.
 TIP, FIRST, LAST, LENS = 1.0, 2.0, 3.0, 4.0
-B_STRIDE = 17
+B_STRIDE = 19
 
 
 def _feet(w1, r1, w2, r2) -> tuple[np.ndarray, np.ndarray]:
@@ -52,51 +52,88 @@ def _feet(w1, r1, w2, r2) -> tuple[np.ndarray, np.ndarray]:
             r2 + np.cross(d, w1) @ c / (c @ c) * w2)
 
 
+def _in_range(t, lo, hi) -> bool:
+    """Whether some 2 pi shift of angle ``t`` lies in ``[lo, hi]``."""
+    return bool(t + np.ceil((lo - t) / (2 * np.pi)) * 2 * np.pi <= hi)
+
+
 class _Reach:
-    """Upper bounds on the distance between a point fixed in link ``j`` (moved by joints up to
-    ``j``) and one fixed in link ``m > j``, over every angle of joints ``j + 1 .. m``.
+    """Bounds on the distance between a point fixed in link ``j`` (moved by joints up to
+    ``j``) and one fixed in link ``m > j``, over the angles of joints ``j + 1 .. m`` inside
+    their limits (widened by ``margin``).
 
-    Across one joint (``m = j + 1``) the greatest distance is exact:
-    ``sqrt(h^2 + (rho_x + rho_y)^2)``, ``h`` their separation along the axis and ``rho`` their
-    distances from it. Across more, a point ``z`` on an axis ``i`` in between is fixed in links
-    ``i - 1`` and ``i``, so ``|x - y| <= |x - z| + |z - y|`` over joints ``j + 1 .. i - 1`` and
-    ``i + 1 .. m``; ``z`` is taken among the feet of the common perpendiculars on that axis and
-    the feet of ``x`` and ``y``, the least sum kept."""
+    Across one joint (``m = j + 1``) the squared distance is ``A + B cos t + C sin t``; its
+    least and greatest over the joint's range are exact. Across more, a point ``z`` on an
+    axis ``i`` in between is fixed in links ``i - 1`` and ``i``: ``|x - y|`` is at most
+    ``|x - z| + |z - y|`` (joints ``j + 1 .. i - 1`` and ``i + 1 .. m``) and at least either
+    least distance less the other's greatest. ``z`` is taken among the feet of the common
+    perpendiculars on that axis and the feet of ``x`` and ``y``, the tightest kept. A point on
+    the axis of the joint after its link is fixed in the next link too (an elbow's distance
+    from the shoulder then depends on the elbow alone, and takes its limits)."""
 
-    def __init__(self, axes, points):
+    def __init__(self, axes, points, lo, hi, margin):
         self.w, self.r, n = np.asarray(axes), np.asarray(points), len(axes)
+        self.lo, self.hi = np.asarray(lo, float) - margin, np.asarray(hi, float) + margin
         self.feet = [[] for _ in range(n)]
         for i in range(n - 1):
             a, b = _feet(axes[i], points[i], axes[i + 1], points[i + 1])
             self.feet[i].append(a)
             self.feet[i + 1].append(b)
+        self._memo = {}
 
     def on(self, i, x):
         """The foot of ``x`` on axis ``i``."""
         return self.r[i] + ((x - self.r[i]) @ self.w[i]) * self.w[i]
 
-    def __call__(self, x, j, y, m) -> float:
+    def _on_axis(self, i, x) -> bool:
+        return bool(np.linalg.norm(x - self.on(i, x)) <= 1e-9)
+
+    def _joint(self, x, y, m) -> tuple[float, float]:
+        w, r = self.w[m], self.r[m]
+        u, v = x - r, y - r
+        va = (v @ w) * w
+        A, B, C = u @ u + v @ v - 2 * (u @ va), -2 * (u @ (v - va)), -2 * (u @ np.cross(w, v))
+        rho, t0 = np.hypot(B, C), np.arctan2(C, B)  # A + rho cos(t - t0)
+        lo, hi = self.lo[m], self.hi[m]
+        if not (np.isfinite(lo) and np.isfinite(hi)) or hi - lo >= 2 * np.pi:
+            return np.sqrt(max(A - rho, 0.0)), np.sqrt(A + rho)
+        ends = [A + B * np.cos(t) + C * np.sin(t) for t in (lo, hi)]
+        top = A + rho if _in_range(t0, lo, hi) else max(ends)
+        bottom = A - rho if _in_range(t0 + np.pi, lo, hi) else min(ends)
+        return np.sqrt(max(bottom, 0.0)), np.sqrt(max(top, 0.0))
+
+    def __call__(self, x, j, y, m) -> tuple[float, float]:
+        """(least, greatest) distance."""
         if m <= j:
-            return float(np.linalg.norm(x - y))
-        if m == j + 1:
-            w, r = self.w[m], self.r[m]
-            h = (x - y) @ w
-            rx = np.linalg.norm((x - r) - ((x - r) @ w) * w)
-            ry = np.linalg.norm((y - r) - ((y - r) @ w) * w)
-            return float(np.hypot(h, rx + ry))
-        return min(self(x, j, z, i - 1) + self(z, i, y, m) for i in range(j + 2, m + 1)
-                   for z in (*self.feet[i], self.on(i, x), self.on(i, y)))
+            d = float(np.linalg.norm(x - y))
+            return d, d
+        if self._on_axis(j + 1, x):  # fixed in link j + 1 as well
+            return self(x, j + 1, y, m)
+        if self._on_axis(m, y):  # fixed in link m - 1 as well
+            return self(x, j, y, m - 1)
+        key = (j, m, *np.round(x, 12), *np.round(y, 12))
+        if key not in self._memo:
+            if m == j + 1:
+                self._memo[key] = self._joint(x, y, m)
+            else:
+                least, most = 0.0, np.inf
+                for i in range(j + 2, m + 1):
+                    for z in (*self.feet[i], self.on(i, x), self.on(i, y)):
+                        (l1, h1), (l2, h2) = self(x, j, z, i - 1), self(z, i, y, m)
+                        least, most = max(least, l1 - h2, l2 - h1), min(most, h1 + h2)
+                self._memo[key] = (least, most)
+        return self._memo[key]
 
 
-def bound_rows(axes, points, o, node_joint, home, tip, far) -> np.ndarray:
+def bound_rows(axes, points, lo, hi, o, node_joint, home, tip, far) -> np.ndarray:
     """The rows (one per node carried by the 6R, in order) that :func:`lower_bound` reads:
-    ``axes``, ``points`` the whole chain's axis lines at angles 0, ``o`` the searched joints,
-    ``node_joint`` the chain joint carrying each of these nodes, ``home`` their places at 0,
-    ``tip`` the tip's position at 0. ``far``: the largest pose error (largest entry) of a
-    configuration that counts as a solution; balls further apart than that allows mark the
-    sample as having none. ``a`` (on axis ``o``) and ``b`` (on the last axis) are each the
-    foot, or the node's own foot, that gives the smaller radius."""
-    n, reach = len(axes), _Reach(axes, points)
+    ``axes``, ``points`` the whole chain's axis lines at angles 0, ``lo``, ``hi`` its limits,
+    ``o`` the searched joints, ``node_joint`` the chain joint carrying each of these nodes,
+    ``home`` their places at 0, ``tip`` the tip's position at 0. ``far``: the largest pose
+    error (largest entry) of a configuration that counts as a solution; shells further apart
+    than that allows mark the sample as having none. ``a`` (on axis ``o``) and ``b`` (on the
+    last axis) are each the foot, or the node's own foot, that gives the smaller radius."""
+    n, reach = len(axes), _Reach(axes, points, lo, hi, 1e-6)
     rows = np.zeros((len(node_joint), B_STRIDE))
     for k, (j, x) in enumerate(zip(node_joint, home, strict=True)):
         row = rows[k]
@@ -104,13 +141,13 @@ def bound_rows(axes, points, o, node_joint, home, tip, far) -> np.ndarray:
             row[0], row[5:8] = TIP, x
             continue
         # a: fixed in link o, so joints o + 1 .. j; b: fixed in link n - 2, so j + 1 .. n - 2
-        ra, a = min(((reach(z, o, x, j), z) for z in (*reach.feet[o], reach.on(o, x))),
-                    key=lambda t: t[0])
-        rb, b = min(((reach(x, j, z, n - 2), z) for z in (*reach.feet[n - 1],
-                                                           reach.on(n - 1, x))),
-                    key=lambda t: t[0])
+        (la, ra), a = min(((reach(z, o, x, j), z) for z in (*reach.feet[o], reach.on(o, x))),
+                          key=lambda t: t[0][1])
+        (lb, rb), b = min(((reach(x, j, z, n - 2), z) for z in (*reach.feet[n - 1],
+                                                                 reach.on(n - 1, x))),
+                          key=lambda t: t[0][1])
         row[0] = FIRST if j == o else LAST if j == n - 2 else LENS
-        row[1:4], row[4], row[5:8], row[8] = a, ra, b, rb
+        row[1:4], row[4], row[5:8], row[8], row[17], row[18] = a, ra, b, rb, la, lb
         if j in (o, n - 2):
             i = o if j == o else n - 1
             c = reach.on(i, x)
@@ -129,12 +166,15 @@ def _circle_min(f, c, w, rho):
 
 
 @_jit
-def _arc_min(f, c, w, rho, m, r):
+def _arc_min(f, c, w, rho, m, r, inner):
     """The least ``f . x`` over the circle (centre ``c``, unit normal ``w``, radius ``rho``)
-    within the ball (``m``, ``r``); infinite where none of it is."""
+    within the ball (``m``, ``r``); infinite where none of it is, or where all of it lies
+    within ``inner`` of ``m``."""
     e = _sub(c, m)
     h = _lc(1.0, e, -_d(e, w), w)  # in the circle's plane: |x - m|^2 grows along h
     nh, kap = math.sqrt(_d(h, h)), r * r - _d(e, e) - rho * rho
+    if _d(e, e) - nh * nh + (rho + nh) ** 2 < inner * inner:
+        return math.inf
     g = _lc(1.0, f, -_d(f, w), w)
     ng = math.sqrt(_d(g, g))
     if rho == 0.0 or nh == 0.0:  # the whole circle, or none of it, is inside
@@ -150,11 +190,11 @@ def _arc_min(f, c, w, rho, m, r):
 
 
 @_jit
-def _lens_min(f, a, ra, b, rb, slack):
+def _lens_min(f, a, ra, b, rb, slack, la, lb):
     e = _sub(b, a)
     dist = math.sqrt(_d(e, e))
-    if dist > ra + rb + slack:  # no configuration at this sample
-        return math.inf
+    if dist > ra + rb + slack or dist + rb + slack < la or dist + ra + slack < lb:
+        return math.inf  # the shells do not meet: no configuration at this sample
     nf = math.sqrt(_d(f, f))
     if nf == 0.0:
         return 0.0
@@ -190,11 +230,12 @@ def lower_bound(G, T, F, B, n):
         if kind == TIP:
             out += _d(f, _at(T, B, b + 5))
         elif kind == LENS:
-            out += _lens_min(f, _at(G, B, b + 1), B[b + 4], _at(T, B, b + 5), B[b + 8], slack)
-        elif kind == FIRST:  # the circle about axis o, in the ball about b
+            out += _lens_min(f, _at(G, B, b + 1), B[b + 4], _at(T, B, b + 5), B[b + 8], slack,
+                             B[b + 17], B[b + 18])
+        elif kind == FIRST:  # the circle about axis o, in the shell about b
             out += _arc_min(f, _at(G, B, b + 9), _mv(G[0], _v(B, b + 12)), B[b + 15],
-                            _at(T, B, b + 5), B[b + 8] + slack)
-        elif kind == LAST:  # the circle about the last axis, in the ball about a
+                            _at(T, B, b + 5), B[b + 8] + slack, B[b + 18] - slack)
+        elif kind == LAST:  # the circle about the last axis, in the shell about a
             out += _arc_min(f, _at(T, B, b + 9), _mv(T[0], _v(B, b + 12)), B[b + 15],
-                            _at(G, B, b + 1), B[b + 4] + slack)
+                            _at(G, B, b + 1), B[b + 4] + slack, B[b + 17] - slack)
     return out

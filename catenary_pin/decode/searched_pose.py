@@ -304,7 +304,7 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best):
     o_m, o_bd = int(W[H_MINV]), int(W[H_BOUND])
     T = (_mm(Rt, W[o_m:o_m + 9]), _add(_mv(Rt, _v(W, o_m + 9)), (p[0], p[1], p[2])))
     F, B, npost = W[int(W[H_FP]):], W[o_bd:], int(W[H_NN])
-    vals = np.empty(2)
+    vals, keep = np.empty(2), W[H_KEEP] != 0.0
     for i, d in enumerate(torsos):
         seen = False
         for x in skip:
@@ -312,7 +312,7 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best):
         for iv in range(nq):
             if seen:
                 lbs[i * nq + iv] = math.inf
-            elif byref:
+            elif byref or keep:  # the repair's seeds: every sample, those out of the limits too
                 lbs[i * nq + iv] = 0.0
             else:
                 vals[0], vals[o - 1] = d, q1s[iv]
@@ -608,8 +608,8 @@ class SearchedPose(SixRPose):
         W[off["minv"]:off["minv"] + 12] = np.concatenate([Minv[:3, :3].ravel(), Minv[:3, 3]])
         if post:
             W[off["bound"]:off["bound"] + B_STRIDE * len(post)] = bound_rows(
-                full.axes, full.points, o, np.asarray(node_joint)[post], home[post],
-                full.tip[:3, 3], FAR).ravel()
+                full.axes, full.points, lo, hi, o, np.asarray(node_joint)[post],
+                home[post], full.tip[:3, 3], FAR).ravel()
         W[off["Wk"] + 132] = 1e-12  # the rotation tolerance (raw_candidates reads Wk[132])
         s = off["S"]
         W[s] = o

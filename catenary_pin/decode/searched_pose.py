@@ -212,6 +212,7 @@ def _solutions(W, C, C2, Q, N, Wk, X, reversed_, L, vals, o, base):
     # solves, has its wrist centre within FAR (2 + 3 (|ps| + |tip - wc|)) of the target's:
     # a wrist whose subproblems miss by more writes nothing.
     Cs = C2 if reversed_ else C
+    Wk[134] = 0.0 if W[H_KEEP] != 0.0 else 1.0  # the repair's pass keeps what leaves the limits
     Wk[133] = FAR * (2.0 + 3.0 * (math.sqrt(_d(_v(X, 0), _v(X, 0))) + math.sqrt(_d(
         _sub(_v(Cs, O_TIP + 9), _v(Cs, O_WC)), _sub(_v(Cs, O_TIP + 9), _v(Cs, O_WC))))))
     k = (raw_candidates(X[12:15], X[15:24].reshape((3, 3)), C2, Q, Wk) if reversed_
@@ -611,6 +612,11 @@ class SearchedPose(SixRPose):
                 full.axes, full.points, lo, hi, o, np.asarray(node_joint)[post],
                 home[post], full.tip[:3, 3], FAR).ravel()
         W[off["Wk"] + 132] = 1e-12  # the rotation tolerance (raw_candidates reads Wk[132])
+        # the limits of the chain solved (read from its tip: joint i is 5 - i, angle negated)
+        lo6, hi6 = np.asarray(lo[o:], float), np.asarray(hi[o:], float)
+        if reversed_:
+            lo6, hi6 = -hi6[::-1], -lo6[::-1]
+        W[off["Wk"] + 135:off["Wk"] + 147] = np.concatenate([lo6, hi6])
         s = off["S"]
         W[s] = o
         for j in range(o):

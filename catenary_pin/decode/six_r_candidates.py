@@ -32,6 +32,7 @@ from catenary_pin.decode.six_r_layout import (
     O_U,
     O_VT,
     O_WC,
+    TWO_PI,
 )
 from catenary_pin.decode.six_r_subproblems import (
     _add,
@@ -60,16 +61,27 @@ def _put(Q, k, t1, t2, t3, t4, t5, t6):
 
 
 @_jit
+def _fits(a, lo, hi):
+    """Whether a 2 pi shift of angle ``a`` lies in ``[lo, hi]`` (with 1e-6 to spare: the
+    polish moves a solution by far less, and choose decides exactly)."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return True
+    return a + math.ceil((lo - 1e-6 - a) / TWO_PI) * TWO_PI <= hi + 1e-6
+
+
+@_jit
 def _far(g, gap):
     return gap > 0.0 and g > gap
 
 
 @_jit
-def _spherical(Rg, pg, C, Q, gap):
+def _spherical(Rg, pg, C, Q, Wk):
     """A spherical wrist's candidates into ``Q`` (shoulder rows ``i``, then ``2i, 2i + 1``).
-    ``gap > 0``: a position subproblem whose target distance (or component) lies more than
-    ``gap`` outside what it reaches writes nothing, since any configuration's wrist centre
-    misses its target by at least that much."""
+    ``Wk[133] > 0``: a position subproblem whose target distance (or component) lies more than
+    that outside what it reaches writes nothing, since any configuration's wrist centre misses
+    its target by at least that much. ``Wk[134] != 0``: a shoulder row whose three angles do
+    not fit the limits in ``Wk[135:141]`` (lower) and ``Wk[141:147]`` (upper) gets no wrist."""
+    gap = Wk[133]
     w1, w2, w3, w4, w5, w6 = _v(C, 0), _v(C, 3), _v(C, 6), _v(C, 9), _v(C, 12), _v(C, 15)
     r1, r2, r3, wc, s, v6 = _v(C, 18), _v(C, 21), _v(C, 24), _v(C, O_WC), _v(C, O_S), _v(C, 66)
     pw, case, n = _add(_mv(Rg, wc), pg), C[O_CASE], 0
@@ -108,6 +120,13 @@ def _spherical(Rg, pg, C, Q, gap):
             a2, a3, b2, b3, one = _sp2(w2, w3, e, _add(_rot(w1, -t1, z), _sub(r1, s)))
             n = _put(Q, n, t1, a2, a3, 0.0, 0.0, 0.0)
             n = n if one else _put(Q, n, t1, b2, b3, 0.0, 0.0, 0.0)
+    if Wk[134] != 0.0:  # rows that could never be chosen: no wrist
+        k = 0
+        for i in range(n):
+            if (_fits(Q[i, 0], Wk[135], Wk[141]) and _fits(Q[i, 1], Wk[136], Wk[142])
+                    and _fits(Q[i, 2], Wk[137], Wk[143])):
+                Q[k, 0], Q[k, 1], Q[k, 2], k = Q[i, 0], Q[i, 1], Q[i, 2], k + 1
+        n = k
     gw6, gv6 = _mv(Rg, w6), _mv(Rg, v6)
     for i in range(n - 1, -1, -1):  # R3^T R2^T R1^T Rg, then SP2 in (t4, t5), SP1 in t6
         t1, t2, t3 = Q[i, 0], Q[i, 1], Q[i, 2]
@@ -183,8 +202,8 @@ def _parallel(Rg, pg, C, Q):
 @_jit
 def raw_candidates(p, R, C, Q, Wk):
     """The subproblems' candidates of ``(p, R)`` into ``Q``, unchecked: how many (-1: not
-    finite, or not a rotation to ``Wk[132]``; a spherical wrist's beyond the gap ``Wk[133]``
-    are not written)."""
+    finite, or not a rotation to ``Wk[132]``; a spherical wrist's beyond the gap ``Wk[133]``,
+    or outside the limits from ``Wk[134]``, are not written: :func:`_spherical`)."""
     Rt, dev = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1],
                R[2, 2]), 0.0
     for i in range(9):
@@ -196,5 +215,5 @@ def raw_candidates(p, R, C, Q, Wk):
         return -1
     Rg = _mm(Rt, C[O_TINV:O_TINV + 9])
     pg = _add(_mv(Rt, _v(C, O_TINV + 9)), (p[0], p[1], p[2]))
-    return _spherical(Rg, pg, C, Q, Wk[133]) if C[O_KIND] == 0.0 else _parallel(Rg, pg, C, Q)
+    return _spherical(Rg, pg, C, Q, Wk) if C[O_KIND] == 0.0 else _parallel(Rg, pg, C, Q)
 

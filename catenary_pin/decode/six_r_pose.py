@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin._numba_cache import jit
-from catenary_pin.decode.six_r_candidates import raw_candidates
+from catenary_pin.decode.six_r_candidates import _fits, raw_candidates
 from catenary_pin.decode.six_r_kernel import _fk, _newton, _smin_above, choose
 from catenary_pin.decode.six_r_layout import (
     ANGLE_TOL,
@@ -92,15 +92,6 @@ def _fk_nodes(C, q, R, p, N, row):
         for j in range(3):
             err = max(err, abs(Re[3 * i + j] - R[i, j]))
     return err
-
-
-@_jit
-def _fits(a, lo, hi):
-    """Whether a 2 pi shift of angle ``a`` lies in ``[lo, hi]`` (with 1e-6 to spare: the
-    polish moves a solution by far less, and choose decides exactly)."""
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        return True
-    return a + math.ceil((lo - 1e-6 - a) / TWO_PI) * TWO_PI <= hi + 1e-6
 
 
 @_jit

@@ -72,3 +72,24 @@ def test_the_scan_skips_samples_whose_balls_are_apart():
     assert lower_bound(G, T, F, rows.ravel(), len(post)) == np.inf
     G, T = _frames(full, o, a, pose)
     assert np.isfinite(lower_bound(G, T, F, rows.ravel(), len(post)))
+
+
+def test_the_bounded_stage_chooses_what_every_sample_would():
+    """Baxter's paired 6R (a search per sample): the samples taken in the order of the bound,
+    stopped where it reaches the best, choose the least potential over all of them."""
+    robot = cp.load_robot("baxter", ee_frame="left_gripper_base_link")
+    strategy = cp.IKSolver(robot).strategy
+    field, ref, q1s = strategy.default_field, strategy.ref0, strategy.q1_grid
+    pin.seed(11)
+    served = 0
+    for _ in range(20):
+        T = robot.ee_pose(pin.randomConfiguration(robot.model)).homogeneous
+        every = strategy._choose(strategy._candidates(T, ref, q1s), ref, None, field, None)
+        _, bounded = strategy._by_bound(T, ref, field, None, q1s)
+        assert (every is None) == (bounded is None)
+        if every is None:
+            continue
+        served += 1
+        key = [float(np.sum(strategy._nodes(a[None])[0] @ field)) for a in (every, bounded)]
+        assert key[1] == pytest.approx(key[0], abs=1e-9)
+    assert served >= 10

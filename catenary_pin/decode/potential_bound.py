@@ -239,3 +239,15 @@ def lower_bound(G, T, F, B, n):
             out += _arc_min(f, _at(T, B, b + 9), _mv(T[0], _v(B, b + 12)), B[b + 15],
                             _at(G, B, b + 1), B[b + 4] + slack, B[b + 17] - slack)
     return out
+
+
+@_jit
+def lower_bounds(Gr, Gt, Tr, Tt, F, B, n, out):
+    """:func:`lower_bound` at many samples: ``Gr`` (k, 9) and ``Gt`` (k, 3) the searched
+    joints' motions, ``Tr`` (9,) and ``Tt`` (3,) the last link's placement; into ``out``."""
+    T = ((Tr[0], Tr[1], Tr[2], Tr[3], Tr[4], Tr[5], Tr[6], Tr[7], Tr[8]), (Tt[0], Tt[1], Tt[2]))
+    for s in range(len(out)):
+        g = Gr[s]
+        G = ((g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8]),
+             (Gt[s, 0], Gt[s, 1], Gt[s, 2]))
+        out[s] = lower_bound(G, T, F, B, n)

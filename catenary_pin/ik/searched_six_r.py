@@ -27,9 +27,10 @@ import numpy as np
 
 from catenary_pin.decode.angles import nearest_equivalent
 from catenary_pin.decode.paired_6r import PairedSixRSolver
+from catenary_pin.decode.potential_bound import bound_rows, lower_bounds
 from catenary_pin.decode.reversed_6r import ReversedSixRSolver
 from catenary_pin.decode.screw import ScrewChain
-from catenary_pin.decode.searched_pose import LIMITS, NO_SOLUTION, REPAIR, SearchedPose
+from catenary_pin.decode.searched_pose import FAR, LIMITS, NO_SOLUTION, REPAIR, SearchedPose
 from catenary_pin.decode.six_r import SixRSolver
 from catenary_pin.decode.six_r_kernel import SixRKernel
 from catenary_pin.decode.six_r_layout import MAX_NODES
@@ -63,8 +64,9 @@ DENSE, DENSE_TORSO = 8, 4
 #: Romeo 97 -> 33 ms and Centauro 21 -> 8 ms median, 150/150 both ways (its tight limits leave
 #: most attitudes without an answer; the repair settled 8 of 20 after 48 of them).
 PATIENCE, REPAIR_SEEDS = 16, 3
-#: Samples of the searched joint solved together when ``q_prev`` orders them.
-CHUNK = 6
+#: Samples of the searched joint solved together when ``q_prev`` orders them, and when the
+#: potential's lower bound does (Baxter: the bound leaves 3 of 24 samples, median of 30 poses).
+CHUNK, BOUND_CHUNK = 6, 3
 
 
 class SearchedSixRStrategy:
@@ -108,6 +110,7 @@ class SearchedSixRStrategy:
                                      for f in robot.structure.node_frames])
         self._node_home = robot.nodes(robot.configuration(np.zeros(len(joints))))
         self._attitudes = None
+        self._bound_rows = None
         self.rot_tol = ctx.options.orientation_tolerance
         self._slack = np.zeros(len(ctx.lengths))
         self.error_bound = len(ctx.lengths) * ctx.eps
@@ -265,6 +268,8 @@ class SearchedSixRStrategy:
     def _full(self, T, ref, prev, field, hs, q1s):
         if prev is not None and not hs:
             c, best = self._nearest_first(T, ref, prev, q1s)
+        elif isinstance(self.solver, PairedSixRSolver):  # a sample costs a 1-D search
+            c, best = self._by_bound(T, ref, field, hs, q1s)
         else:
             c = self._candidates(T, ref, q1s)
             best = self._choose(c, ref, prev, field, hs) if len(c) else None
@@ -284,6 +289,57 @@ class SearchedSixRStrategy:
             c = np.concatenate([c, self._candidates(T, ref, self.q1_dense, torsos)])
             best = self._choose(c, ref, prev, field, hs) if len(c) else None
         return best, c
+
+    def _bounds(self, T, ref, q1s, field) -> np.ndarray:
+        """Lower bounds on the node potential of ``field`` at each sample ``q1s`` (the torso
+        at ``ref``): :func:`~catenary_pin.decode.potential_bound.lower_bound`."""
+        o, full = self.o, self.full
+        if self._bound_rows is None:
+            post = self._node_joint >= o
+            self._bound_rows = bound_rows(full.axes, full.points, self.ctx.lo, self.ctx.hi, o,
+                                          self._node_joint[post], self._node_home[post],
+                                          full.tip[:3, 3], FAR)
+        a = np.zeros((len(q1s), full.n))
+        a[:, o - 1] = q1s
+        if o == 2:
+            a[:, 0] = ref[0]
+        E = full.exponentials(a)
+        G = E[:, 0] if o == 1 else E[:, 0] @ E[:, 1]
+        F = np.broadcast_to(field, (len(self._node_joint), 3))
+        pre, post = self._node_joint < o, self._node_joint >= o
+        const = np.einsum("kij,ij->k", self._nodes(a)[:, pre], F[pre])  # exact at the sample
+        Tw = T @ np.linalg.inv(full.tip)
+        out = np.empty(len(q1s))
+        lower_bounds(np.ascontiguousarray(G[:, :3, :3].reshape(-1, 9)),
+                     np.ascontiguousarray(G[:, :3, 3]), Tw[:3, :3].ravel().copy(),
+                     Tw[:3, 3].copy(), np.ascontiguousarray(F[post]).ravel(),
+                     self._bound_rows.ravel(), int(np.sum(post)), out)
+        return const + out
+
+    def _by_bound(self, T, ref, field, hs, q1s):
+        """The first stage with the field where each sample costs a search: the samples in
+        the order of their potential's lower bound, a few at a time, until the bound reaches
+        the best potential found (no sample left can beat it); where none is found, every
+        sample, so that the repair has the same seeds."""
+        lbs = self._bounds(T, ref, q1s, field)
+        order = np.argsort(lbs, kind="stable")
+        found, best, key, done = [], None, np.inf, np.zeros(len(q1s), dtype=bool)
+        for i in range(0, len(order), BOUND_CHUNK):
+            idx = [j for j in order[i:i + BOUND_CHUNK] if lbs[j] < key]
+            if not idx:
+                break
+            done[idx] = True
+            c = self._candidates(T, ref, q1s[idx])
+            if len(c):
+                found.append(c)
+                b = self._choose(c, ref, None, field, hs)
+                if b is not None:
+                    k = float(np.sum(self._nodes(b[None])[0] * np.broadcast_to(
+                        field, self._node_home.shape)))
+                    best, key = (b, k) if k < key else (best, key)
+        if best is None and not np.all(done):
+            found.append(self._candidates(T, ref, q1s[~done]))
+        return (np.concatenate(found) if found else np.empty((0, self.full.n))), best
 
     def _nearest_first(self, T, ref, prev, q1s):
         """With ``q_prev``: its searched joint's value, then the samples nearest it, a chunk at

@@ -99,6 +99,14 @@ def warm() -> float:
     M = robot.ee_pose(q)
     solver.solve(M.translation, M.rotation)
     solver.solve(M.translation, M.rotation, q_prev=q)
+    # Baxter's bounded first stage (decode.potential_bound.lower_bounds), and the compiled
+    # step of the limit-bounded repair (ik.box_lstsq) with the types refine_bounded passes.
+    robot = cp.load_robot("baxter", ee_frame="left_gripper_base_link")
+    M = robot.ee_pose(robot.random_configuration(rng))
+    cp.IKSolver(robot).solve(M.translation, M.rotation)
+    from catenary_pin.ik.box_lstsq import box_lstsq
+
+    box_lstsq(np.vstack([np.eye(3), np.eye(3)]), np.ones(6), -np.ones(3), np.ones(3))
     for name in ("planar7", "cart9"):
         robot = cp.load_robot(name)
         solver = cp.IKSolver(robot)

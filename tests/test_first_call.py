@@ -131,7 +131,8 @@ def test_warm_up_command_reports_every_kernel(tmp_path):
     data = json.loads(report.read_text())
     names = {k["kernel"].rsplit(".", 1)[-1] for k in data["kernels"]}
     assert {"solve_pose_w", "check_pose_w", "solve_pose_chunks", "chunk_done", "decode_nodes",
-            "confirm_joint_frames", "admissible"} <= names
+            "confirm_joint_frames", "admissible", "solve_searched_w", "lower_bounds",
+            "box_lstsq"} <= names
     entry = [k for k in data["kernels"] if k["hits"] or k["misses"]]
     assert entry and all(k["signatures"] >= 1 for k in entry)
 

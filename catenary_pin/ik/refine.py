@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from catenary_pin.ik.box_lstsq import box_lstsq
 from catenary_pin.robots.model import Robot
 
 
@@ -75,49 +76,6 @@ def refine(robot: Robot, q: np.ndarray, position, rotation=None,
         dv[vidx] = np.clip(qp.results.x, box_lo, box_hi)
         q = pin.integrate(model, q, dv)
     return q
-
-
-def box_lstsq(A: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-              max_iter: int = 60) -> np.ndarray:
-    """:math:`\\min_x \\|Ax - b\\|` s.t. ``lo <= x <= hi`` (with ``lo <= 0 <= hi``), exactly.
-
-    A primal active-set method from ``x = 0``: each free subproblem is an ordinary least-squares
-    solve on the free columns of ``A`` (SVD, not the normal equations), so a nearly singular
-    direction is solved to rounding error instead of the tolerance of an iterative QP; a bound
-    is released when its multiplier has the wrong sign. For the few variables of an arm this
-    terminates in a handful of solves."""
-    n = A.shape[1]
-    x = np.zeros(n)
-    at = np.zeros(n, dtype=np.int8)  # -1 at the lower bound, +1 at the upper, 0 free
-    scale = 1.0 + float(np.max(np.abs(A.T @ b), initial=0.0))
-    optimal = False  # x is the optimum of the current free subproblem
-    for _ in range(max_iter):
-        if optimal or not np.any(at == 0):
-            if not np.any(at):
-                break  # no bound active: the unconstrained optimum
-            grad = A.T @ (A @ x - b)
-            wrong = np.where(at < 0, -grad, np.where(at > 0, grad, 0.0))
-            i = int(np.argmax(wrong))
-            if wrong[i] <= 1e-13 * scale:
-                break
-            at[i] = 0  # its multiplier says the optimum lies inside: release it
-        free = at == 0
-        z = x.copy()
-        r = b - A[:, ~free] @ x[~free]
-        z[free] = np.linalg.lstsq(A[:, free], r, rcond=None)[0]
-        p = z - x
-        with np.errstate(divide="ignore", invalid="ignore"):
-            room = np.where(p < 0, (lo - x) / p, np.where(p > 0, (hi - x) / p, np.inf))
-        room = np.where(free, np.maximum(room, 0.0), np.inf)
-        i = int(np.argmin(room))
-        if room[i] >= 1.0:
-            x, optimal = z, True
-            continue
-        x = x + room[i] * p
-        x[i] = lo[i] if p[i] < 0 else hi[i]
-        at[i] = -1 if p[i] < 0 else 1
-        optimal = False
-    return np.clip(x, lo, hi)
 
 
 def refine_bounded(robot: Robot, q: np.ndarray, position, rotation=None,

@@ -1,6 +1,7 @@
 """The compiled scan of a searched arm's full pose (decode.searched_pose) against the Python
 strategy it replaces: the same answers (up to ties of the key), on the same requested frame.
-Also the 6R read from its tip with no joint searched (alexander's leg: axes 3-5 parallel)."""
+Also the 6R read from its tip with no joint searched (alexander's leg: axes 3-5 parallel), and
+Baxter's paired 6R (its roots found by a 1-D search at each sample)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,8 @@ import catenary_pin as cp
 from catenary_pin.decode.searched_pose import LIMITS, NO_SOLUTION
 
 ARMS = [("tiago_no_hand", None), ("centauro", "ball1_tip"), ("pr2", "l_gripper_tool_frame"),
-        ("alexander_v1.lowerBodyOnly", "LEFT_FOOT_IMU_LINK")]
+        ("alexander_v1.lowerBodyOnly", "LEFT_FOOT_IMU_LINK"),
+        ("baxter", "left_gripper_base_link")]  # the paired axes' 1-D search per sample
 
 
 def _targets(robot, solver, n, seed):

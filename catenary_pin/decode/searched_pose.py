@@ -39,6 +39,9 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin._numba_cache import jit
+from catenary_pin.decode.paired_6r import STEPS as PAIRED_STEPS
+from catenary_pin.decode.paired_6r import PairedSixRSolver
+from catenary_pin.decode.paired_kernel import paired_roots
 from catenary_pin.decode.potential_bound import B_STRIDE, bound_rows, lower_bound
 from catenary_pin.decode.six_r_candidates import raw_candidates
 from catenary_pin.decode.six_r_kernel import _fk, _newton, _smin_above, choose
@@ -79,11 +82,17 @@ _jit = jit(nogil=True, fastmath=False)
 #: the searched joints, the 6R's field rows, the best angles, the scratch pose, the
 #: configuration and its slots; the counts; whether the candidates nearest the limits are kept
 #: (on a second pass after a miss only: keeping them cost about 1 us a sample); the tip's
-#: inverse placement at angles 0 and the rows of the potential's lower bound.
+#: inverse placement at angles 0 and the rows of the potential's lower bound; the paired
+#: search's constants (axes, points, the tip's inverse, its scratch pose, samples, steps).
 (H_WK, H_Q, H_N, H_L, H_FP, H_SLOTS, _FRAME, _TARGET, H_OUT, H_NN, _BYREF, H_C2, H_S,
  H_GRID, H_PRE, H_NPRE, H_BEST, H_X, H_REV, H_ORDER, H_FR, H_ATT, H_NATT, H_Q1P, H_NQ1P,
- H_PATIENCE, H_ENOUGH, H_RS, H_NEAR, H_KEEP, H_MINV, H_BOUND) = range(32)
-HDR = 32
+ H_PATIENCE, H_ENOUGH, H_RS, H_NEAR, H_KEEP, H_MINV, H_BOUND, H_PAIRED) = range(33)
+HDR = 34
+#: Where the 6R's candidates come from (H_REV): its closed form, the closed form of the chain
+#: read from its tip, or the paired axes' 1-D search (Baxter).
+FORWARD, REVERSED, PAIRED = 0.0, 1.0, 2.0
+#: Candidate rows: a paired search may find a root twice (from both ends of a branch).
+SCAP = 2 * CAP
 #: Code of :func:`solve_position_w`: ``patience`` attitudes without an answer inside the limits
 #: (the Python strategy repairs the nearest exact solutions).
 REPAIR = -5
@@ -203,11 +212,29 @@ def _keep_near(W, q, L, vals, o, base):
 
 
 @_jit
-def _solutions(W, C, C2, Q, N, Wk, X, reversed_, L, vals, o, base):
+def _paired(W, X, Q):
+    """The paired 6R's roots of the pose in ``X`` into ``Q`` (paired_kernel.paired_roots on
+    ``G = T M^-1``): how many."""
+    b = int(W[H_PAIRED])
+    ax, pts = W[b:b + 18].reshape((6, 3)), W[b + 18:b + 30].reshape((4, 3))
+    Ti, G = W[b + 30:b + 46].reshape((4, 4)), W[b + 46:b + 62].reshape((1, 4, 4))
+    for i in range(3):
+        for j in range(4):
+            x = X[i] * Ti[3, j]
+            for k in range(3):
+                x += X[3 + 3 * i + k] * Ti[k, j]
+            G[0, i, j] = x
+    G[0, 3, 0], G[0, 3, 1], G[0, 3, 2], G[0, 3, 3] = 0.0, 0.0, 0.0, 1.0
+    return paired_roots(ax, pts, G, int(W[b + 62]), int(W[b + 63]), Q,
+                        np.empty(Q.shape[0], dtype=np.int64))
+
+
+@_jit
+def _solutions(W, C, C2, Q, N, Wk, X, kind, L, vals, o, base):
     """The 6R's checked solutions of the pose in ``X`` that fit the limits ``L`` (the others
     could never be chosen, and skip the FK check: the least excursions are kept, unchecked,
     for the repair) into ``Q[:m]`` (nodes into ``N``): m."""
-    ps, Rs = X[0:3], X[3:12].reshape((3, 3))
+    ps, Rs, reversed_ = X[0:3], X[3:12].reshape((3, 3)), kind == REVERSED
     # A candidate within FAR (largest entry) of the 6R's pose, whose inverse the reversed chain
     # solves, has its wrist centre within FAR (2 + 3 (|ps| + |tip - wc|)) of the target's:
     # a wrist whose subproblems miss by more writes nothing.
@@ -215,8 +242,12 @@ def _solutions(W, C, C2, Q, N, Wk, X, reversed_, L, vals, o, base):
     Wk[134] = 0.0 if W[H_KEEP] != 0.0 else 1.0  # the repair's pass keeps what leaves the limits
     Wk[133] = FAR * (2.0 + 3.0 * (math.sqrt(_d(_v(X, 0), _v(X, 0))) + math.sqrt(_d(
         _sub(_v(Cs, O_TIP + 9), _v(Cs, O_WC)), _sub(_v(Cs, O_TIP + 9), _v(Cs, O_WC))))))
-    k = (raw_candidates(X[12:15], X[15:24].reshape((3, 3)), C2, Q, Wk) if reversed_
-         else raw_candidates(ps, Rs, C, Q, Wk))
+    if kind == PAIRED:
+        k = _paired(W, X, Q)
+    elif reversed_:
+        k = raw_candidates(X[12:15], X[15:24].reshape((3, 3)), C2, Q, Wk)
+    else:
+        k = raw_candidates(ps, Rs, C, Q, Wk)
     tol, q, m = max(POLISH_TOL, 20.0 * C[O_DEFECT]), Wk[120:126], 0
     for i in range(k):
         fits = True
@@ -270,12 +301,12 @@ def _sample(p, R, W, d, v, byref, best, prune=True):
     o_wk, o_q, o_n, o_l = int(W[H_WK]), int(W[H_Q]), int(W[H_N]), int(W[H_L])
     const = _sub_pose(p, R, W, vals, o, S, X)
     C, C2, Wk = W[HDR:int(W[H_C2])], W[int(W[H_C2]):o_s], W[o_wk:o_q]
-    Q, N = W[o_q:o_n].reshape((CAP, 6)), W[o_n:o_l].reshape((CAP, npost, 3))
+    Q, N = W[o_q:o_n].reshape((SCAP, 6)), W[o_n:o_l].reshape((SCAP, npost, 3))
     L = W[o_l:o_l + 18].reshape((3, 6))
     base = 0.0
     for j in range(o):  # the searched values' own excursion (a torso's reference may leave)
         base += max(S[S_STRIDE * j + 7] - vals[j], 0.0) + max(vals[j] - S[S_STRIDE * j + 8], 0.0)
-    m = _solutions(W, C, C2, Q, N, Wk, X, W[H_REV] != 0.0, L, vals, o, base)
+    m = _solutions(W, C, C2, Q, N, Wk, X, W[H_REV], L, vals, o, base)
     if m == 0:
         return best, False, False
     FR = W[int(W[H_FR]):int(W[H_FR]) + 3 * npost].reshape((npost, 3))
@@ -435,7 +466,7 @@ def _finish(p, R, W, o):
     _sub_pose(p, R, W, vals, o, S, X)
     o_wk, o_q, o_n, o_l = int(W[H_WK]), int(W[H_Q]), int(W[H_N]), int(W[H_L])
     C, Wk = W[HDR:int(W[H_C2])], W[o_wk:o_q]
-    N = W[o_n:o_l].reshape((CAP, int(W[H_NN]), 3))
+    N = W[o_n:o_l].reshape((SCAP, int(W[H_NN]), 3))
     q = W[o_b + o:o_b + o + 6]
     err = _fk(C, q, X[3:12].reshape((3, 3)), X[0:3], Wk, N, 0)
     if err > max(POLISH_TOL, 20.0 * C[O_DEFECT]) or (err > 0.0 and
@@ -548,7 +579,8 @@ class SearchedPose(SixRPose):
     ``full``: the whole chain (a :class:`~catenary_pin.decode.screw.ScrewChain`), ``o`` the
     number of searched joints, ``kernel`` the 6R's
     :class:`~catenary_pin.decode.six_r_kernel.SixRKernel` (of the chain read from its tip when
-    ``reversed_``), ``lo``, ``hi``, ``ref`` the whole chain's limits and default reference,
+    ``reversed_``) or its :class:`~catenary_pin.decode.paired_6r.PairedSixRSolver`, ``lo``,
+    ``hi``, ``ref`` the whole chain's limits and default reference,
     ``field`` the default field (one row per node), ``node_joint`` the chain joint carrying each
     node and ``home`` the nodes at angles 0. ``grids``: the searched joint's samples, its dense
     grid, the torso's samples and its dense grid (the last two empty with one searched joint),
@@ -571,7 +603,10 @@ class SearchedPose(SixRPose):
                          full.joints[o:])
         counts = [int(node_joint[k]) - o + 1 for k in post]
         # FK and nodes on the chain itself; the candidates from the chain solved (C2)
-        C = chain_constants(sub, kernel.solver.defect) if reversed_ else kernel.C.copy()
+        paired = isinstance(kernel, PairedSixRSolver)
+        own = reversed_ or paired
+        C = (chain_constants(sub, kernel.defect if paired else kernel.solver.defect) if own
+             else kernel.C.copy())
         C = _with_nodes(C, counts, home[post])
         C2 = kernel.C if reversed_ else C
         idx, two, q0 = robot._chain_slots()
@@ -581,13 +616,13 @@ class SearchedPose(SixRPose):
         n_att = len(atts)
         sizes = [("C", C_SIZE), ("C2", C_SIZE), ("S", 1 + S_STRIDE * o),
                  ("grid", 4 + sum(map(len, grids))),
-                 ("Wk", W_SIZE), ("Q", CAP * 6), ("N", CAP * npost * 3), ("L", 18),
+                 ("Wk", W_SIZE), ("Q", SCAP * 6), ("N", SCAP * npost * 3), ("L", 18),
                  ("FP", 3 * npost), ("FR", 3 * npost), ("pre", PRE_STRIDE * max(1, len(pre))),
                  ("best", 13 + len(grids[2])), ("X", 24),
                  ("order", len(grids[0]) + 1), ("slots", 2 * n),
                  ("frame", 12), ("target", 12), ("att", 9 * (1 + n_att)),
                  ("q1p", len(q1p)), ("rs", 13), ("near", NEAR * NEAR_ROW),
-                 ("minv", 12), ("bound", B_STRIDE * npost),
+                 ("minv", 12), ("bound", B_STRIDE * npost), ("paired", 64),
                  ("out", len(q0))]
         off, at = {}, HDR
         for name, size in sizes:
@@ -598,9 +633,16 @@ class SearchedPose(SixRPose):
                         (H_OUT, "out"), (H_C2, "C2"), (H_S, "S"), (H_GRID, "grid"),
                         (H_PRE, "pre"), (H_BEST, "best"), (H_X, "X"), (H_ORDER, "order"),
                         (H_FR, "FR"), (H_ATT, "att"), (H_Q1P, "q1p"), (H_RS, "rs"),
-                        (H_NEAR, "near"), (H_MINV, "minv"), (H_BOUND, "bound")):
+                        (H_NEAR, "near"), (H_MINV, "minv"), (H_BOUND, "bound"),
+                        (H_PAIRED, "paired")):
             W[h] = off[name]
-        W[H_NN], W[H_NPRE], W[H_REV] = npost, len(pre), float(reversed_)
+        W[H_NN], W[H_NPRE] = npost, len(pre)
+        W[H_REV] = PAIRED if paired else REVERSED if reversed_ else FORWARD
+        if paired:
+            b = off["paired"]
+            W[b:b + 18], W[b + 18:b + 30] = kernel.w.ravel(), kernel._points.ravel()
+            W[b + 30:b + 46], W[b + 62], W[b + 63] = kernel._tip_inv.ravel(), kernel.samples, \
+                PAIRED_STEPS
         W[H_NATT], W[H_NQ1P], W[H_PATIENCE], W[H_ENOUGH] = 1 + n_att, len(q1p), patience, enough
         W[off["att"] + 9:off["att"] + 9 * (1 + n_att)] = np.ravel(atts)
         W[off["q1p"]:off["q1p"] + len(q1p)] = q1p

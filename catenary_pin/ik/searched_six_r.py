@@ -118,10 +118,11 @@ class SearchedSixRStrategy:
         self._start0 = None
         self.position_kernel = None
         if self.kernel is not None:
-            k6 = self.solver.kernel if self.k6 is None else self.k6
+            rev = isinstance(self.solver, ReversedSixRSolver)
+            k6 = (self.solver.kernel if rev else self.solver if self.k6 is None else self.k6)
             self.position_kernel = position_kernel(
-                self, self.full, self.o, k6, self.k6 is None, (np.zeros(0),) * 4,
-                self.q1_position, PATIENCE)
+                self, self.full, self.o, k6, rev, (np.zeros(0),) * 4, self.q1_position,
+                PATIENCE)
 
     def _compiled_scan(self) -> SearchedPose | None:
         """The full pose's scan (every stage of :meth:`_full`) in one compiled call, where the
@@ -131,6 +132,8 @@ class SearchedSixRStrategy:
         k6, rev = self.k6, isinstance(self.solver, ReversedSixRSolver)
         if rev:
             k6 = self.solver.kernel
+        elif isinstance(self.solver, PairedSixRSolver):
+            k6 = self.solver
         n_post = int(np.sum(self._node_joint >= self.o))
         if (k6 is None or not o.joint_limits or ctx.node_constraints or n_post > MAX_NODES
                 or (o.refine and ctx.robot.approximate)):

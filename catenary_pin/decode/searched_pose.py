@@ -212,12 +212,11 @@ def _keep_near(W, q, L, vals, o, base):
 
 
 @_jit
-def _paired(W, X, Q):
+def _paired(P, X, Q):
     """The paired 6R's roots of the pose in ``X`` into ``Q`` (paired_kernel.paired_roots on
-    ``G = T M^-1``): how many."""
-    b = int(W[H_PAIRED])
-    ax, pts = W[b:b + 18].reshape((6, 3)), W[b + 18:b + 30].reshape((4, 3))
-    Ti, G = W[b + 30:b + 46].reshape((4, 4)), W[b + 46:b + 62].reshape((1, 4, 4))
+    ``G = T M^-1``; ``P`` its constants): how many."""
+    ax, pts = P[0:18].reshape((6, 3)), P[18:30].reshape((4, 3))
+    Ti, G = P[30:46].reshape((4, 4)), P[46:62].reshape((1, 4, 4))
     for i in range(3):
         for j in range(4):
             x = X[i] * Ti[3, j]
@@ -225,12 +224,12 @@ def _paired(W, X, Q):
                 x += X[3 + 3 * i + k] * Ti[k, j]
             G[0, i, j] = x
     G[0, 3, 0], G[0, 3, 1], G[0, 3, 2], G[0, 3, 3] = 0.0, 0.0, 0.0, 1.0
-    return paired_roots(ax, pts, G, int(W[b + 62]), int(W[b + 63]), Q,
+    return paired_roots(ax, pts, G, int(P[62]), int(P[63]), Q,
                         np.empty(Q.shape[0], dtype=np.int64))
 
 
 @_jit
-def _solutions(W, C, C2, Q, N, Wk, X, kind, L, vals, o, base):
+def _solutions(W, C, C2, Q, N, Wk, X, kind, L, vals, o, base, pw):
     """The 6R's checked solutions of the pose in ``X`` that fit the limits ``L`` (the others
     could never be chosen, and skip the FK check: the least excursions are kept, unchecked,
     for the repair) into ``Q[:m]`` (nodes into ``N``): m."""
@@ -242,8 +241,8 @@ def _solutions(W, C, C2, Q, N, Wk, X, kind, L, vals, o, base):
     Wk[134] = 0.0 if W[H_KEEP] != 0.0 else 1.0  # the repair's pass keeps what leaves the limits
     Wk[133] = FAR * (2.0 + 3.0 * (math.sqrt(_d(_v(X, 0), _v(X, 0))) + math.sqrt(_d(
         _sub(_v(Cs, O_TIP + 9), _v(Cs, O_WC)), _sub(_v(Cs, O_TIP + 9), _v(Cs, O_WC))))))
-    if kind == PAIRED:
-        k = _paired(W, X, Q)
+    if pw is not None:  # pruned at compile time where pw is None: no paired search compiled
+        k = _paired(pw, X, Q)
     elif reversed_:
         k = raw_candidates(X[12:15], X[15:24].reshape((3, 3)), C2, Q, Wk)
     else:
@@ -277,7 +276,7 @@ def _solutions(W, C, C2, Q, N, Wk, X, kind, L, vals, o, base):
 
 
 @_jit
-def _sample(p, R, W, d, v, byref, best, prune=True):
+def _sample(p, R, W, d, v, byref, best, pw, prune=True):
     """One sample (torso ``d``, searched joint ``v``): its solutions ranked by the kernel's
     choose and kept in the BEST part when its key is below ``best`` (``prune``: skipped when
     the searched joints' own steps already reach it). Returns the best key, whether the sample
@@ -306,7 +305,7 @@ def _sample(p, R, W, d, v, byref, best, prune=True):
     base = 0.0
     for j in range(o):  # the searched values' own excursion (a torso's reference may leave)
         base += max(S[S_STRIDE * j + 7] - vals[j], 0.0) + max(vals[j] - S[S_STRIDE * j + 8], 0.0)
-    m = _solutions(W, C, C2, Q, N, Wk, X, W[H_REV], L, vals, o, base)
+    m = _solutions(W, C, C2, Q, N, Wk, X, W[H_REV], L, vals, o, base, pw)
     if m == 0:
         return best, False, False
     FR = W[int(W[H_FR]):int(W[H_FR]) + 3 * npost].reshape((npost, 3))
@@ -323,7 +322,7 @@ def _sample(p, R, W, d, v, byref, best, prune=True):
 
 
 @_jit
-def _stage(p, R, W, torsos, q1s, skip, byref, best):
+def _stage(p, R, W, torsos, q1s, skip, byref, best, pw):
     """Every sample of ``torsos`` x ``q1s`` (a torso within 1e-12 of one in ``skip`` was
     tried before); the best key and whether any sample had a solution. With the field, the
     samples go in the order of their potential's lower bound (potential_bound), and stop
@@ -357,7 +356,7 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best):
             continue
         if not lbs[i] < best:  # no sample left can beat the best
             break
-        best, f, _ = _sample(p, R, W, torsos[i // nq], q1s[i % nq], byref, best)
+        best, f, _ = _sample(p, R, W, torsos[i // nq], q1s[i % nq], byref, best, pw)
         found = found or f
     return best, found
 
@@ -370,7 +369,7 @@ def _reset_near(W):
 
 
 @_jit
-def _scan(p, R, W, S, o, byref):
+def _scan(p, R, W, S, o, byref, pw):
     """The general path's stages over the searched joints' grids: the best key and whether
     any sample had a closed-form solution."""
     o_b, o_r, o_g = int(W[H_BEST]), int(W[H_ORDER]), int(W[H_GRID])
@@ -398,28 +397,28 @@ def _scan(p, R, W, S, o, byref):
     here = W[o_b + 10:o_b + 11]
     here[0] = S[9] if o == 2 else 0.0  # the torso's reference
     none = W[o_b + 11:o_b + 11]
-    best, found = _stage(p, R, W, here, order[:n_s], none, byref, math.inf)
+    best, found = _stage(p, R, W, here, order[:n_s], none, byref, math.inf, pw)
     if o == 2:  # the torso over its range, then finer (the general path's order)
         if best == math.inf:
-            best, f = _stage(p, R, W, tgrid, g1, here, byref, best)
+            best, f = _stage(p, R, W, tgrid, g1, here, byref, best, pw)
             found = found or f
         if best == math.inf:
             W[o_b + 12:o_b + 12 + ntg] = tgrid
             tried = W[o_b + 11:o_b + 12 + ntg]
             tried[0] = here[0]
-            best, f = _stage(p, R, W, tdense, g1, tried, byref, best)
+            best, f = _stage(p, R, W, tdense, g1, tried, byref, best, pw)
             found = found or f
     if best == math.inf:  # a self-motion within less than a grid step: the dense grid
-        best, f = _stage(p, R, W, here, dense, none, byref, best)
+        best, f = _stage(p, R, W, here, dense, none, byref, best, pw)
         found = found or f
     if best == math.inf and o == 2:  # and a narrow window in both
-        best, f = _stage(p, R, W, tdense, dense, here, byref, best)
+        best, f = _stage(p, R, W, tdense, dense, here, byref, best, pw)
         found = found or f
     return best, found
 
 
 @_jit
-def solve_searched_w(p, R, W):
+def solve_searched_w(p, R, W, pw=None):
     """Scan the searched joint's samples for ``(p, R)`` in the general path's stages, choose,
     and write the configuration into ``W``. Returns 0, or CHECK_ALL (the chosen solution fails
     solve_6r's accuracy bound), BAD_INPUT (shapes, or a rotation off by more than ``Wk[132]``),
@@ -442,9 +441,9 @@ def solve_searched_w(p, R, W):
         W[H_KEEP] = float(keep)
         _reset_near(W)
         if o == 0:  # a 6R alone (read from its tip): one sample
-            best, found, _ = _sample(p, R, W, 0.0, 0.0, byref, math.inf)
+            best, found, _ = _sample(p, R, W, 0.0, 0.0, byref, math.inf, pw)
         else:
-            best, found = _scan(p, R, W, S, o, byref)
+            best, found = _scan(p, R, W, S, o, byref, pw)
         if found and best < math.inf:
             break
     if not found:
@@ -489,7 +488,7 @@ def _finish(p, R, W, o):
 
 
 @_jit
-def solve_position_w(p, W):
+def solve_position_w(p, W, pw=None):
     """A position target: the sampled attitudes in the general path's order (the first, the
     reference's own attitude, written by the caller), each with every sample of the searched
     joints (the torso at its reference, its limits and their middle), until ``enough``
@@ -515,7 +514,7 @@ def solve_position_w(p, W):
         W[H_KEEP] = float(keep)
         _reset_near(W)
         best, found, at, code = _attitudes(p, R, W, tors, nt, q1p, o, byref, n_att, o_att,
-                                           patience, enough)
+                                           patience, enough, pw)
         if code == 0 and found and best < math.inf:
             break
     if code != 0:
@@ -530,7 +529,7 @@ def solve_position_w(p, W):
 
 
 @_jit
-def _attitudes(p, R, W, tors, nt, q1p, o, byref, n_att, o_att, patience, enough):
+def _attitudes(p, R, W, tors, nt, q1p, o, byref, n_att, o_att, patience, enough, pw):
     """solve_position_w's search: the best key, whether any sample had a closed-form
     solution, the attitude of the best, and 0 or REPAIR."""
     best, useful, found, at = math.inf, 0, False, -1
@@ -542,7 +541,7 @@ def _attitudes(p, R, W, tors, nt, q1p, o, byref, n_att, o_att, patience, enough)
             for iv in range(len(q1p) if o > 0 else 1):
                 v = q1p[iv] if o > 0 else 0.0
                 b0 = best
-                best, f, ins = _sample(p, R, W, tors[t], v, byref, best, False)
+                best, f, ins = _sample(p, R, W, tors[t], v, byref, best, pw, False)
                 found, inside = found or f, inside or ins
                 if best < b0:
                     at = k
@@ -680,6 +679,8 @@ class SearchedPose(SixRPose):
                                                            Mf.translation])
         W[off["out"]:] = q0
         self.W, self.off = W, off
+        # the paired search's constants, or None: the scan compiled without it (23 s less)
+        self._pw = W[off["paired"]:off["paired"] + 64] if paired else None
         self.o = {H_FRAME: off["frame"]}  # what SixRPose.check reads
         self.L = W[off["L"]:off["L"] + 18].reshape(3, 6)
         self.L[0], self.L[1] = lo[o:], hi[o:]
@@ -716,13 +717,13 @@ class SearchedPose(SixRPose):
 
     def solve(self, p, R) -> int:
         """:func:`solve_searched_w` on this work array (``p``, ``R``: float64, C order)."""
-        return solve_searched_w(p, R, self.W)
+        return solve_searched_w(p, R, self.W, self._pw)
 
     def solve_position(self, p, start) -> int:
         """:func:`solve_position_w` on this work array, ``start`` the first attitude (the
         reference's own); ``p`` float64, C order."""
         self.W[self.off["att"]:self.off["att"] + 9] = start.ravel()
-        return solve_position_w(p, self.W)
+        return solve_position_w(p, self.W, self._pw)
 
     def nearest(self) -> np.ndarray:
         """The chain angles (k, n) of the last solve's candidates that leave the limits least,

@@ -13,15 +13,23 @@ sits at :math:`R_G x' + t_G` (``x'`` its place in the 6R's frame), so the field'
 :math:`\\sum_k f_k \\cdot x_k` is that of the rotated rows :math:`R_G^T f_k` plus
 :math:`\\sum_k f_k \\cdot t_G` and the nodes carried by the searched joints themselves: the 6R
 kernel's :func:`~catenary_pin.decode.six_r_kernel.choose` ranks each sample's solutions, and the
-least total wins. With ``q_prev`` the key is the largest joint step, and the samples are taken
-nearest first: the step of the searched joint alone bounds a sample's key from below, so the
-scan stops once that bound reaches the best key.
+least total wins. With the field, each stage takes its samples in the order of a lower bound on
+their potential (:mod:`catenary_pin.decode.potential_bound`) and stops where the bound reaches
+the best potential found: no sample left can beat it, so the choice is the one every sample
+would give; a sample whose bound says no configuration exists is not solved. With ``q_prev`` the
+key is the largest joint step, and the samples are taken nearest first: the step of the
+searched joint alone bounds a sample's key from below, so the scan stops once that bound
+reaches the best key. Baxter's 6R, whose axes meet in pairs, has its roots from the 1-D search
+of :func:`~catenary_pin.decode.paired_kernel.paired_roots` at each sample; the search is
+reached through an argument that is None for every other arm, so that their kernels are
+compiled without it.
 
 The chosen solution gets solve_6r's accuracy bound; its configuration is written for one
 Pinocchio FK confirmation (:meth:`catenary_pin.decode.six_r_pose.SixRPose.check`, whose
 ``check_pose_6r_w`` reads the frame and target at the same header entries). Where the scan finds
-nothing inside the limits, or the bound fails, the Python strategy decides (its repair and its
-reports).
+nothing inside the limits, it runs again over every sample, keeping the candidates that leave
+the limits least (the repair's seeds); where that finds nothing either, or the accuracy bound
+fails, the Python strategy decides (its repair and its reports).
 
 With no joint searched (``o = 0``) the scan is one 6R solve: a 6R read from its tip (a spherical
 shoulder, or axes 3-5 parallel) gets its compiled full pose here. Position targets

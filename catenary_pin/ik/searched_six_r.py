@@ -15,10 +15,13 @@ limits, the exact solutions that leave them least, moved into them, seed a limit
 Gauss-Newton repair (stage ``limit_repair``, confirmed by FK like every answer); a miss after
 that is ``not_found`` (a sampled search, not a certificate). Position targets add the attitude
 search of :mod:`catenary_pin.ik.six_r`, with the same repair after ``PATIENCE`` attitudes.
-Where the 6R has a closed form (from either end), the whole scan of a full pose, and the
-attitude search of a position target, run in one compiled call
+Where the 6R has a closed form (from either end) or its axes meet in pairs, the whole scan of a
+full pose, and the attitude search of a position target, run in one compiled call
 (:mod:`catenary_pin.decode.searched_pose`: the same samples, stages, keys and choice), and a
-miss goes to the repair from the candidates the kernel kept, without a second search.
+miss goes to the repair from the candidates the kernel kept, without a second search. With the
+field, the samples are taken in the order of a lower bound on their node potential
+(:mod:`catenary_pin.decode.potential_bound`) until it reaches the best found, here too where
+each sample costs a 1-D search (Baxter).
 """
 
 from __future__ import annotations

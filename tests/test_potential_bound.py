@@ -25,8 +25,8 @@ def _frames(full, o, a, pose):
             (tuple(T[:3, :3].ravel()), tuple(T[:3, 3])))
 
 
-@pytest.mark.parametrize("name,frame", ARMS, ids=[a for a, _ in ARMS])
-def test_the_bound_never_exceeds_a_configurations_potential(name, frame):
+def _arm(name, frame):
+    """The robot, its strategy, its nodes carried by the 6R and their bound's rows."""
     robot = cp.load_robot(name, ee_frame=frame) if frame else cp.load_robot(name)
     strategy = cp.IKSolver(robot).strategy
     full, o = strategy.full, strategy.o
@@ -34,6 +34,13 @@ def test_the_bound_never_exceeds_a_configurations_potential(name, frame):
     rows = bound_rows(full.axes, full.points, strategy.ctx.lo, strategy.ctx.hi, o,
                       strategy._node_joint[post], strategy._node_home[post], full.tip[:3, 3],
                       sp.FAR)
+    return robot, strategy, post, rows
+
+
+@pytest.mark.parametrize("name,frame", ARMS, ids=[a for a, _ in ARMS])
+def test_the_bound_never_exceeds_a_configurations_potential(name, frame):
+    robot, strategy, post, rows = _arm(name, frame)
+    full, o = strategy.full, strategy.o
     rng = np.random.default_rng(7)
     pin.seed(7)
     slack, n = [], len(post)
@@ -56,13 +63,8 @@ def test_the_bound_never_exceeds_a_configurations_potential(name, frame):
 
 def test_the_scan_skips_samples_whose_balls_are_apart():
     """A target beyond reach at one searched value: the lens of two balls is empty there."""
-    robot = cp.load_robot("centauro", ee_frame="ball1_tip")
-    strategy = cp.IKSolver(robot).strategy
+    robot, strategy, post, rows = _arm("centauro", "ball1_tip")
     full, o = strategy.full, strategy.o
-    post = np.flatnonzero(strategy._node_joint >= o)
-    rows = bound_rows(full.axes, full.points, strategy.ctx.lo, strategy.ctx.hi, o,
-                      strategy._node_joint[post], strategy._node_home[post], full.tip[:3, 3],
-                      sp.FAR)
     q = pin.neutral(robot.model)
     a = robot.chain_angles(q)
     pose = robot.ee_pose(q)

@@ -76,4 +76,43 @@ def release() -> None:
         signal.signal(s, handler)
 
 
+_pending = [False]
+
+
+def on_sigint(signum, frame):
+    """A command's SIGINT handler: Python's own (``KeyboardInterrupt``), and a flag that the
+    command's waiting loops read (:func:`pending`). Python runs a handler between any two
+    bytecodes of the main thread, so the ``KeyboardInterrupt`` can be raised inside a garbage
+    collector callback or a ``__del__``, where Python prints "Exception ignored" and drops it
+    (Dask's ``GCDiagnosis`` callback did, in a map run whose Ctrl-C was then lost): the flag
+    is not dropped."""
+    _pending[0] = True
+    raise KeyboardInterrupt
+
+
+def pending() -> bool:
+    """Whether a command's Ctrl-C was received (:func:`on_sigint`), raised or not."""
+    return _pending[0]
+
+
+def clear() -> None:
+    """A command's run starts with no Ctrl-C received."""
+    _pending[0] = False
+
+
+def handle_sigint() -> None:
+    """For a command's ``main``: no Ctrl-C received yet; SIGINT goes to :func:`on_sigint`; and a
+    ``KeyboardInterrupt`` that Python drops after it prints nothing (the command reports the
+    interruption in its one line). ``ValueError`` outside the main thread."""
+    signal.signal(signal.SIGINT, on_sigint)
+    clear()
+    previous = sys.unraisablehook
+
+    def hook(unraisable):
+        if not (isinstance(unraisable.exc_value, KeyboardInterrupt) and _pending[0]):
+            previous(unraisable)
+
+    sys.unraisablehook = hook
+
+
 guard_imports()

@@ -15,6 +15,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -178,6 +179,50 @@ def test_ctrl_c_ends_the_run_with_one_line(tmp_path, workers, delay):
         time.sleep(0.2)
         left = _group(p.pid)
     assert not left, left
+
+
+def test_a_ctrl_c_that_python_dropped_still_ends_the_run(tmp_path, monkeypatch, capsys):
+    """Python drops a KeyboardInterrupt raised inside a garbage collector callback (it prints
+    "Exception ignored"): Dask's GCDiagnosis callback once took a map's Ctrl-C that way, and
+    the run ended 60 s later with "no Dask worker" and status 1. The command's handler also
+    sets a flag: a run that fails after it ends as interrupted (130, one line), and the
+    in-process loop stops at its next chunk."""
+    from catenary_pin import _interrupt
+    from catenary_pin.cli import reach as cli
+    from catenary_pin.reach.cluster import ClusterLostError
+
+    def dropped(*args, **kwargs):
+        try:  # the handler's KeyboardInterrupt, dropped as in a gc callback
+            _interrupt.on_sigint(signal.SIGINT, None)
+        except KeyboardInterrupt:
+            pass
+        raise ClusterLostError("no Dask worker for 60 s: the map cannot finish")
+
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    hook = sys.unraisablehook
+    monkeypatch.setattr("catenary_pin.reach.engine.compute_map", dropped)
+    try:
+        assert cli.main(["pa10", "--resolution", "0.2", "--out", str(tmp_path / "m.zarr"),
+                         "--quiet"]) == 130
+        capsys.readouterr()
+        # the dropped KeyboardInterrupt's "Exception ignored" report: nothing printed
+        sys.unraisablehook(SimpleNamespace(exc_type=KeyboardInterrupt,
+                                           exc_value=KeyboardInterrupt(), exc_traceback=None,
+                                           err_msg=None, object=None))
+        assert capsys.readouterr().err == ""
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+        sys.unraisablehook = hook
+        _interrupt.clear()
+    monkeypatch.undo()
+    _interrupt._pending[0] = True  # a dropped Ctrl-C: the in-process loop stops
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            compute_map("planar7", 20.0, workers=0, position_only=True)
+    finally:
+        _interrupt.clear()
+    assert compute_map("planar7", 20.0, workers=0, position_only=True).reachable.any()
 
 
 def _group(pgid: int) -> list[str]:

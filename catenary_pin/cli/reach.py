@@ -97,30 +97,38 @@ def parse_axis(text: str | None):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from catenary_pin._interrupt import release
+    from catenary_pin._interrupt import handle_sigint, pending, release
 
     release()  # the import-time guard of catenary_pin._interrupt: from here, ours
     args = build_parser().parse_args(argv)
     try:
         signal.signal(signal.SIGTERM, _on_term)
+        handle_sigint()
     except ValueError:  # not the main thread (called from a test's thread): leave it
         pass
     try:
-        return _run(args)
+        code = _run(args)
+        # a Ctrl-C whose KeyboardInterrupt Python dropped (raised in a gc callback) while the
+        # run then failed: it was interrupted
+        return _interrupted(args) if code and pending() else code
     except KeyboardInterrupt:
-        if "zarr.core.sync" in sys.modules:  # its IO loop's pending tasks end before we do
-            from catenary_pin.reach.store import drain_io
-
-            drain_io()
-        if _written(args.out):  # the Ctrl-C came after the store was complete and in place
-            print(f"reach: interrupted after the map was complete; it is at {args.out}",
-                  file=sys.stderr)
-        else:
-            print("reach: interrupted; workers stopped, no map written", file=sys.stderr)
-        return 130
+        return _interrupted(args)
     except _Terminated:
         print("reach: terminated; workers stopped, no map written", file=sys.stderr)
         return 143
+
+
+def _interrupted(args) -> int:
+    if "zarr.core.sync" in sys.modules:  # its IO loop's pending tasks end before we do
+        from catenary_pin.reach.store import drain_io
+
+        drain_io()
+    if _written(args.out):  # the Ctrl-C came after the store was complete and in place
+        print(f"reach: interrupted after the map was complete; it is at {args.out}",
+              file=sys.stderr)
+    else:
+        print("reach: interrupted; workers stopped, no map written", file=sys.stderr)
+    return 130
 
 
 _BEFORE: dict = {}  # the output path's signature before the run (None: absent)

@@ -27,6 +27,7 @@ import time
 from urllib.parse import urlsplit
 
 from catenary_pin import CatenaryError, InvalidArgumentError
+from catenary_pin._interrupt import pending
 
 MAX_HANDSHAKE = 1 << 24  # bytes: a Dask handshake is a few hundred
 RECONNECT_S = 10.0  # seconds a client may try to reach its lost scheduler again
@@ -159,6 +160,8 @@ def gather(client, futures, worker_timeout: float, poll: float = 0.05):
     no_workers_since = reconnecting_since = None
     next_check = time.monotonic() + 1.0
     while not ac.is_empty():
+        if pending():  # a command's Ctrl-C that Python dropped on its way (_interrupt)
+            raise KeyboardInterrupt
         batch = ac.next_batch(block=False)
         for fut in batch:
             if fut.status == "cancelled" or fut.status == "lost":

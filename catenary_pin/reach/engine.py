@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from catenary_pin import InvalidArgumentError, Robot, __version__
+from catenary_pin._interrupt import pending
 
 from . import store as zstore
 from .chunks import (
@@ -272,6 +273,8 @@ def _in_process(plan: MapPlan, writer):
     K, n = plan.poses_per_voxel, len(plan.chunks)
     i = 0
     while i < n:
+        if pending():  # a command's Ctrl-C that Python dropped on its way (_interrupt)
+            raise KeyboardInterrupt
         j, poses = i + 1, (plan.chunks[i][1] - plan.chunks[i][0]) * K
         while j < n and poses + (plan.chunks[j][1] - plan.chunks[j][0]) * K <= IN_PROCESS_POSES:
             poses += (plan.chunks[j][1] - plan.chunks[j][0]) * K

@@ -4,23 +4,26 @@ before the 6R behind them is solved: the compiled scan
 stops once it reaches the best potential found, which no sample left can then beat.
 
 The 6R's joints are ``o .. n - 1``. A point on a joint's axis is fixed in both links that the
-joint joins, so its distance to any point of either link is constant. A path of such points
-(the feet of the common perpendiculars of consecutive axes) bounds the distance of node
-``x_k``, carried by joint ``j``, from a point ``a`` on axis ``o`` (placed by the sample) by
-``r_a``, the sum of the path's segments through axes ``o .. j``, and from a point ``b`` on the
-last axis (placed by the target) by ``r_b``, through axes ``j + 1 .. n - 1``. So ``x_k`` lies in
-the lens of two balls, and for the field row ``f`` the least of ``f . x`` over it is one of
+joint joins. So node ``x_k``, carried by joint ``j``, keeps its distance to a point ``a`` on axis
+``o`` (placed by the sample) within ``[l_a, r_a]`` over the angles of joints ``o + 1 .. j``
+inside their limits, and to a point ``b`` on the last axis (placed by the target) within
+``[l_b, r_b]`` over joints ``j + 1 .. n - 2``. Across one joint the squared distance of two
+points is ``A + B cos t + C sin t``, whose least and greatest over the joint's range are exact;
+across more, the bounds go through points on the axes in between (:class:`_Reach`). So ``x_k``
+lies in the lens of two balls, and for the field row ``f`` the least of ``f . x`` over it is one
+of
 
 - ``f . (a - r_a u)`` or ``f . (b - r_b u)``, ``u = f / |f|``, where that point lies in the
   other ball;
 - else ``f . c - rho |f - (f . n) n|`` on the circle where the spheres meet (centre ``c``,
   normal ``n``, radius ``rho``).
 
-A node carried by joint ``o`` lies on a circle about axis ``o``, one carried by joint ``n - 2``
-on a circle about axis ``n - 1`` fixed to the target, and one carried by the last joint is
-placed by the target: those terms are exact. The bound holds for every configuration at the
-sample, the joint limits aside; where a lens is empty (its balls apart by more than a pose
-error of ``far`` allows), the sample has no solution, and the bound is infinite.
+A node carried by joint ``o`` lies on a circle about axis ``o``, and one carried by joint
+``n - 2`` on a circle about axis ``n - 1`` fixed to the target: each term is the least over the
+arc inside the other ball. One carried by the last joint is placed by the target. The bound
+holds for every configuration at the sample inside the limits (the scan chooses among those
+only); where the shells cannot meet (further apart, or nearer, than a pose error of ``far``
+allows), the sample has no solution inside the limits, and the bound is infinite.
 """
 
 from __future__ import annotations

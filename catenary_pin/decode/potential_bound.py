@@ -9,7 +9,7 @@ joint joins. So node ``x_k``, carried by joint ``j``, keeps its distance to a po
 inside their limits, and to a point ``b`` on the last axis (placed by the target) within
 ``[l_b, r_b]`` over joints ``j + 1 .. n - 2``. Across one joint the squared distance of two
 points is ``A + B cos t + C sin t``, whose least and greatest over the joint's range are exact;
-across more, the bounds go through points on the axes in between (:class:`_Reach`). So ``x_k``
+across more, the bounds go through points on the axes in between (``_Reach``). So ``x_k``
 lies in the lens of two balls, and for the field row ``f`` the least of ``f . x`` over it is one
 of
 

@@ -133,13 +133,21 @@ def as_array(value: Any, argument: str, shape: tuple[int | None, ...]) -> NDArra
     return arr
 
 
-def positive(value: Any, argument: str, allow_zero: bool = False) -> float:
+def real_number(value: Any, argument: str) -> float:
+    """``value`` as a float when it is a real number; NaN and inf pass, a bool or a string
+    (``float("1")`` would take it) does not."""
     if isinstance(value, bool):
         raise InvalidArgumentError(argument, "expected a number, got a bool")
+    if not isinstance(value, numbers.Real):
+        raise InvalidArgumentError(argument, f"expected a number, got {value!r}")
     try:
-        x = float(value)
+        return float(value)
     except (TypeError, ValueError, OverflowError):
         raise InvalidArgumentError(argument, f"expected a number, got {value!r}") from None
+
+
+def positive(value: Any, argument: str, allow_zero: bool = False) -> float:
+    x = real_number(value, argument)
     if not math.isfinite(x):
         raise InvalidArgumentError(argument, f"must be finite, got {x}")
     if x < 0 or (x == 0 and not allow_zero):

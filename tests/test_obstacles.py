@@ -173,3 +173,21 @@ def test_pa10_box_full_pose():
     print(f"3-D box: {len(path)} waypoints, {partial} partial steps, elbow deviation "
           f"{deviation:.3f} m")
     assert deviation > 0.03  # the elbow left the unconstrained path to go around the box
+
+
+@pytest.mark.parametrize("call, argument", [
+    (lambda n, s: col.local_constraints(n, 0.1, [s], activation_distance="1"),
+     "activation_distance"),
+    (lambda n, s: col.local_constraints(n, 0.1, [s], 1.0, margin="0.1"), "margin"),
+    (lambda n, s: col.separating_constraints(n, 0.1, [s], activation_distance="1"),
+     "activation_distance"),
+    (lambda n, s: col.min_distance(n, "0.1", [s]), "link_radius"),
+    (lambda n, s: col.min_distance(n, ["0.1", "0.1"], [s]), "link_radius"),
+    (lambda n, s: col.min_distance(n, 0.1, [col.Sphere([0.0, 5.0, 0.0], "1")]), "radius"),
+])
+def test_a_numeric_string_is_not_a_number(call, argument):
+    # float("1") is 1.0: a string that Python would convert is still refused, naming the argument
+    nodes = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    with pytest.raises(cp.InvalidArgumentError) as e:
+        call(nodes, col.Sphere([0.0, 5.0, 0.0], 1.0))
+    assert e.value.argument == argument

@@ -88,7 +88,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.obstacles.shapes import Obstacle, _ObstacleBase, _transform
-from catenary_pin.validate import as_array, as_points, embed3, positive
+from catenary_pin.validate import as_array, as_points, embed3, positive, real_array
 
 # coal 3.0.3 underestimates capsule-box distances by up to ~1.3e-10 (measured; exact to 1e-15 for
 # spheres, capsules, meshes): a penetration smaller than this is read as contact, not collision.
@@ -201,11 +201,8 @@ def _link_distance(
 
 
 def _link_radii(link_radius: float | ArrayLike, n_links: int) -> NDArray[np.float64]:
-    try:
-        arr = None if isinstance(link_radius, bool) else np.asarray(link_radius, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        arr = None
-    if arr is None or arr.ndim > 1:
+    arr = real_array(link_radius, "link_radius", "radius (one number, or one per link)")
+    if arr.ndim > 1:
         raise InvalidArgumentError("link_radius", "expected a number or one number per link")
     if arr.ndim == 0:
         return np.full(n_links, positive(float(arr), "link_radius", allow_zero=True))

@@ -23,7 +23,7 @@ from catenary_pin.obstacles.distance import (
     _obstacle_list,
 )
 from catenary_pin.obstacles.shapes import Obstacle
-from catenary_pin.validate import as_array, as_points, embed3
+from catenary_pin.validate import as_array, as_points, embed3, real_number
 
 
 @dataclass(eq=False)
@@ -144,22 +144,12 @@ def local_constraints(
     m, dim = P.shape
     radii = _link_radii(link_radius, m - 1)
     obs = _obstacle_list(obstacles)
-    if isinstance(activation_distance, bool):
-        raise InvalidArgumentError("activation_distance", "expected a number, got a bool")
-    try:
-        act = float(activation_distance)
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidArgumentError("activation_distance", "expected a number") from None
+    act = real_number(activation_distance, "activation_distance")
     if math.isnan(act) or act <= 0:
         raise InvalidArgumentError("activation_distance", f"must be > 0, got {act}")
     if mode not in ("planes", "balls"):
         raise InvalidArgumentError("mode", f"expected 'planes' or 'balls', got {mode!r}")
-    if isinstance(margin, bool):
-        raise InvalidArgumentError("margin", "expected a number, got a bool")
-    try:
-        mu = float(margin)
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidArgumentError("margin", "expected a number") from None
+    mu = real_number(margin, "margin")
     if not 0.0 <= mu < 1.0:
         raise InvalidArgumentError("margin", f"must be in [0, 1), got {mu}")
     fixed_set = _normalise_fixed(fixed, m)

@@ -40,7 +40,7 @@ from catenary_pin.nodes.constraints import INACTIVE_OFFSET, INACTIVE_RADIUS
 from catenary_pin.obstacles.distance import _link_distance, _link_radii, _obstacle_list
 from catenary_pin.obstacles.local import LocalConstraints, _normalise_fixed
 from catenary_pin.obstacles.shapes import Box, Capsule, Obstacle, Sphere
-from catenary_pin.validate import as_points, embed3, positive
+from catenary_pin.validate import as_points, embed3, positive, real_number
 
 __all__ = ["separating_constraints", "support_many"]
 
@@ -100,7 +100,7 @@ def separating_constraints(
     m, dim = P.shape
     radii = _link_radii(link_radius, m - 1)
     obs = _obstacle_list(obstacles)
-    act = float(activation_distance)
+    act = real_number(activation_distance, "activation_distance")
     if not act > 0:
         raise InvalidArgumentError("activation_distance", f"must be > 0, got {act}")
     mu = positive(margin, "margin", allow_zero=True)

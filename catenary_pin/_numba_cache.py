@@ -143,6 +143,7 @@ def _dispatch(fn, options: dict, stamp):
 
     disp = numba.njit(cache=False, **options)(fn)
     if isinstance(disp, Dispatcher):  # not NUMBA_DISABLE_JIT
+        disp.__class__ = _support().NonLiteralDispatcher
         cache = _numba_cache(fn, stamp)
         if cache is None:
             cache = _temp_cache(fn, stamp)

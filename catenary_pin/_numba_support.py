@@ -12,8 +12,10 @@ import threading
 import time
 import types
 
-from numba.core import caching
+from numba.core import caching, errors
+from numba.core import types as nbtypes
 from numba.core.dispatcher import Dispatcher
+from numba.core.registry import CPUDispatcher
 
 
 class _Registry:
@@ -103,6 +105,27 @@ class _Stamped:
 
     def get_source_stamp(self):
         return super().get_source_stamp(), self._deps
+
+
+class NonLiteralDispatcher(CPUDispatcher):
+    """A kernel called from another kernel compiles for its arguments' plain types.
+
+    numba types a constant argument (``f(x, 0)``, or a counter's first value ``m = 0`` while
+    type inference is still going) as ``Literal[int](0)`` and compiles the callee once more for
+    it: a copy per constant. Over ``_numba_warm --all`` that made 27 kernels compile 2-21 times;
+    a cold first solve of the UR5 spent a third of its compile on copies. As numba does for a
+    call from Python, the plain types are tried first and the literal ones only where those do
+    not compile."""
+
+    def get_call_template(self, args, kws):
+        plain = tuple(nbtypes.unliteral(a) for a in args)
+        plain_kws = {k: nbtypes.unliteral(v) for k, v in kws.items()}
+        if plain == tuple(args) and plain_kws == kws:
+            return super().get_call_template(args, kws)
+        try:
+            return super().get_call_template(plain, plain_kws)
+        except errors.TypingError:
+            return super().get_call_template(args, kws)
 
 
 class TempLocator(caching.UserWideCacheLocator):

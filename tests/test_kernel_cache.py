@@ -92,3 +92,49 @@ def test_a_callee_reached_through_a_helper_of_the_callers_file_recompiles_it(tmp
     (pkg / "callee.py").write_text(CALLEE.format(v=21))
     edited = _run(tmp_path)
     assert edited["out"] == 42 and edited["caller"]["misses"] == 1
+
+
+LITERALS = """
+import json
+import numpy as np
+from catenary_pin._numba_cache import jit
+
+@jit()
+def at(x, i):
+    return x[i]
+
+@jit()
+def total(x):
+    m = 0  # a literal 0 while numba infers m's type, then an int64
+    s = at(x, 0)
+    for _ in range(3):
+        m = m + 1
+        s += at(x, m)
+    return s
+
+@jit()
+def pick(t, i):
+    return t[i]  # a heterogeneous tuple: i must be a constant
+
+@jit()
+def second():
+    return pick((1, 2.5), 1)
+
+print(json.dumps({"total": total(np.arange(5.0)), "at": [str(s) for s in at.signatures],
+                  "second": second(), "pick": [str(s) for s in pick.signatures]}))
+"""
+
+
+def test_a_constant_argument_does_not_compile_a_copy_of_its_callee(tmp_path):
+    # numba would compile ``at`` twice (Literal[int](0) and int64); a callee that needs the
+    # constant (a heterogeneous tuple's index) still gets it
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT),
+               CATENARY_PIN_COMPILE_MESSAGES="0")
+    proc = subprocess.run([sys.executable, "-c", LITERALS], env=env, cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["total"] == 6.0
+    assert len(out["at"]) == 1 and "Literal" not in out["at"][0], out["at"]
+    assert out["second"] == 2.5
+    assert any("Literal" in s for s in out["pick"]), out["pick"]

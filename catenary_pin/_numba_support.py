@@ -112,10 +112,10 @@ class NonLiteralDispatcher(CPUDispatcher):
 
     numba types a constant argument (``f(x, 0)``, or a counter's first value ``m = 0`` while
     type inference is still going) as ``Literal[int](0)`` and compiles the callee once more for
-    it: a copy per constant. Over ``_numba_warm --all`` that made 27 kernels compile 2-21 times;
-    a cold first solve of the UR5 spent a third of its compile on copies. As numba does for a
-    call from Python, the plain types are tried first and the literal ones only where those do
-    not compile."""
+    it: a copy per constant. Over ``_numba_warm --all`` that made 27 kernels compile 2-21 times,
+    and the warm-up took 178 s on an empty cache against 145 s without the copies. As numba does
+    for a call from Python, the plain types are tried first and the literal ones only where those
+    do not compile."""
 
     def get_call_template(self, args, kws):
         plain = tuple(nbtypes.unliteral(a) for a in args)

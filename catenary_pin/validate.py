@@ -134,10 +134,12 @@ def as_array(value: Any, argument: str, shape: tuple[int | None, ...]) -> NDArra
 
 
 def real_number(value: Any, argument: str) -> float:
-    """``value`` as a float when it is a real number; NaN and inf pass, a bool or a string
-    (``float("1")`` would take it) does not."""
-    if isinstance(value, bool):
+    """``value`` as a float when it is a real number (a 0-d real array too); NaN and inf pass, a
+    bool or a string (``float("1")`` would take it) does not."""
+    if isinstance(value, bool | np.bool_):
         raise InvalidArgumentError(argument, "expected a number, got a bool")
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value.item()
     if not isinstance(value, numbers.Real):
         raise InvalidArgumentError(argument, f"expected a number, got {value!r}")
     try:

@@ -191,3 +191,14 @@ def test_a_numeric_string_is_not_a_number(call, argument):
     with pytest.raises(cp.InvalidArgumentError) as e:
         call(nodes, col.Sphere([0.0, 5.0, 0.0], 1.0))
     assert e.value.argument == argument
+
+
+@pytest.mark.parametrize("kw, argument", [
+    ({"link_radius": "0.05"}, "link_radius"), ({"margin": "0.01"}, "margin"),
+    ({"activation_distance": "1"}, "activation_distance"),
+    ({"activation_distance": 0.0}, "activation_distance"), ({"safety": -0.1}, "safety")])
+def test_safe_tracker_checks_its_numbers(kw, argument):
+    solver = cp.IKSolver(cp.load_robot("planar7"))
+    with pytest.raises(cp.InvalidArgumentError) as e:
+        SafeTracker(solver, [col.Sphere([5.0, 5.0, 0.0], 0.1)], **kw)
+    assert e.value.argument == argument

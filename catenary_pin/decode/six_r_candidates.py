@@ -2,7 +2,7 @@
 :class:`catenary_pin.decode.six_r.SixRSolver` in the same order, for a spherical wrist (its
 three cases) or three parallel axes (the quartic in ``tan(t1 / 2)``), written into ``Q``
 unchecked and unwrapped (:func:`catenary_pin.decode.six_r_kernel.solve_6r` checks, polishes
-and wraps them). Only the quartic's roots allocate.
+and wraps them). Only the quartic's ``np.roots`` allocates.
 """
 
 from __future__ import annotations
@@ -138,29 +138,6 @@ def _spherical(Rg, pg, C, Q, Wk):
 
 
 @_jit
-def _roots(p):
-    """``np.roots(p)`` of a real polynomial: the eigenvalues of its companion matrix, with the
-    leading zeros dropped and the trailing ones as roots at 0, as numpy does. numba's own
-    ``np.roots`` costs about 5 s to compile; ``eigvals`` (complex: numba refuses real input
-    whose roots are complex) about 0.5 s."""
-    lo, hi = 0, len(p)
-    while lo < hi and p[lo] == 0.0:
-        lo += 1
-    while hi > lo and p[hi - 1] == 0.0:
-        hi -= 1
-    d = hi - lo - 1
-    out = np.zeros(max(d, 0) + len(p) - hi, np.complex128)
-    if d > 0:
-        A = np.zeros((d, d), np.complex128)
-        for j in range(d):
-            A[0, j] = -p[lo + 1 + j] / p[lo]
-        for i in range(1, d):
-            A[i, i - 1] = 1.0
-        out[:d] = np.linalg.eigvals(A)
-    return out
-
-
-@_jit
 def _parallel(Rg, pg, C, Q):
     """Three parallel axes' candidates into ``Q`` (``(t_1, t_5)`` pairs from row CAP / 2)."""
     w1, w5, w6, r1, r2, r3 = _v(C, 0), _v(C, 12), _v(C, 15), _v(C, 18), _v(C, 21), _v(C, 24)
@@ -188,7 +165,7 @@ def _parallel(Rg, pg, C, Q):
         ab, ag, bg = _d(al, be), _d(al, ga), _d(be, ga)
         poly = np.array([aa - 2 * ag + gg, -4 * ab + 4 * bg, -2 * aa + 4 * bb + 2 * gg,
                          4 * ab + 4 * bg, aa + 2 * ag + gg])
-        roots, n = _roots(poly), 0
+        roots, n = np.roots(poly.astype(np.complex128)), 0  # numba: real input, real roots
         for i in range(len(roots) + 1):
             if i < len(roots):
                 if abs(roots[i].imag) > 1e-6 * (1 + abs(roots[i].real)):

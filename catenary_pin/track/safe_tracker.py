@@ -40,10 +40,11 @@ import numpy as np
 import pinocchio as pin
 
 import catenary_pin.obstacles as col
+from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.solver import IKSolver
-from catenary_pin.validate import as_rotation, as_vector
+from catenary_pin.validate import as_rotation, as_vector, positive, real_number
 
 COLLISION = "collision"  # the start configuration already collides: no safe step exists
 
@@ -86,15 +87,22 @@ class SafeTracker:
         self.solver_halfspaces = [col.HalfSpace(h.normal, h.offset - halfspace_safety)
                                   for h in self.halfspaces]
         reach = self.robot.structure.reach
-        self.link_radius = float(link_radius)
-        self.activation = 0.1 * reach if activation_distance is None else activation_distance
-        self.safety = 0.2 * self.link_radius if safety is None else safety
+        self.link_radius = positive(link_radius, "link_radius", allow_zero=True)
+        if activation_distance is None:
+            self.activation = 0.1 * reach
+        else:
+            self.activation = real_number(activation_distance, "activation_distance")
+            if not self.activation > 0:  # inf allowed: every obstacle active
+                raise InvalidArgumentError("activation_distance",
+                                           f"must be > 0, got {self.activation}")
+        self.safety = (0.2 * self.link_radius if safety is None
+                       else positive(safety, "safety", allow_zero=True))
         self.halvings = halvings
         self.substeps = substeps
         self.mode = mode
         self.dim = 2 if self.robot.kind == "planar" else 3
         self.geometry = geometry
-        self.margin = float(margin)
+        self.margin = positive(margin, "margin", allow_zero=True)
         self._resolver = resolver  # None: built on first need; False: never re-solve
 
     @property

@@ -36,6 +36,7 @@ import catenary_pin as cp
 import catenary_pin.obstacles as co
 from catenary_pin import delta as dl
 from catenary_pin.ik.result import STATUSES
+from catenary_pin.robots.model import _ERD_ALIASES, example_robot_data_dir
 from catenary_pin.track import run_scenario
 
 REAL = Path(__file__).resolve().parents[1].parent / "shared" / "real-robots"
@@ -348,8 +349,11 @@ def test_bad_robot_argument():
 
 # --- 1. invalid inputs: load_robot ---------------------------------------------------------------
 def test_bad_robot_names():
+    erd = example_robot_data_dir()
+    known = set(cp.BUNDLED) | set(_ERD_ALIASES) | (
+        {p.stem for p in erd.glob("*/*/*.urdf")} if erd is not None else set())
     names = st.one_of(
-        st.text(min_size=0, max_size=12).filter(lambda s: s not in cp.BUNDLED),
+        st.text(min_size=0, max_size=12).filter(lambda s: s not in known),  # "a1" is a robot
         st.from_regex(r"\A[a-z]{1,8}\.urdf\Z"), st.from_regex(r"\A/no/such/dir/[a-z]{1,8}\Z"),
     )
 

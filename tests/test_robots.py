@@ -252,3 +252,10 @@ def test_bundled_collision_geometry_covers_the_links(name):
     n = len(segment_names(r, base is not None))
     radii = np.array(fitted_radii(r, rg, base, n))
     assert np.all(radii >= table.radius * (1 - 1e-9)), radii
+
+
+@pytest.mark.parametrize("name", ["*", "ur?", "u*5", "[u]r5", "*_gripper"])
+def test_a_pattern_is_not_a_robot_name(name):
+    # example-robot-data's files are found by name: a glob pattern would pick some other robot
+    with pytest.raises(cp.RobotNotFoundError, match="unknown robot"):
+        cp.load_robot(name)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sysconfig
 import threading
 from dataclasses import dataclass, field
@@ -99,7 +100,9 @@ def resolve_urdf(name_or_path: str | os.PathLike) -> tuple[str, Path]:
         rel = _ERD_ALIASES.get(text, f"{text}_description/urdf/{text}.urdf")
         if (erd / rel).is_file():
             return text, erd / rel
-        found = sorted(erd.glob(f"*/*/{text}.urdf")) if "/" not in text else []
+        # a plain file name only: "*" or "ur?" would glob some other robot
+        plain = re.fullmatch(r"[\w.\-]+", text) is not None
+        found = sorted(erd.glob(f"*/*/{text}.urdf")) if plain else []
         if found:  # any other robot example-robot-data ships, by its file's name
             return text, found[0]
     path = Path(text)

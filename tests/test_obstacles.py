@@ -196,7 +196,9 @@ def test_a_numeric_string_is_not_a_number(call, argument):
 @pytest.mark.parametrize("kw, argument", [
     ({"link_radius": "0.05"}, "link_radius"), ({"margin": "0.01"}, "margin"),
     ({"activation_distance": "1"}, "activation_distance"),
-    ({"activation_distance": 0.0}, "activation_distance"), ({"safety": -0.1}, "safety")])
+    ({"activation_distance": 0.0}, "activation_distance"), ({"safety": -0.1}, "safety"),
+    ({"halfspace_safety": "0"}, "halfspace_safety"), ({"halvings": 2.5}, "halvings"),
+    ({"substeps": 0}, "substeps")])
 def test_safe_tracker_checks_its_numbers(kw, argument):
     solver = cp.IKSolver(cp.load_robot("planar7"))
     with pytest.raises(cp.InvalidArgumentError) as e:

@@ -44,7 +44,7 @@ from catenary_pin.errors import InvalidArgumentError
 from catenary_pin.ik import result as st
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.solver import IKSolver
-from catenary_pin.validate import as_rotation, as_vector, positive, real_number
+from catenary_pin.validate import as_int, as_rotation, as_vector, positive, real_number
 
 COLLISION = "collision"  # the start configuration already collides: no safe step exists
 
@@ -84,6 +84,7 @@ class SafeTracker:
         self.halfspaces = [h if isinstance(h, col.HalfSpace) else col.HalfSpace(*h)
                            for h in halfspaces]
         # The solver sees the half-spaces moved in by ``halfspace_safety``, for the same reason.
+        halfspace_safety = positive(halfspace_safety, "halfspace_safety", allow_zero=True)
         self.solver_halfspaces = [col.HalfSpace(h.normal, h.offset - halfspace_safety)
                                   for h in self.halfspaces]
         reach = self.robot.structure.reach
@@ -97,8 +98,8 @@ class SafeTracker:
                                            f"must be > 0, got {self.activation}")
         self.safety = (0.2 * self.link_radius if safety is None
                        else positive(safety, "safety", allow_zero=True))
-        self.halvings = halvings
-        self.substeps = substeps
+        self.halvings = as_int("halvings", halvings, 0)
+        self.substeps = as_int("substeps", substeps, 1)
         self.mode = mode
         self.dim = 2 if self.robot.kind == "planar" else 3
         self.geometry = geometry

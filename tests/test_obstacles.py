@@ -204,3 +204,10 @@ def test_safe_tracker_checks_its_numbers(kw, argument):
     with pytest.raises(cp.InvalidArgumentError) as e:
         SafeTracker(solver, [col.Sphere([5.0, 5.0, 0.0], 0.1)], **kw)
     assert e.value.argument == argument
+
+
+@pytest.mark.parametrize("value", ["0.05", -0.1, float("nan")])
+def test_the_planar_scenario_checks_its_halfspace_safety(value):
+    with pytest.raises(cp.InvalidArgumentError) as e:
+        run_track(moves=["E"], halfspace_safety=value)
+    assert e.value.argument == "halfspace_safety"

@@ -39,7 +39,7 @@ from catenary_pin.track.common import robot_info
 from catenary_pin.track.result import TrackResult
 from catenary_pin.track.safe_tracker import SafeTracker
 from catenary_pin.track.scenario import Scenario
-from catenary_pin.validate import finite_real
+from catenary_pin.validate import finite_real, positive
 
 __all__ = ["DEFAULT_MOVES", "MOVES", "default_scene", "parse_moves", "run"]
 
@@ -149,6 +149,7 @@ def run(moves=None, moves_file=None, interactive: bool = False, step: float = 0.
     obstacles = list(scene_boxes if obstacles is None else obstacles)
     hs = list(scene_hs if halfspaces is None else halfspaces)
     robot = load_robot("planar7")
+    halfspace_safety = positive(halfspace_safety, "halfspace_safety", allow_zero=True)
     hs_in = [col.HalfSpace(h.normal, h.offset - halfspace_safety) for h in hs]
     solver = IKSolver(robot, theta=theta, halfspaces=hs_in)
     tracker = SafeTracker(solver, obstacles, hs, link_radius=link_radius,

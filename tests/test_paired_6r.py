@@ -78,6 +78,37 @@ def test_a_denser_search_finds_what_the_default_finds(sub):
     assert n <= dense and n >= 0.995 * dense, (n, dense)
 
 
+def test_the_search_function_is_the_attitude_condition(sub):
+    """The search's ``g``, from per-placement constants and vector rotations, is the
+    condition the found root is checked on (rotation matrices: ``_branch``), on every branch
+    where both call it exact, at 300 random angles of 20 random placements."""
+    from catenary_pin.decode.paired_kernel import _branch, _frame1, _gvals
+
+    solver = PairedSixRSolver(sub)
+    W, P = solver.w, solver._points
+    A, B, C = (tuple(P[i]) for i in range(3))
+    rng = np.random.default_rng(8)
+    G = sub.fk_many(rng.uniform(-np.pi, np.pi, (20, 6))) @ solver._tip_inv
+    gv, ok = np.empty((1, 4)), np.empty((1, 4), dtype=bool)
+    compared = 0
+    for g in G:
+        Rg = tuple(g[:3, :3].ravel())
+        Cp = tuple(g[:3, :3] @ P[2] + g[:3, 3])
+        d = float(np.linalg.norm(np.subtract(Cp, A)))
+        u = tuple(g[:3, :3] @ W[5])
+        K, Ks = _frame1(W, tuple(np.subtract(Cp, A)), u)
+        for t in rng.uniform(-np.pi, np.pi, 15):
+            _gvals(W, A, B, C, K, Ks, d, float(W[4] @ W[5]), np.cos(t), np.sin(t), 0, 4, gv,
+                   ok, 0, False)
+            for b in range(4):
+                ref, exact = _branch(W, A, B, C, Rg, Cp, d, t, b)[:2]
+                assert ok[0, b] == exact
+                if exact:
+                    assert abs(gv[0, b] - ref) < 1e-12, (b, gv[0, b], ref)
+                    compared += 1
+    assert compared > 600
+
+
 def test_a_chain_without_meeting_pairs_is_refused(sub):
     bent = ScrewChain(sub.axes, sub.points + np.array([0, 0, 0.01]) * (np.arange(6) == 1)[:, None],
                       sub.revolute, sub.tip)

@@ -7,10 +7,12 @@ on each of the four branches, refines every sign change of ``g`` by Illinois ste
 roots' six angles, unverified (the caller checks them by FK). A branch that ends between two
 samples (its subproblem's two roots merge there, and it turns into its partner) is followed to
 its last exact point by bisection first, so a root between that point and the last sample is
-found too. ``g`` is evaluated on vectors (``R w_5``, rotated by cosines and sines, with the
-work of ``t_4`` and of each ``t_3`` shared by their branches): half the time of the rotation
-matrices it was first written with (Baxter: 49 -> 23 us per placement). Nothing allocates but the
-two per-call sample buffers.
+found too. ``g`` is evaluated on vectors: subproblem 2's two rotations act on ``u = R_G w_6``
+and ``R_3 R_4 w_5`` as turns of their components across the axes, linear in subproblem 2's
+point over its distance from each axis (:func:`_gvals`), so the two branches of a pair share all
+but one sign, and subproblem 3 gives its roots as cosines and sines. Baxter's 6R, per placement,
+back to back on a 2-core VM: 35 us with plain vector rotations, 22 us so (rotation matrices
+took twice the vector rotations). Nothing allocates but the two per-call sample buffers.
 """
 
 from __future__ import annotations
@@ -89,36 +91,103 @@ def _cs1(k, p, q):
 
 
 @_jit
-def _gvals(W, A, B, C, Cp, d, u, c56, t4, b0, b1, gv, ok, row):
-    """``g`` and exactness of branches ``b0 <= b < b1`` at ``t4`` into ``gv[row, b]``,
-    ``ok[row, b]``: :func:`_branch`'s ``g`` as ``(R w_5) . u - c56`` (``R = R_1 R_2 R_3 R_4``,
-    ``u = R_G w_6``, ``c56 = w_5 . w_6``: ``R' w_6 . w_5 = R_G w_6 . R w_5``), by rotations of
-    vectors from cosines and sines, ``t_4``'s and each ``t_3``'s shared by their branches."""
-    w1, w2, w3, w4 = (W[0, 0], W[0, 1], W[0, 2]), (W[1, 0], W[1, 1], W[1, 2]), \
-        (W[2, 0], W[2, 1], W[2, 2]), (W[3, 0], W[3, 1], W[3, 2])
-    c4, s4 = math.cos(t4), math.sin(t4)
+def _sp3cs(k, p, q, d):
+    """:func:`_sp3`'s two roots as (cos, sin) pairs, and its least-squares flag: the same
+    ``t_0 -+ delta``, by the angle sum from ``t_0``'s atan2 arguments and ``cos delta``
+    (no atan2, acos, and sincos)."""
+    kp, kq = _d(k, p), _d(k, q)
+    pp, qq = _lc(1.0, p, -kp, k), _lc(1.0, q, -kq, k)
+    y, x = _d(k, _x(pp, qq)), _d(pp, qq)
+    r = math.sqrt(x * x + y * y)
+    c0, s0 = (x / r, y / r) if r > 0.0 else (1.0, 0.0)
+    npp, nqq = math.sqrt(_d(pp, pp)), math.sqrt(_d(qq, qq))
+    den, num = 2.0 * npp * nqq, npp * npp + nqq * nqq - (d * d - (kp - kq) ** 2)
+    scale = max(max(npp, nqq) ** 2, 1.0)
+    ratio = num / den if den > 0 else (2.0 if num > 0 else (-2.0 if num < 0 else 0.0))
+    ls = ((abs(ratio) > 1.0 and abs(abs(num) - den) > EXACT * scale)
+          or (den <= EXACT * scale and abs(num) > EXACT * scale))
+    cd = min(1.0, max(-1.0, ratio))
+    sd = math.sqrt(1.0 - cd * cd)
+    return c0 * cd + s0 * sd, s0 * cd - c0 * sd, c0 * cd - s0 * sd, s0 * cd + c0 * sd, ls
+
+
+@_jit
+def _frame1(W, q, u):
+    """A placement's constants of ``g`` (:func:`_gvals`): ``R_1^T u`` is linear in the
+    intersection point ``c = a w_1 + b w_2 + g n`` of subproblem 2 over ``|c_perp|``."""
+    w1, w2 = (W[0, 0], W[0, 1], W[0, 2]), (W[1, 0], W[1, 1], W[1, 2])
+    n = _x(w1, w2)
+    nn, uu = _d(n, n), _d(w1, w2)
+    sn = math.sqrt(nn)
+    m1, m2, w1n, w2n = _lc(1.0, w2, -uu, w1), _lc(1.0, w1, -uu, w2), _x(w1, n), _x(w2, n)
+    qp = _lc(1.0, q, -_d(w1, q), w1)
+    nq = math.sqrt(_d(qp, qp))
+    if nq > 0.0:
+        qh = _lc(1.0 / nq, qp, 0.0, qp)
+        al, be = _d(u, qh), _d(u, _x(w1, qh))
+        P1, P2 = _lc(al / sn, m1, be / sn, n), _lc(al / sn, n, be / sn, w1n)
+    else:  # q on axis 1: _cs1's angle 0, R_1 = I
+        P1, P2 = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    U0 = _lc(_d(u, w1), w1, 0.0, w1) if nq > 0.0 else u
+    return (n, m2, w2n, U0, P1, P2), (nn, uu, sn, _d(w1, q), nq)
+
+
+@_jit
+def _gvals(W, A, B, C, K, Ks, d, c56, c4, s4, b0, b1, gv, ok, row, check):
+    """``g`` and exactness of branches ``b0 <= b < b1`` at ``t4`` (its cosine and sine) into
+    ``gv[row, b]``, ``ok[row, b]``: :func:`_branch`'s ``g`` as ``(R_2 x_3) . (R_1^T u) - c56``
+    (``x_3 = R_3 R_4 w_5``, ``u = R_G w_6``, ``c56 = w_5 . w_6``: ``R' w_6 . w_5 = R_G w_6 .
+    R w_5``). Subproblem 2's ``R_2`` takes ``p`` to ``c``, ``R_1^T`` takes ``q`` to ``c``, so
+    each turns its vector's component across its axis to the direction of ``c``'s: with
+    ``c = a w_1 + b w_2 +- g n``, ``|c_perp,1| = |n| sqrt(b^2 + g^2)`` and ``R_1^T u =
+    U_0 + (b P_1 +- g P_2) / sqrt(b^2 + g^2)`` (``K``, ``Ks``, per placement, :func:`_frame1`), and
+    ``R_2 x_3`` alike; both branches of a pair then differ in one sign. A branch that is not
+    exact gets no ``g`` (no caller reads it); ``check`` writes the exactness alone (the
+    bisection to a branch's end)."""
+    w2, w3, w4 = (W[1, 0], W[1, 1], W[1, 2]), (W[2, 0], W[2, 1], W[2, 2]), \
+        (W[3, 0], W[3, 1], W[3, 2])
+    n, m2, w2n, U0, P1, P2 = K
+    nn, uu, sn, k1q, nq = Ks
     p4 = _rcs(w4, c4, s4, _sub(C, B))
+    c3a, s3a, c3b, s3b, ls3 = _sp3cs(w3, p4, _sub(A, B), d)
+    if ls3:
+        for b in range(b0, b1):
+            ok[row, b] = False
+        return
     x4 = _rcs(w4, c4, s4, (W[4, 0], W[4, 1], W[4, 2]))
-    t3a, t3b, ls3 = _sp3(w3, p4, _sub(A, B), d)
-    q, n = _sub(Cp, A), _x(w1, w2)
-    nn, uu, k1q = _d(n, n), _d(w1, w2), _d(w1, q)
     for i in range(b0 // 2, (b1 + 1) // 2):
-        t3 = t3a if i == 0 else t3b
-        c3, s3 = math.cos(t3), math.sin(t3)
+        c3, s3 = (c3a, s3a) if i == 0 else (c3b, s3b)
         p = _sub(_lc(1.0, B, 1.0, _rcs(w3, c3, s3, p4)), A)
-        x3 = _rcs(w3, c3, s3, x4)
         k2p = _d(w2, p)  # subproblem 2 as _branch's, with its least-squares flag
         a, bb = (k1q - uu * k2p) / nn, (k2p - uu * k1q) / nn
         pp = _d(p, p)
         g2 = (pp - a * a - bb * bb - 2 * a * bb * uu) / nn
-        exact = not (ls3 or g2 < -EXACT * max(pp, 1.0))
+        exact = not g2 < -EXACT * max(pp, 1.0)
+        lo, hi = max(b0, 2 * i), min(b1, 2 * i + 2)
+        for b in range(lo, hi):
+            ok[row, b] = exact
+        if check or not exact:
+            continue
+        x3 = _rcs(w3, c3, s3, x4)
         gs = math.sqrt(max(g2, 0.0))
-        for b in range(max(b0, 2 * i), min(b1, 2 * i + 2)):
-            c = _lc(1.0, _lc(a, w1, bb, w2), gs if b % 2 == 0 else -gs, n)
-            c1, s1 = _cs1(w1, q, c)  # t1 = -sp1(w1, q, c)
-            c2, s2 = _cs1(w2, p, c)
-            v = _rcs(w1, c1, -s1, _rcs(w2, c2, s2, x3))
-            gv[row, b], ok[row, b] = _d(v, u) - c56, exact
+        r1, r2 = math.sqrt(bb * bb + gs * gs), math.sqrt(a * a + gs * gs)
+        if nq > 0.0 and r1 > 0.0:
+            A1, A2 = _lc(1.0, U0, bb / r1, P1), _lc(gs / r1, P2, 0.0, P2)
+        else:  # c on axis 1 (or q): R_1 = I
+            A1, A2 = U0, (0.0, 0.0, 0.0)
+        pv = _lc(1.0, p, -k2p, w2)
+        npv = math.sqrt(_d(pv, pv))
+        if npv > 0.0 and r2 > 0.0:
+            ph = _lc(1.0 / npv, pv, 0.0, pv)
+            al, be = _d(x3, ph), _d(x3, _x(w2, ph))
+            e, f1, f2 = _d(x3, w2), a / (sn * r2), gs / (sn * r2)
+            B1 = _lc(e, w2, f1, _lc(al, m2, -be, n))
+            B2 = _lc(f2, _lc(al, n, be, w2n), 0.0, n)
+        else:  # p or c on axis 2: R_2 = I
+            B1, B2 = x3, (0.0, 0.0, 0.0)
+        s, t = _d(B1, A1) + _d(B2, A2) - c56, _d(B1, A2) + _d(B2, A1)
+        for b in range(lo, hi):
+            gv[row, b] = s + t if b % 2 == 0 else s - t
 
 
 @_jit
@@ -141,8 +210,11 @@ def paired_roots(W, P, Gs, samples, steps, Q, idx):
         dv = _sub(Cp, A)
         d = math.sqrt(_d(dv, dv))
         u, c56 = _mv(Rg, w6), _d(w5, w6)
+        K, Ks = _frame1(W, _sub(Cp, A), u)
         for k in range(samples):
-            _gvals(W, A, B, C, Cp, d, u, c56, -math.pi + k * step, 0, 4, gv, ok, k)
+            t4 = -math.pi + k * step
+            _gvals(W, A, B, C, K, Ks, d, c56, math.cos(t4), math.sin(t4), 0, 4, gv, ok, k,
+                   False)
         for k in range(samples):
             k2 = (k + 1) % samples
             for b in range(4):
@@ -154,12 +226,14 @@ def paired_roots(W, P, Gs, samples, steps, Q, idx):
                     f, x = (lo, hi) if ok[k, b] else (hi, lo)
                     for _ in range(BISECT):
                         m = 0.5 * (f + x)
-                        _gvals(W, A, B, C, Cp, d, u, c56, m, b, b + 1, gv, ok, samples)
+                        _gvals(W, A, B, C, K, Ks, d, c56, math.cos(m), math.sin(m), b, b + 1,
+                               gv, ok, samples, True)
                         if ok[samples, b]:
                             f = m
                         else:
                             x = m
-                    _gvals(W, A, B, C, Cp, d, u, c56, f, b, b + 1, gv, ok, samples)
+                    _gvals(W, A, B, C, K, Ks, d, c56, math.cos(f), math.sin(f), b, b + 1, gv, ok,
+                           samples, False)
                     gf = gv[samples, b]
                     if ok[k, b]:
                         hi, gb = f, gf
@@ -173,7 +247,8 @@ def paired_roots(W, P, Gs, samples, steps, Q, idx):
                 for _ in range(steps):  # Illinois regula falsi
                     t = (lo * gb - hi * ga) / (gb - ga) if gb != ga else 0.5 * (lo + hi)
                     t = min(max(t, lo), hi)
-                    _gvals(W, A, B, C, Cp, d, u, c56, t, b, b + 1, gv, ok, samples)
+                    _gvals(W, A, B, C, K, Ks, d, c56, math.cos(t), math.sin(t), b, b + 1, gv, ok,
+                           samples, False)
                     gm = gv[samples, b]
                     if (gm < 0.0) == (ga < 0.0):
                         lo, ga = t, gm

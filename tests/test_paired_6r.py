@@ -79,10 +79,10 @@ def test_a_denser_search_finds_what_the_default_finds(sub):
 
 
 def test_the_search_function_is_the_attitude_condition(sub):
-    """The search's ``g``, from per-placement constants and vector rotations, is the
+    """The search's ``g``, from the chain's and the placement's constants, is the
     condition the found root is checked on (rotation matrices: ``_branch``), on every branch
     where both call it exact, at 300 random angles of 20 random placements."""
-    from catenary_pin.decode.paired_kernel import _branch, _frame1, _gvals
+    from catenary_pin.decode.paired_kernel import _branch, _frame1, _gvals, _turns
 
     solver = PairedSixRSolver(sub)
     W, P = solver.w, solver._points
@@ -90,6 +90,7 @@ def test_the_search_function_is_the_attitude_condition(sub):
     rng = np.random.default_rng(8)
     G = sub.fk_many(rng.uniform(-np.pi, np.pi, (20, 6))) @ solver._tip_inv
     gv, ok = np.empty((1, 4)), np.empty((1, 4), dtype=bool)
+    turns = _turns(W, A, B, C)
     compared = 0
     for g in G:
         Rg = tuple(g[:3, :3].ravel())
@@ -98,7 +99,7 @@ def test_the_search_function_is_the_attitude_condition(sub):
         u = tuple(g[:3, :3] @ W[5])
         K, Ks = _frame1(W, tuple(np.subtract(Cp, A)), u)
         for t in rng.uniform(-np.pi, np.pi, 15):
-            _gvals(W, A, B, C, K, Ks, d, float(W[4] @ W[5]), np.cos(t), np.sin(t), 0, 4, gv,
+            _gvals(W, A, B, turns, K, Ks, d, float(W[4] @ W[5]), np.cos(t), np.sin(t), 0, 4, gv,
                    ok, 0, False)
             for b in range(4):
                 ref, exact = _branch(W, A, B, C, Rg, Cp, d, t, b)[:2]

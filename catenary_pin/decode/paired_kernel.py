@@ -23,7 +23,7 @@ import numpy as np
 
 from catenary_pin._numba_cache import jit
 from catenary_pin.decode.six_r_layout import EXACT
-from catenary_pin.decode.six_r_subproblems import _d, _lc, _mm, _mv, _rot, _sp1, _sp3, _sub, _x
+from catenary_pin.decode.six_r_subproblems import _add, _d, _lc, _mm, _mv, _rot, _sp1, _sp3, _sub, _x
 
 _jit = jit(nogil=True, fastmath=False)
 #: Bisection steps to the end of a branch (2 pi / samples / 2^40: far below rounding's reach).
@@ -91,16 +91,39 @@ def _cs1(k, p, q):
 
 
 @_jit
-def _sp3cs(k, p, q, d):
-    """:func:`_sp3`'s two roots as (cos, sin) pairs, and its least-squares flag: the same
-    ``t_0 -+ delta``, by the angle sum from ``t_0``'s atan2 arguments and ``cos delta``
-    (no atan2, acos, and sincos)."""
-    kp, kq = _d(k, p), _d(k, q)
-    pp, qq = _lc(1.0, p, -kp, k), _lc(1.0, q, -kq, k)
-    y, x = _d(k, _x(pp, qq)), _d(pp, qq)
+def _turns(W, A, B, C):
+    """The chain's constants of ``t_4``'s turn: ``R_4 (C - B)`` and ``R_4 w_5`` as ``V_0 +
+    cos t_4 V_1 + sin t_4 V_2`` (Rodrigues), and subproblem 3's three projections of ``R_4 (C -
+    B)`` (on ``w_3``, on ``(A - B)_perp``, on ``(A - B)_perp x w_3``) as the same forms, with
+    ``|C - B|^2``, ``w_3 . (A - B)`` and ``|(A - B)_perp|``."""
+    w3, w4, w5 = (W[2, 0], W[2, 1], W[2, 2]), (W[3, 0], W[3, 1], W[3, 2]), \
+        (W[4, 0], W[4, 1], W[4, 2])
+    cb = _sub(C, B)
+    P0 = _lc(_d(w4, cb), w4, 0.0, w4)
+    P1, P2 = _sub(cb, P0), _x(w4, cb)
+    X0 = _lc(_d(w4, w5), w4, 0.0, w4)
+    X1, X2 = _sub(w5, X0), _x(w4, w5)
+    q = _sub(A, B)
+    kq = _d(w3, q)
+    qq = _lc(1.0, q, -kq, w3)
+    m = _x(qq, w3)
+    forms = ((_d(w3, P0), _d(w3, P1), _d(w3, P2)), (_d(qq, P0), _d(qq, P1), _d(qq, P2)),
+             (_d(m, P0), _d(m, P1), _d(m, P2)))
+    return (P0, P1, P2, X0, X1, X2), forms, (_d(cb, cb), kq, math.sqrt(_d(qq, qq)))
+
+
+@_jit
+def _sp3t(F, S, c4, s4, d):
+    """Subproblem 3 ``|(A - B) - R_3 R_4 (C - B)| = d`` from :func:`_turns`' forms: ``_sp3``'s
+    roots ``t_0 -+ delta`` as (cos, sin) pairs (by the angle sum from ``t_0``'s atan2 arguments
+    and ``cos delta``: no atan2, acos or sincos) and its least-squares flag."""
+    (a0, a1, a2), (b0, b1, b2), (e0, e1, e2) = F
+    cb2, kq, nqq = S
+    kp = a0 + a1 * c4 + a2 * s4
+    x, y = b0 + b1 * c4 + b2 * s4, e0 + e1 * c4 + e2 * s4
     r = math.sqrt(x * x + y * y)
     c0, s0 = (x / r, y / r) if r > 0.0 else (1.0, 0.0)
-    npp, nqq = math.sqrt(_d(pp, pp)), math.sqrt(_d(qq, qq))
+    npp = math.sqrt(max(cb2 - kp * kp, 0.0))
     den, num = 2.0 * npp * nqq, npp * npp + nqq * nqq - (d * d - (kp - kq) ** 2)
     scale = max(max(npp, nqq) ** 2, 1.0)
     ratio = num / den if den > 0 else (2.0 if num > 0 else (-2.0 if num < 0 else 0.0))
@@ -133,7 +156,7 @@ def _frame1(W, q, u):
 
 
 @_jit
-def _gvals(W, A, B, C, K, Ks, d, c56, c4, s4, b0, b1, gv, ok, row, check):
+def _gvals(W, A, B, T, K, Ks, d, c56, c4, s4, b0, b1, gv, ok, row, check):
     """``g`` and exactness of branches ``b0 <= b < b1`` at ``t4`` (its cosine and sine) into
     ``gv[row, b]``, ``ok[row, b]``: :func:`_branch`'s ``g`` as ``(R_2 x_3) . (R_1^T u) - c56``
     (``x_3 = R_3 R_4 w_5``, ``u = R_G w_6``, ``c56 = w_5 . w_6``: ``R' w_6 . w_5 = R_G w_6 .
@@ -144,17 +167,18 @@ def _gvals(W, A, B, C, K, Ks, d, c56, c4, s4, b0, b1, gv, ok, row, check):
     ``R_2 x_3`` alike; both branches of a pair then differ in one sign. A branch that is not
     exact gets no ``g`` (no caller reads it); ``check`` writes the exactness alone (the
     bisection to a branch's end)."""
-    w2, w3, w4 = (W[1, 0], W[1, 1], W[1, 2]), (W[2, 0], W[2, 1], W[2, 2]), \
-        (W[3, 0], W[3, 1], W[3, 2])
+    w2, w3 = (W[1, 0], W[1, 1], W[1, 2]), (W[2, 0], W[2, 1], W[2, 2])
     n, m2, w2n, U0, P1, P2 = K
     nn, uu, sn, k1q, nq = Ks
-    p4 = _rcs(w4, c4, s4, _sub(C, B))
-    c3a, s3a, c3b, s3b, ls3 = _sp3cs(w3, p4, _sub(A, B), d)
+    V, F, S = T
+    c3a, s3a, c3b, s3b, ls3 = _sp3t(F, S, c4, s4, d)
     if ls3:
         for b in range(b0, b1):
             ok[row, b] = False
         return
-    x4 = _rcs(w4, c4, s4, (W[4, 0], W[4, 1], W[4, 2]))
+    P0, P1v, P2v, X0, X1, X2 = V
+    p4 = _add(P0, _lc(c4, P1v, s4, P2v))
+    x4 = _add(X0, _lc(c4, X1, s4, X2))
     for i in range(b0 // 2, (b1 + 1) // 2):
         c3, s3 = (c3a, s3a) if i == 0 else (c3b, s3b)
         p = _sub(_lc(1.0, B, 1.0, _rcs(w3, c3, s3, p4)), A)
@@ -203,6 +227,7 @@ def paired_roots(W, P, Gs, samples, steps, Q, idx):
     ok = np.empty((samples + 1, 4), dtype=np.bool_)
     step = 2.0 * math.pi / samples
     count, cap = 0, Q.shape[0]
+    TC = _turns(W, A, B, C)
     for i in range(Gs.shape[0]):
         G = Gs[i]
         Rg = (G[0, 0], G[0, 1], G[0, 2], G[1, 0], G[1, 1], G[1, 2], G[2, 0], G[2, 1], G[2, 2])
@@ -213,7 +238,7 @@ def paired_roots(W, P, Gs, samples, steps, Q, idx):
         K, Ks = _frame1(W, _sub(Cp, A), u)
         for k in range(samples):
             t4 = -math.pi + k * step
-            _gvals(W, A, B, C, K, Ks, d, c56, math.cos(t4), math.sin(t4), 0, 4, gv, ok, k,
+            _gvals(W, A, B, TC, K, Ks, d, c56, math.cos(t4), math.sin(t4), 0, 4, gv, ok, k,
                    False)
         for k in range(samples):
             k2 = (k + 1) % samples
@@ -226,13 +251,13 @@ def paired_roots(W, P, Gs, samples, steps, Q, idx):
                     f, x = (lo, hi) if ok[k, b] else (hi, lo)
                     for _ in range(BISECT):
                         m = 0.5 * (f + x)
-                        _gvals(W, A, B, C, K, Ks, d, c56, math.cos(m), math.sin(m), b, b + 1,
+                        _gvals(W, A, B, TC, K, Ks, d, c56, math.cos(m), math.sin(m), b, b + 1,
                                gv, ok, samples, True)
                         if ok[samples, b]:
                             f = m
                         else:
                             x = m
-                    _gvals(W, A, B, C, K, Ks, d, c56, math.cos(f), math.sin(f), b, b + 1, gv, ok,
+                    _gvals(W, A, B, TC, K, Ks, d, c56, math.cos(f), math.sin(f), b, b + 1, gv, ok,
                            samples, False)
                     gf = gv[samples, b]
                     if ok[k, b]:
@@ -247,7 +272,7 @@ def paired_roots(W, P, Gs, samples, steps, Q, idx):
                 for _ in range(steps):  # Illinois regula falsi
                     t = (lo * gb - hi * ga) / (gb - ga) if gb != ga else 0.5 * (lo + hi)
                     t = min(max(t, lo), hi)
-                    _gvals(W, A, B, C, K, Ks, d, c56, math.cos(t), math.sin(t), b, b + 1, gv, ok,
+                    _gvals(W, A, B, TC, K, Ks, d, c56, math.cos(t), math.sin(t), b, b + 1, gv, ok,
                            samples, False)
                     gm = gv[samples, b]
                     if (gm < 0.0) == (ga < 0.0):

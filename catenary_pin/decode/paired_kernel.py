@@ -23,7 +23,18 @@ import numpy as np
 
 from catenary_pin._numba_cache import jit
 from catenary_pin.decode.six_r_layout import EXACT
-from catenary_pin.decode.six_r_subproblems import _add, _d, _lc, _mm, _mv, _rot, _sp1, _sp3, _sub, _x
+from catenary_pin.decode.six_r_subproblems import (
+    _add,
+    _d,
+    _lc,
+    _mm,
+    _mv,
+    _rot,
+    _sp1,
+    _sp3,
+    _sub,
+    _x,
+)
 
 _jit = jit(nogil=True, fastmath=False)
 #: Bisection steps to the end of a branch (2 pi / samples / 2^40: far below rounding's reach).

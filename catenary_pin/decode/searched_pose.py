@@ -47,6 +47,8 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin._numba_cache import jit
+from catenary_pin.decode.band_bound import BAND, band_bound, band_constants
+from catenary_pin.decode.band_bound import SIZE as BAND_SIZE
 from catenary_pin.decode.paired_6r import STEPS as PAIRED_STEPS
 from catenary_pin.decode.paired_6r import PairedSixRSolver
 from catenary_pin.decode.paired_kernel import paired_roots
@@ -357,6 +359,8 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best, pw):
                 vals[0], vals[o - 1] = d, q1s[iv]
                 G, c = _frame(W, vals, o, S)
                 lb = c + lower_bound(G, T, F, B, npost)  # inf: no solution here
+                if pw is not None and pw[BAND] != 0.0:  # the elbow's band (band_bound)
+                    lb = max(lb, c + band_bound(G, T, p, F, pw))
                 lbs[i * nq + iv] = -math.inf if math.isnan(lb) else lb
     order = np.arange(len(lbs)) if byref else np.argsort(lbs, kind="mergesort")
     for i in order:
@@ -629,7 +633,7 @@ class SearchedPose(SixRPose):
                  ("order", len(grids[0]) + 1), ("slots", 2 * n),
                  ("frame", 12), ("target", 12), ("att", 9 * (1 + n_att)),
                  ("q1p", len(q1p)), ("rs", 13), ("near", NEAR * NEAR_ROW),
-                 ("minv", 12), ("bound", B_STRIDE * npost), ("paired", 64),
+                 ("minv", 12), ("bound", B_STRIDE * npost), ("paired", BAND + BAND_SIZE),
                  ("out", len(q0))]
         off, at = {}, HDR
         for name, size in sizes:
@@ -650,6 +654,8 @@ class SearchedPose(SixRPose):
             W[b:b + 18], W[b + 18:b + 30] = kernel.w.ravel(), kernel._points.ravel()
             W[b + 30:b + 46], W[b + 62], W[b + 63] = kernel._tip_inv.ravel(), kernel.samples, \
                 PAIRED_STEPS
+            W[b + BAND:b + BAND + BAND_SIZE] = band_constants(
+                kernel._points[:3], kernel.w, home[post], full.tip[:3, 3])
         W[H_NATT], W[H_NQ1P], W[H_PATIENCE], W[H_ENOUGH] = 1 + n_att, len(q1p), patience, enough
         W[off["att"] + 9:off["att"] + 9 * (1 + n_att)] = np.ravel(atts)
         W[off["q1p"]:off["q1p"] + len(q1p)] = q1p
@@ -688,7 +694,7 @@ class SearchedPose(SixRPose):
         W[off["out"]:] = q0
         self.W, self.off = W, off
         # the paired search's constants, or None: the scan compiled without it (23 s less)
-        self._pw = W[off["paired"]:off["paired"] + 64] if paired else None
+        self._pw = W[off["paired"]:off["paired"] + BAND + BAND_SIZE] if paired else None
         self.o = {H_FRAME: off["frame"]}  # what SixRPose.check reads
         self.L = W[off["L"]:off["L"] + 18].reshape(3, 6)
         self.L[0], self.L[1] = lo[o:], hi[o:]

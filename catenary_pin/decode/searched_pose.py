@@ -16,7 +16,9 @@ kernel's :func:`~catenary_pin.decode.six_r_kernel.choose` ranks each sample's so
 least total wins. With the field, each stage takes its samples in the order of a lower bound on
 their potential (:mod:`catenary_pin.decode.potential_bound`) and stops where the bound reaches
 the best potential found: no sample left can beat it, so the choice is the one every sample
-would give; a sample whose bound says no configuration exists is not solved. With ``q_prev`` the
+would give; a sample whose bound says no configuration exists is not solved. Baxter's samples
+take the elbow's band instead (:mod:`catenary_pin.decode.band_bound`): a median of 1 sample
+solved per target instead of 3. With ``q_prev`` the
 key is the largest joint step, and the samples are taken nearest first: the step of the
 searched joint alone bounds a sample's key from below, so the scan stops once that bound
 reaches the best key. Baxter's 6R, whose axes meet in pairs, has its roots from the 1-D search
@@ -358,9 +360,12 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best, pw):
             else:
                 vals[0], vals[o - 1] = d, q1s[iv]
                 G, c = _frame(W, vals, o, S)
-                lb = c + lower_bound(G, T, F, B, npost)  # inf: no solution here
-                if pw is not None and pw[BAND] != 0.0:  # the elbow's band (band_bound)
-                    lb = max(lb, c + band_bound(G, T, p, F, pw))
+                if pw is not None and pw[BAND] != 0.0:
+                    # the elbow's band: above the circle's bound on 66 % of Baxter's samples,
+                    # below it on 1 % (where the limits leave no reach: 3.4 us to find out)
+                    lb = c + band_bound(G, T, p, F, pw)
+                else:
+                    lb = c + lower_bound(G, T, F, B, npost)  # inf: no solution here
                 lbs[i * nq + iv] = -math.inf if math.isnan(lb) else lb
     order = np.arange(len(lbs)) if byref else np.argsort(lbs, kind="mergesort")
     for i in order:

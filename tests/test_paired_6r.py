@@ -78,11 +78,18 @@ def test_a_denser_search_finds_what_the_default_finds(sub):
     assert n <= dense and n >= 0.995 * dense, (n, dense)
 
 
+def _rot(w, t):
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    return np.eye(3) + np.sin(t) * K + (1.0 - np.cos(t)) * K @ K
+
+
 def test_the_search_function_is_the_attitude_condition(sub):
-    """The search's ``g``, from the chain's and the placement's constants, is the
-    condition the found root is checked on (rotation matrices: ``_branch``), on every branch
-    where both call it exact, at 300 random angles of 20 random placements."""
-    from catenary_pin.decode.paired_kernel import _branch, _frame1, _gvals, _turns
+    """The search's ``g`` (from the chain's and the placement's constants) is the attitude
+    condition ``w_5 . (R^T R_G w_6) - w_5 . w_6`` of the angles the root's closed form gives at
+    the same ``t_4`` (``R = R_1 R_2 R_3 R_4``, by Rodrigues here), on every branch where both
+    call it exact, at 300 random angles of 20 random placements; and those angles place the
+    point ``C`` where the placement does."""
+    from catenary_pin.decode.paired_kernel import _frame1, _gvals, _root, _turns
 
     solver = PairedSixRSolver(sub)
     W, P = solver.w, solver._points
@@ -91,22 +98,29 @@ def test_the_search_function_is_the_attitude_condition(sub):
     G = sub.fk_many(rng.uniform(-np.pi, np.pi, (20, 6))) @ solver._tip_inv
     gv, ok = np.empty((1, 4)), np.empty((1, 4), dtype=bool)
     turns = _turns(W, A, B, C)
+    c56 = float(W[4] @ W[5])
     compared = 0
     for g in G:
         Rg = tuple(g[:3, :3].ravel())
         Cp = tuple(g[:3, :3] @ P[2] + g[:3, 3])
         d = float(np.linalg.norm(np.subtract(Cp, A)))
-        u = tuple(g[:3, :3] @ W[5])
-        K, Ks = _frame1(W, tuple(np.subtract(Cp, A)), u)
+        K, Ks = _frame1(W, tuple(np.subtract(Cp, A)), tuple(g[:3, :3] @ W[5]))
         for t in rng.uniform(-np.pi, np.pi, 15):
-            _gvals(W, A, B, turns, K, Ks, d, float(W[4] @ W[5]), np.cos(t), np.sin(t), 0, 4, gv,
-                   ok, 0, False)
+            _gvals(W, A, B, turns, K, Ks, d, c56, np.cos(t), np.sin(t), 0, 4, gv, ok, 0, False)
             for b in range(4):
-                ref, exact = _branch(W, A, B, C, Rg, Cp, d, t, b)[:2]
+                ref, exact, t1, t2, t3 = _root(W, A, B, turns, Rg, Cp, d, tuple(P[3]), t, b)[:5]
                 assert ok[0, b] == exact
-                if exact:
-                    assert abs(gv[0, b] - ref) < 1e-12, (b, gv[0, b], ref)
-                    compared += 1
+                if not exact:
+                    continue
+                R = _rot(W[0], t1) @ _rot(W[1], t2) @ _rot(W[2], t3) @ _rot(W[3], t)
+                attitude = W[4] @ (R.T @ g[:3, :3] @ W[5]) - c56
+                assert abs(gv[0, b] - attitude) < 1e-12, (b, gv[0, b], attitude)
+                assert abs(ref - attitude) < 1e-12
+                # E_1 .. E_4 take C to C' (axes 1, 2 through A; 3, 4 through B)
+                c4 = P[1] + _rot(W[2], t3) @ _rot(W[3], t) @ (P[2] - P[1])
+                c1 = P[0] + _rot(W[0], t1) @ _rot(W[1], t2) @ (c4 - P[0])
+                assert np.allclose(c1, Cp, atol=1e-9)
+                compared += 1
     assert compared > 600
 
 

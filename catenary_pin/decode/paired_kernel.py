@@ -27,11 +27,8 @@ from catenary_pin.decode.six_r_subproblems import (
     _add,
     _d,
     _lc,
-    _mm,
     _mv,
-    _rot,
     _sp1,
-    _sp3,
     _sub,
     _x,
 )
@@ -39,49 +36,6 @@ from catenary_pin.decode.six_r_subproblems import (
 _jit = jit(nogil=True, fastmath=False)
 #: Bisection steps to the end of a branch (2 pi / samples / 2^40: far below rounding's reach).
 BISECT = 40
-
-
-@_jit
-def _rm(k, t):
-    """``rot(k, t)`` as a row-major 9-tuple."""
-    c, s = math.cos(t), math.sin(t)
-    v = 1.0 - c
-    x, y, z = k
-    return (c + x * x * v, x * y * v - z * s, x * z * v + y * s,
-            y * x * v + z * s, c + y * y * v, y * z * v - x * s,
-            z * x * v - y * s, z * y * v + x * s, c + z * z * v)
-
-
-@_jit
-def _tr(A):
-    return (A[0], A[3], A[6], A[1], A[4], A[7], A[2], A[5], A[8])
-
-
-@_jit
-def _branch(W, A, B, C, Rg, Cp, d, t4, b):
-    """Branch ``b`` (0-3) at ``t4``: (g, exact, t1, t2, t3, R' = R_5 R_6), for a root found
-    (the search itself evaluates ``g`` by :func:`_gvals`)."""
-    w1, w2, w3, w4 = (W[0, 0], W[0, 1], W[0, 2]), (W[1, 0], W[1, 1], W[1, 2]), \
-        (W[2, 0], W[2, 1], W[2, 2]), (W[3, 0], W[3, 1], W[3, 2])
-    w5, w6 = (W[4, 0], W[4, 1], W[4, 2]), (W[5, 0], W[5, 1], W[5, 2])
-    p4 = _rot(w4, t4, _sub(C, B))
-    t3a, t3b, ls = _sp3(w3, p4, _sub(A, B), d)
-    t3 = t3a if b < 2 else t3b
-    p = _sub(_lc(1.0, B, 1.0, _rot(w3, t3, p4)), A)
-    q = _sub(Cp, A)
-    # subproblem 2 (as subproblems.sp2), with its least-squares flag
-    n = _x(w1, w2)
-    nn, u, k1q, k2p = _d(n, n), _d(w1, w2), _d(w1, q), _d(w2, p)
-    a, bb = (k1q - u * k2p) / nn, (k2p - u * k1q) / nn
-    pp = _d(p, p)
-    g2 = (pp - a * a - bb * bb - 2 * a * bb * u) / nn
-    ls = ls or g2 < -EXACT * max(pp, 1.0)
-    g = math.sqrt(max(g2, 0.0)) * (1.0 if b % 2 == 0 else -1.0)
-    c = _lc(1.0, _lc(a, w1, bb, w2), g, n)
-    t1, t2 = -_sp1(w1, q, c), _sp1(w2, p, c)
-    R = _mm(_mm(_rm(w1, t1), _rm(w2, t2)), _mm(_rm(w3, t3), _rm(w4, t4)))
-    Rp = _mm(_tr(R), Rg)
-    return _d(w5, _mv(Rp, w6)) - _d(w5, w6), not ls, t1, t2, t3, Rp
 
 
 @_jit
@@ -169,7 +123,7 @@ def _frame1(W, q, u):
 @_jit
 def _gvals(W, A, B, T, K, Ks, d, c56, c4, s4, b0, b1, gv, ok, row, check):
     """``g`` and exactness of branches ``b0 <= b < b1`` at ``t4`` (its cosine and sine) into
-    ``gv[row, b]``, ``ok[row, b]``: :func:`_branch`'s ``g`` as ``(R_2 x_3) . (R_1^T u) - c56``
+    ``gv[row, b]``, ``ok[row, b]``: the attitude condition ``g`` as ``(R_2 x_3) . (R_1^T u) - c56``
     (``x_3 = R_3 R_4 w_5``, ``u = R_G w_6``, ``c56 = w_5 . w_6``: ``R' w_6 . w_5 = R_G w_6 .
     R w_5``). Subproblem 2's ``R_2`` takes ``p`` to ``c``, ``R_1^T`` takes ``q`` to ``c``, so
     each turns its vector's component across its axis to the direction of ``c``'s: with
@@ -223,6 +177,39 @@ def _gvals(W, A, B, T, K, Ks, d, c56, c4, s4, b0, b1, gv, ok, row, check):
         s, t = _d(B1, A1) + _d(B2, A2) - c56, _d(B1, A2) + _d(B2, A1)
         for b in range(lo, hi):
             gv[row, b] = s + t if b % 2 == 0 else s - t
+
+
+@_jit
+def _root(W, A, B, T, Rg, Cp, d, v6, t4, b):
+    """Branch ``b`` at a root ``t4``: (g, exact, t_1, t_2, t_3, t_5, t_6), on the subproblems of
+    :func:`_gvals` with their cosines and sines, the attitude ``R' = R^T R_G`` applied to
+    vectors (``R = R_1 R_2 R_3 R_4``): ``t_5`` turns ``w_6`` to ``R' w_6`` about ``w_5``, and
+    ``t_6`` the normal ``v_6`` to ``R_5^T R' v_6`` about ``w_6``."""
+    w1, w2, w3, w4 = (W[0, 0], W[0, 1], W[0, 2]), (W[1, 0], W[1, 1], W[1, 2]), \
+        (W[2, 0], W[2, 1], W[2, 2]), (W[3, 0], W[3, 1], W[3, 2])
+    w5, w6 = (W[4, 0], W[4, 1], W[4, 2]), (W[5, 0], W[5, 1], W[5, 2])
+    V, F, S = T
+    c4, s4 = math.cos(t4), math.sin(t4)
+    c3a, s3a, c3b, s3b, ls3 = _sp3t(F, S, c4, s4, d)
+    c3, s3 = (c3a, s3a) if b < 2 else (c3b, s3b)
+    p4 = _add(V[0], _lc(c4, V[1], s4, V[2]))
+    p = _sub(_lc(1.0, B, 1.0, _rcs(w3, c3, s3, p4)), A)
+    q = _sub(Cp, A)
+    n = _x(w1, w2)  # subproblem 2, as in _gvals
+    nn, uu, k1q, k2p = _d(n, n), _d(w1, w2), _d(w1, q), _d(w2, p)
+    a, bb = (k1q - uu * k2p) / nn, (k2p - uu * k1q) / nn
+    pp = _d(p, p)
+    g2 = (pp - a * a - bb * bb - 2 * a * bb * uu) / nn
+    exact = not (ls3 or g2 < -EXACT * max(pp, 1.0))
+    c = _lc(1.0, _lc(a, w1, bb, w2), math.sqrt(max(g2, 0.0)) * (1.0 if b % 2 == 0 else -1.0), n)
+    c1, s1 = _cs1(w1, q, c)  # R_1^T turns q to c: t_1 = -angle
+    c2, s2 = _cs1(w2, p, c)
+    x6 = _rcs(w4, c4, -s4, _rcs(w3, c3, -s3, _rcs(w2, c2, -s2, _rcs(w1, c1, s1, _mv(Rg, w6)))))
+    xv = _rcs(w4, c4, -s4, _rcs(w3, c3, -s3, _rcs(w2, c2, -s2, _rcs(w1, c1, s1, _mv(Rg, v6)))))
+    c5, s5 = _cs1(w5, w6, x6)
+    t6 = _sp1(w6, v6, _rcs(w5, c5, -s5, xv))
+    return (_d(w5, x6) - _d(w5, w6), exact, -math.atan2(s1, c1), math.atan2(s2, c2),
+            math.atan2(s3, c3), math.atan2(s5, c5), t6)
 
 
 @_jit
@@ -298,11 +285,9 @@ def paired_roots(W, P, Gs, samples, steps, Q, idx):
                         side = -1
                     if hi - lo < 1e-14 or abs(gm) < 1e-15:
                         break
-                g, exact, t1, t2, t3, Rp = _branch(W, A, B, C, Rg, Cp, d, t, b)
+                g, exact, t1, t2, t3, t5, t6 = _root(W, A, B, TC, Rg, Cp, d, v6, t, b)
                 if not exact or count >= cap:
                     continue
-                t5 = _sp1(w5, w6, _mv(Rp, w6))
-                t6 = _sp1(w6, v6, _mv(_mm(_tr(_rm(w5, t5)), Rp), v6))
                 Q[count, 0], Q[count, 1], Q[count, 2] = t1, t2, t3
                 Q[count, 3], Q[count, 4], Q[count, 5] = t, t5, t6
                 idx[count] = i

@@ -74,7 +74,7 @@ class PairedSixRSolver:
         G = np.ascontiguousarray(np.asarray(targets, dtype=float) @ self._tip_inv)
         cap = 16 * len(G) + 64  # a 6R pose has at most 16 solutions
         Q, idx = np.empty((cap, 6)), np.empty(cap, dtype=np.int64)
-        n = paired_roots(self.w, self._points, G, self.samples, STEPS, Q, idx)
+        n = paired_roots(self.w, self._points, G, self.samples, STEPS, Q, idx, -np.inf, np.inf)
         return wrap(Q[:n]), idx[:n]
 
     def solve_many(self, targets: np.ndarray, unique: bool = True) -> list[np.ndarray]:

@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from catenary_pin._numba_cache import jit
-from catenary_pin.decode.six_r_layout import EXACT
+from catenary_pin.decode.six_r_layout import EXACT, TWO_PI
 from catenary_pin.decode.six_r_subproblems import (
     _add,
     _d,
@@ -97,6 +97,59 @@ def _sp3t(F, S, c4, s4, d):
     cd = min(1.0, max(-1.0, ratio))
     sd = math.sqrt(1.0 - cd * cd)
     return c0 * cd + s0 * sd, s0 * cd - c0 * sd, c0 * cd - s0 * sd, s0 * cd + c0 * sd, ls
+
+
+@_jit
+def _srange(a0, a1, a2, lo, hi):
+    """Least and greatest of ``a0 + a1 cos t + a2 sin t`` over ``[lo, hi]``."""
+    fl, fh = a0 + a1 * math.cos(lo) + a2 * math.sin(lo), a0 + a1 * math.cos(hi) + a2 * math.sin(hi)
+    mn, mx = min(fl, fh), max(fl, fh)
+    peak = math.atan2(a2, a1)  # the greatest at peak, the least at peak + pi
+    amp = math.sqrt(a1 * a1 + a2 * a2)
+    for t, v in ((peak, a0 + amp), (peak + math.pi, a0 - amp)):
+        k = math.ceil((lo - t) / TWO_PI)
+        if t + k * TWO_PI <= hi:
+            mn, mx = min(mn, v), max(mx, v)
+    return mn, mx
+
+
+@_jit
+def _meets(u, v, lo, hi):
+    """Whether some 2 pi shift of ``[u, v]`` meets ``[lo, hi]``."""
+    return v - u >= TWO_PI or math.floor((hi - u) / TWO_PI) >= math.ceil((lo - v) / TWO_PI)
+
+
+@_jit
+def _t3_reach(F, S, d, lo, hi, lo3, hi3):
+    """Whether either root of subproblem 3, ``t_3 = t_0 -+ delta``, can lie in ``[lo3, hi3]``
+    for some ``t_4`` in ``[lo, hi]``: (first, second). ``t_0``'s atan2 arguments and ``w_3 .
+    R_4 (C - B)`` are sinusoids in ``t_4`` (:func:`_turns`), so their ranges are exact; ``cos
+    delta`` is a function of the last alone with one turning point. Conservative: True
+    wherever a range cannot be bounded (the box of ``t_0``'s arguments holds 0)."""
+    (a0, a1, a2), (b0, b1, b2), (e0, e1, e2) = F
+    cb2, kq, nqq = S
+    xl, xh = _srange(b0, b1, b2, lo, hi)
+    yl, yh = _srange(e0, e1, e2, lo, hi)
+    kl, kh = _srange(a0, a1, a2, lo, hi)
+    if (xl <= 0.0 <= xh and yl <= 0.0 <= yh) or max(kl * kl, kh * kh) >= cb2 or nqq <= 0.0:
+        return True, True
+    c = math.atan2(0.5 * (yl + yh), 0.5 * (xl + xh))
+    rl, rh = math.inf, -math.inf
+    for x in (xl, xh):
+        for y in (yl, yh):
+            r = math.pi - ((math.pi - (math.atan2(y, x) - c)) % TWO_PI)
+            rl, rh = min(rl, r), max(rh, r)
+    k0 = cb2 + nqq * nqq - d * d + kq * kq  # cos delta = (k0 - 2 kq kp) / (2 nqq |pp|)
+    ql, qh = math.inf, -math.inf
+    kps = (kl, kh, 2.0 * kq * cb2 / k0 if k0 != 0.0 else kl)
+    for kp in kps:
+        if kl <= kp <= kh:
+            q = (k0 - 2.0 * kq * kp) / (2.0 * nqq * math.sqrt(cb2 - kp * kp))
+            ql, qh = min(ql, q), max(qh, q)
+    dl, dh = math.acos(min(1.0, max(-1.0, qh))), math.acos(min(1.0, max(-1.0, ql)))
+    t0l, t0h, m = c + rl, c + rh, 1e-9
+    return (_meets(t0l - dh - m, t0h - dl + m, lo3, hi3),
+            _meets(t0l + dl - m, t0h + dh + m, lo3, hi3))
 
 
 @_jit
@@ -213,10 +266,12 @@ def _root(W, A, B, T, Rg, Cp, d, v6, t4, b):
 
 
 @_jit
-def paired_roots(W, P, Gs, samples, steps, Q, idx):
+def paired_roots(W, P, Gs, samples, steps, Q, idx, lo3, hi3):
     """Roots of every placement ``Gs[i]`` (= T M^-1, (m, 4, 4)) of the chain with axes ``W``
     (6, 3) and points ``P`` (4, 3: A, B, C, a unit vector normal to axis 6): angles into ``Q``
-    (cap, 6), the placement's index into ``idx``; returns the count (at most ``cap``)."""
+    (cap, 6), the placement's index into ``idx``; returns the count (at most ``cap``). Roots
+    whose ``t_3`` cannot lie in ``[lo3, hi3]`` between two samples (:func:`_t3_reach`) are not
+    refined: the scan's limits (``-inf, inf`` for every root)."""
     A, B, C = (P[0, 0], P[0, 1], P[0, 2]), (P[1, 0], P[1, 1], P[1, 2]), \
         (P[2, 0], P[2, 1], P[2, 2])
     v6 = (P[3, 0], P[3, 1], P[3, 2])
@@ -238,11 +293,19 @@ def paired_roots(W, P, Gs, samples, steps, Q, idx):
             t4 = -math.pi + k * step
             _gvals(W, A, B, TC, K, Ks, d, c56, math.cos(t4), math.sin(t4), 0, 4, gv, ok, k,
                    False)
+        limited = lo3 > -math.inf or hi3 < math.inf
         for k in range(samples):
             k2 = (k + 1) % samples
+            t_lo, t_hi = -math.pi + k * step, -math.pi + (k + 1) * step
+            reach, known = (True, True), not limited
             for b in range(4):
-                ga, gb = gv[k, b], gv[k2, b]
-                lo, hi = -math.pi + k * step, -math.pi + (k + 1) * step
+                ga, gb, lo, hi = gv[k, b], gv[k2, b], t_lo, t_hi
+                if ok[k, b] == ok[k2, b] and (not ok[k, b] or (ga < 0.0) == (gb < 0.0)):
+                    continue  # no root here
+                if not known:  # only where a root may be: the bound costs ~0.25 us
+                    reach, known = _t3_reach(TC[1], TC[2], d, t_lo, t_hi, lo3, hi3), True
+                if not reach[b // 2]:
+                    continue
                 if ok[k, b] != ok[k2, b]:
                     # The branch ends between the samples, where it meets its partner (the two
                     # roots of a subproblem merge): the segment up to its last exact point.

@@ -224,9 +224,10 @@ def _keep_near(W, q, L, vals, o, base):
 
 
 @_jit
-def _paired(P, X, Q):
+def _paired(P, X, Q, lo3, hi3):
     """The paired 6R's roots of the pose in ``X`` into ``Q`` (paired_kernel.paired_roots on
-    ``G = T M^-1``; ``P`` its constants): how many."""
+    ``G = T M^-1``; ``P`` its constants; ``lo3, hi3``: the limits of its joint 3, whose roots
+    outside are not refined): how many."""
     ax, pts = P[0:18].reshape((6, 3)), P[18:30].reshape((4, 3))
     Ti, G = P[30:46].reshape((4, 4)), P[46:62].reshape((1, 4, 4))
     for i in range(3):
@@ -237,7 +238,7 @@ def _paired(P, X, Q):
             G[0, i, j] = x
     G[0, 3, 0], G[0, 3, 1], G[0, 3, 2], G[0, 3, 3] = 0.0, 0.0, 0.0, 1.0
     return paired_roots(ax, pts, G, int(P[62]), int(P[63]), Q,
-                        np.empty(Q.shape[0], dtype=np.int64))
+                        np.empty(Q.shape[0], dtype=np.int64), lo3, hi3)
 
 
 @_jit
@@ -254,7 +255,9 @@ def _solutions(W, C, C2, Q, N, Wk, X, kind, L, vals, o, base, pw):
     Wk[133] = FAR * (2.0 + 3.0 * (math.sqrt(_d(_v(X, 0), _v(X, 0))) + math.sqrt(_d(
         _sub(_v(Cs, O_TIP + 9), _v(Cs, O_WC)), _sub(_v(Cs, O_TIP + 9), _v(Cs, O_WC))))))
     if pw is not None:  # pruned at compile time where pw is None: no paired search compiled
-        k = _paired(pw, X, Q)
+        keep = W[H_KEEP] != 0.0  # the repair's seeds: every root
+        k = _paired(pw, X, Q, -math.inf if keep else L[0, 2] - 1e-6,
+                    math.inf if keep else L[1, 2] + 1e-6)
     elif reversed_:
         k = raw_candidates(X[12:15], X[15:24].reshape((3, 3)), C2, Q, Wk)
     else:

@@ -10,9 +10,13 @@ its last exact point by bisection first, so a root between that point and the la
 found too. ``g`` is evaluated on vectors: subproblem 2's two rotations act on ``u = R_G w_6``
 and ``R_3 R_4 w_5`` as turns of their components across the axes, linear in subproblem 2's
 point over its distance from each axis (:func:`_gvals`), so the two branches of a pair share all
-but one sign, and subproblem 3 gives its roots as cosines and sines. Baxter's 6R, per placement,
-back to back on a 2-core VM: 35 us with plain vector rotations, 22 us so (rotation matrices
-took twice the vector rotations). Nothing allocates but the two per-call sample buffers.
+but one sign; subproblem 3 gives its roots as cosines and sines, from linear forms in ``cos
+t_4, sin t_4`` fixed by the chain (:func:`_turns`), and the roots' angles come from the same
+cosines and sines (:func:`_root`). With a joint's limits (the scan's), a root whose ``t_3``
+cannot reach them between two samples is not refined (:func:`_t3_reach`). Baxter's 6R, per
+placement on a 2-core VM, back to back: 35 us with plain vector rotations, 22 us so, 19 us with
+the chain's forms, and 10.7 us against 13.1 us with e1's limits (rotation matrices took twice
+the plain vector rotations). Nothing allocates but the two per-call sample buffers.
 """
 
 from __future__ import annotations

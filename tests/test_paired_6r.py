@@ -124,6 +124,36 @@ def test_the_search_function_is_the_attitude_condition(sub):
     assert compared > 600
 
 
+def test_a_joint_3_limit_leaves_every_root_inside_it(sub, baxter):
+    """With joint 3's limits (e1's, as the scan passes them), the search still finds every root
+    whose ``t_3`` lies inside them, and refines few of those outside: 400 placements, half of
+    them from an e1 angle inside its limits."""
+    from catenary_pin.decode.paired_kernel import paired_roots
+
+    solver = PairedSixRSolver(sub)
+    lo, hi = baxter.model.lowerPositionLimit, baxter.model.upperPositionLimit
+    j = baxter.model.getJointId("left_e1")
+    lo3, hi3 = lo[baxter.model.joints[j].idx_q], hi[baxter.model.joints[j].idx_q]
+    rng = np.random.default_rng(12)
+    Q = rng.uniform(-np.pi, np.pi, (400, 6))
+    Q[:200, 2] = rng.uniform(lo3, hi3, 200)
+    G = np.ascontiguousarray(sub.fk_many(Q) @ solver._tip_inv)
+    a, ia, b, ib = np.empty((80, 6)), np.empty(80, dtype=np.int64), np.empty((80, 6)), \
+        np.empty(80, dtype=np.int64)
+    inside, outside = 0, 0
+    for g in G:
+        n = paired_roots(solver.w, solver._points, g[None], 32, 40, a, ia, -np.inf, np.inf)
+        m = paired_roots(solver.w, solver._points, g[None], 32, 40, b, ib, lo3 - 1e-6, hi3 + 1e-6)
+        t3 = a[:n, 2] + np.ceil((lo3 - 1e-9 - a[:n, 2]) / (2 * np.pi)) * 2 * np.pi
+        keep = a[:n][t3 <= hi3 + 1e-9]
+        for x in keep:
+            assert np.any(np.max(np.abs(wrap(b[:m] - x)), axis=1) < 1e-9)
+        inside += len(keep)
+        outside += m - len(keep)
+    assert inside > 1000
+    assert outside <= 0.02 * inside, (outside, inside)
+
+
 def test_a_chain_without_meeting_pairs_is_refused(sub):
     bent = ScrewChain(sub.axes, sub.points + np.array([0, 0, 0.01]) * (np.arange(6) == 1)[:, None],
                       sub.revolute, sub.tip)

@@ -12,7 +12,7 @@ import pytest
 
 import catenary_pin as cp
 from catenary_pin.decode import searched_pose as sp
-from catenary_pin.decode.band_bound import BAND, band_bound, band_constants
+from catenary_pin.decode.band_bound import BAND, band_bound, band_constants, band_target
 from catenary_pin.decode.potential_bound import bound_rows, lower_bound
 from catenary_pin.robots.model import example_robot_data_dir
 
@@ -52,7 +52,8 @@ def test_the_band_bound_never_exceeds_a_configurations_potential(baxter):
         G, T = _frames(full, a, pose)
         X = strategy._nodes(a[None])[0][post]
         F = rng.normal(size=(len(post), 3))
-        band = band_bound(G, T, np.array(pose.translation), F.ravel(), pw)
+        band = band_bound(G, band_target(T, np.array(pose.translation), F.ravel(), pw),
+                          F.ravel(), pw)
         assert band <= np.sum(X * F) + 1e-9
         tighter += band > lower_bound(G, T, F.ravel(), rows.ravel(), len(post)) + 1e-6
     assert tighter >= 150, tighter

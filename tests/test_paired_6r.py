@@ -108,7 +108,8 @@ def test_the_search_function_is_the_attitude_condition(sub):
         for t in rng.uniform(-np.pi, np.pi, 15):
             _gvals(W, A, B, turns, K, Ks, d, c56, np.cos(t), np.sin(t), 0, 4, gv, ok, 0, False)
             for b in range(4):
-                ref, exact, t1, t2, t3 = _root(W, A, B, turns, Rg, Cp, d, tuple(P[3]), t, b)[:5]
+                ref, exact, t1, t2, t3 = _root(W, A, B, turns, K, Ks, Rg, Cp, d, tuple(P[3]),
+                                                 t, b)[:5]
                 assert ok[0, b] == exact
                 if not exact:
                     continue

@@ -75,15 +75,22 @@ def _ends(al, b1, b2, m, best):
 
 
 @_jit
-def band_bound(G, T, p, F, P):
+def band_target(T, p, F, P):
+    """What a target fixes for every sample: ``C`` placed by the last link ``T`` (a rotation,
+    9 row-major, and a translation), and the potential of ``C`` and of the tip at ``p``."""
+    C = _add(_mv(T[0], _v(P, 24)), T[1])
+    return C, _d(_v(F, 6), C) + _d(_v(F, 9), (p[0], p[1], p[2]))
+
+
+@_jit
+def band_bound(G, target, F, P):
     """The least node potential ``sum_k F[k] . x_k`` of the nodes ``A``, ``B``, ``C``, tip
-    over every configuration at a sample: ``G`` places axis 1 (the searched joint's motion),
-    ``T`` the last link, each a rotation (9, row-major) and a translation; ``p`` the target's
-    position (the tip); ``P`` the paired search's constants. Infinite where the elbow's circle
-    misses its band."""
+    over every configuration at a sample: ``G`` places axis 1 (the searched joint's motion: a
+    rotation, 9 row-major, and a translation), ``target`` is :func:`band_target`'s, ``P`` the
+    paired search's constants. Infinite where the elbow's circle misses its band."""
+    C, fixed = target
     A = _add(_mv(G[0], _v(P, 18)), G[1])
     w1 = _mv(G[0], _v(P, 0))
-    C = _add(_mv(T[0], _v(P, 24)), T[1])
     rA, rC, klo, khi = P[BAND + 1], P[BAND + 2], P[BAND + 3], P[BAND + 4]
     e = _sub(C, A)
     d = math.sqrt(_d(e, e))
@@ -99,7 +106,7 @@ def band_bound(G, T, p, F, P):
     f = _v(F, 3)
     fp = _lc(1.0, f, -_d(f, eh), eh)
     nf = math.sqrt(_d(fp, fp))
-    base = _d(_v(F, 0), A) + _d(_v(F, 6), C) + _d(_v(F, 9), (p[0], p[1], p[2])) + _d(f, c)
+    base = _d(_v(F, 0), A) + fixed + _d(f, c)
     if nf <= 1e-12:  # the potential is flat on the circle
         return base
     e1 = _lc(-1.0 / nf, fp, 0.0, fp)

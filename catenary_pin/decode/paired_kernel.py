@@ -157,6 +157,16 @@ def _t3_reach(F, S, d, lo, hi, lo3, hi3):
 
 
 @_jit
+def _sp2(k1q, k2p, pp, nn, uu):
+    """Subproblem 2's point ``c = a w_1 + b w_2 + g n`` from ``w_1 . c = k1q``, ``w_2 . c =
+    k2p``, ``|c|^2 = pp`` (``nn = |n|^2``, ``uu = w_1 . w_2``): (a, b, g^2, exact), with
+    subproblems.sp2's least-squares flag."""
+    a, b = (k1q - uu * k2p) / nn, (k2p - uu * k1q) / nn
+    g2 = (pp - a * a - b * b - 2 * a * b * uu) / nn
+    return a, b, g2, not g2 < -EXACT * max(pp, 1.0)
+
+
+@_jit
 def _frame1(W, q, u):
     """A placement's constants of ``g`` (:func:`_gvals`): ``R_1^T u`` is linear in the
     intersection point ``c = a w_1 + b w_2 + g n`` of subproblem 2 over ``|c_perp|``."""
@@ -204,11 +214,8 @@ def _gvals(W, A, B, T, K, Ks, d, c56, c4, s4, b0, b1, gv, ok, row, check):
     for i in range(b0 // 2, (b1 + 1) // 2):
         c3, s3 = (c3a, s3a) if i == 0 else (c3b, s3b)
         p = _sub(_lc(1.0, B, 1.0, _rcs(w3, c3, s3, p4)), A)
-        k2p = _d(w2, p)  # subproblem 2 as _branch's, with its least-squares flag
-        a, bb = (k1q - uu * k2p) / nn, (k2p - uu * k1q) / nn
-        pp = _d(p, p)
-        g2 = (pp - a * a - bb * bb - 2 * a * bb * uu) / nn
-        exact = not g2 < -EXACT * max(pp, 1.0)
+        k2p = _d(w2, p)
+        a, bb, g2, exact = _sp2(k1q, k2p, _d(p, p), nn, uu)
         lo, hi = max(b0, 2 * i), min(b1, 2 * i + 2)
         for b in range(lo, hi):
             ok[row, b] = exact
@@ -237,7 +244,7 @@ def _gvals(W, A, B, T, K, Ks, d, c56, c4, s4, b0, b1, gv, ok, row, check):
 
 
 @_jit
-def _root(W, A, B, T, Rg, Cp, d, v6, t4, b):
+def _root(W, A, B, T, K, Ks, Rg, Cp, d, v6, t4, b):
     """Branch ``b`` at a root ``t4``: (g, exact, t_1, t_2, t_3, t_5, t_6), on the subproblems of
     :func:`_gvals` with their cosines and sines, the attitude ``R' = R^T R_G`` applied to
     vectors (``R = R_1 R_2 R_3 R_4``): ``t_5`` turns ``w_6`` to ``R' w_6`` about ``w_5``, and
@@ -251,13 +258,10 @@ def _root(W, A, B, T, Rg, Cp, d, v6, t4, b):
     c3, s3 = (c3a, s3a) if b < 2 else (c3b, s3b)
     p4 = _add(V[0], _lc(c4, V[1], s4, V[2]))
     p = _sub(_lc(1.0, B, 1.0, _rcs(w3, c3, s3, p4)), A)
-    q = _sub(Cp, A)
-    n = _x(w1, w2)  # subproblem 2, as in _gvals
-    nn, uu, k1q, k2p = _d(n, n), _d(w1, w2), _d(w1, q), _d(w2, p)
-    a, bb = (k1q - uu * k2p) / nn, (k2p - uu * k1q) / nn
-    pp = _d(p, p)
-    g2 = (pp - a * a - bb * bb - 2 * a * bb * uu) / nn
-    exact = not (ls3 or g2 < -EXACT * max(pp, 1.0))
+    q, n = _sub(Cp, A), K[0]
+    nn, uu, k1q = Ks[0], Ks[1], Ks[3]
+    a, bb, g2, exact = _sp2(k1q, _d(w2, p), _d(p, p), nn, uu)
+    exact = exact and not ls3
     c = _lc(1.0, _lc(a, w1, bb, w2), math.sqrt(max(g2, 0.0)) * (1.0 if b % 2 == 0 else -1.0), n)
     c1, s1 = _cs1(w1, q, c)  # R_1^T turns q to c: t_1 = -angle
     c2, s2 = _cs1(w2, p, c)
@@ -352,7 +356,7 @@ def paired_roots(W, P, Gs, samples, steps, Q, idx, lo3, hi3):
                         side = -1
                     if hi - lo < 1e-14 or abs(gm) < 1e-15:
                         break
-                g, exact, t1, t2, t3, t5, t6 = _root(W, A, B, TC, Rg, Cp, d, v6, t, b)
+                g, exact, t1, t2, t3, t5, t6 = _root(W, A, B, TC, K, Ks, Rg, Cp, d, v6, t, b)
                 if not exact or count >= cap:
                     continue
                 Q[count, 0], Q[count, 1], Q[count, 2] = t1, t2, t3

@@ -49,7 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin._numba_cache import jit
-from catenary_pin.decode.band_bound import BAND, band_bound, band_constants
+from catenary_pin.decode.band_bound import BAND, band_bound, band_constants, band_target
 from catenary_pin.decode.band_bound import SIZE as BAND_SIZE
 from catenary_pin.decode.paired_6r import STEPS as PAIRED_STEPS
 from catenary_pin.decode.paired_6r import PairedSixRSolver
@@ -351,6 +351,10 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best, pw):
     T = (_mm(Rt, W[o_m:o_m + 9]), _add(_mv(Rt, _v(W, o_m + 9)), (p[0], p[1], p[2])))
     F, B, npost = W[int(W[H_FP]):], W[o_bd:], int(W[H_NN])
     vals, keep = np.empty(2), W[H_KEEP] != 0.0
+    band, target = False, ((0.0, 0.0, 0.0), 0.0)
+    if pw is not None:  # pruned at compile time where pw is None
+        if pw[BAND] != 0.0:
+            band, target = True, band_target(T, p, F, pw)
     for i, d in enumerate(torsos):
         seen = False
         for x in skip:
@@ -363,10 +367,10 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best, pw):
             else:
                 vals[0], vals[o - 1] = d, q1s[iv]
                 G, c = _frame(W, vals, o, S)
-                if pw is not None and pw[BAND] != 0.0:
+                if pw is not None and band:
                     # the elbow's band: above the circle's bound on 66 % of Baxter's samples,
                     # below it on 1 % (where the limits leave no reach: 3.4 us to find out)
-                    lb = c + band_bound(G, T, p, F, pw)
+                    lb = c + band_bound(G, target, F, pw)
                 else:
                     lb = c + lower_bound(G, T, F, B, npost)  # inf: no solution here
                 lbs[i * nq + iv] = -math.inf if math.isnan(lb) else lb

@@ -148,10 +148,17 @@ def real_number(value: Any, argument: str) -> float:
         raise InvalidArgumentError(argument, f"expected a number, got {value!r}") from None
 
 
-def positive(value: Any, argument: str, allow_zero: bool = False) -> float:
+def finite(value: Any, argument: str) -> float:
+    """``value`` as a float when it is a finite real number (:func:`real_number`)."""
     x = real_number(value, argument)
     if not math.isfinite(x):
         raise InvalidArgumentError(argument, f"must be finite, got {x}")
+    return x
+
+
+def positive(value: Any, argument: str, allow_zero: bool = False) -> float:
+    """``value`` as a finite float above 0 (or at 0, with ``allow_zero``)."""
+    x = finite(value, argument)
     if x < 0 or (x == 0 and not allow_zero):
         raise InvalidArgumentError(argument, f"must be {'>= 0' if allow_zero else '> 0'}, got {x}")
     return x
@@ -185,17 +192,6 @@ def as_int(name: str, value, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise InvalidArgumentError(name, f"expected an integer >= {minimum}, got {value!r}")
     return int(value)
-
-
-def as_float(name: str, value, positive: bool = True, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        raise InvalidArgumentError(name, f"expected a number, got {value!r}")
-    v = finite_real(value)
-    if v is None:
-        raise InvalidArgumentError(name, f"must be finite, got {value!r}")
-    if positive and (v < 0 or (v == 0 and not allow_zero)):
-        raise InvalidArgumentError(name, f"must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")
-    return v
 
 
 def as_choice(name: str, value, choices) -> str:

@@ -44,7 +44,7 @@ from catenary_pin.track.common import (
 )
 from catenary_pin.track.result import INTERPOLATED, TrackResult
 from catenary_pin.track.scenario import Scenario
-from catenary_pin.validate import as_choice, as_float, as_int, as_point
+from catenary_pin.validate import as_choice, as_int, as_point, positive
 
 CART_START = (30.0, 0.0, 10.0)
 CART_TARGET = (20.0, 20.0, 30.0)
@@ -125,15 +125,15 @@ def run_cart(robot="cart9", horizontal: str = "none", concavity: str = "down", m
     concavity = as_choice("concavity", concavity, ("up", "down"))
     mode = as_choice("mode", mode, ("step", "fast"))
     steps = as_int("steps", steps, 1)
-    centring = as_float("centring", centring, allow_zero=True)
-    horizontal_weight = as_float("horizontal_weight", horizontal_weight)
+    centring = positive(centring, "centring", allow_zero=True)
+    horizontal_weight = positive(horizontal_weight, "horizontal_weight")
     start, target = as_point("start", start), as_point("target", target)
     r = load(robot, tolerance)
     if r.kind != "cart":
         raise UnsupportedStructureError(
             f"the cart scenario needs an arm on a cart (prismatic track, turn axis, planar arm); "
             f"robot {r.name!r} is a {r.kind} chain")
-    radius = 0.1 * r.reach if soft_radius is None else as_float("soft_radius", soft_radius)
+    radius = 0.1 * r.reach if soft_radius is None else positive(soft_radius, "soft_radius")
     opts = {"vertical": 1.0 if concavity == "up" else -1.0, "horizontal": horizontal,
             "horizontal_weight": horizontal_weight, "centring": centring}
     if floor:

@@ -10,7 +10,7 @@ import numpy as np
 
 from catenary_pin.geometry import pose_error
 from catenary_pin.robots.model import Robot, load_robot
-from catenary_pin.validate import as_float
+from catenary_pin.validate import positive
 
 
 def _rz(a: float) -> np.ndarray:
@@ -58,7 +58,7 @@ def load(robot, tolerance=None) -> Robot:
     if isinstance(robot, Robot):
         return robot
     if tolerance is not None:
-        tolerance = as_float("tolerance", tolerance)
+        tolerance = positive(tolerance, "tolerance")
     return load_robot(robot, tolerance=tolerance)
 
 

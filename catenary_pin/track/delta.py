@@ -17,7 +17,7 @@ from catenary_pin.track.common import (
 )
 from catenary_pin.track.result import TrackResult
 from catenary_pin.track.scenario import Scenario
-from catenary_pin.validate import as_float, as_int
+from catenary_pin.validate import as_int, finite, positive
 
 
 def _snake(angles: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -46,11 +46,11 @@ def run_delta(n: int = 5, low: float = 0.0, high: float = 0.6, tolerance: float 
     from catenary_pin.delta import DEFAULT_DELTA, DeltaForwardProblem, analytic_forward, sweep
 
     n = as_int("n", n, 1)
-    low = as_float("low", low, positive=False)
-    high = as_float("high", high, positive=False)
+    low = finite(low, "low")
+    high = finite(high, "high")
     if high < low:
         raise InvalidArgumentError("high", f"must be >= low ({low}), got {high}")
-    tolerance = as_float("tolerance", tolerance)
+    tolerance = positive(tolerance, "tolerance")
     geom = DEFAULT_DELTA
     angles = _snake(sweep(geom, n, low, high), np.linspace(low, high, n))
     problem = DeltaForwardProblem(geom)

@@ -29,7 +29,7 @@ from catenary_pin.track.common import (
 )
 from catenary_pin.track.result import TrackResult
 from catenary_pin.track.scenario import Scenario
-from catenary_pin.validate import as_float, as_int
+from catenary_pin.validate import as_int, positive
 
 
 def ellipse_path(robot: Robot, samples: int = 240, scale: float = 1.0, distance: float = 0.58,
@@ -73,8 +73,8 @@ def run_ellipse(robot="pa10", samples: int = 240, scale: float = 1.0, distance: 
         progress: show a tqdm bar on stderr.
     """
     samples = as_int("samples", samples, 3)
-    scale = as_float("scale", scale)
-    distance = as_float("distance", distance, allow_zero=True)
+    scale = positive(scale, "scale")
+    distance = positive(distance, "distance", allow_zero=True)
     r = load(robot, tolerance)
     if r.kind not in ("srs", "offset_srs", "six_r"):
         raise UnsupportedStructureError(

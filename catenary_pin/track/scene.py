@@ -34,7 +34,7 @@ from catenary_pin.track.common import Progress, fk_errors, load, robot_info
 from catenary_pin.track.result import TrackResult
 from catenary_pin.track.safe_tracker import SafeTracker
 from catenary_pin.track.scenario import Scenario
-from catenary_pin.validate import as_float, as_int
+from catenary_pin.validate import as_int, positive
 
 __all__ = ["densify", "run_scene", "track_scene"]
 
@@ -191,7 +191,7 @@ def run_scene(robot="iiwa14", scene=None, path=None, link_radius: float | None =
         raise InvalidArgumentError("scene", "a scene file is needed (--scene FILE)")
     sc = scene if isinstance(scene, Scene) else load_scene(scene)
     poses = load_path(path) if path is not None else list(sc.path)
-    step = as_float("step", step)
+    step = positive(step, "step")
     tries = as_int("tries", tries, 1)
     r = load(robot)
     radius = link_radius if link_radius is not None else sc.link_radius
@@ -204,14 +204,14 @@ def run_scene(robot="iiwa14", scene=None, path=None, link_radius: float | None =
         if len(radius) != len(names):
             raise InvalidArgumentError("link_radius", f"{len(radius)} radii for the "
                                        f"{len(names)} segments of {r.name} ({', '.join(names)})")
-    radius = float(max(radius)) if isinstance(radius, (list, tuple)) else as_float(
-        "link_radius", radius, allow_zero=True)
+    radius = (float(max(radius)) if isinstance(radius, (list, tuple))
+              else positive(radius, "link_radius", allow_zero=True))
     opts = {"robot": str(robot) if not isinstance(robot, Robot) else r.name,
             "scene": str(scene) if not isinstance(scene, Scene) else sc.name,
             "path": None if path is None else str(Path(path)), "link_radius": radius,
             "step": step, "tries": tries, "geometry": geometry, "margin": margin}
     return track_scene(r, sc, poses, radius, step, tries, "scene", progress, opts,
-                       geometry, as_float("margin", margin, allow_zero=True))
+                       geometry, positive(margin, "margin", allow_zero=True))
 
 
 def _scene_args(p) -> None:

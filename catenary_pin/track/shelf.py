@@ -33,7 +33,7 @@ from catenary_pin.track.common import load
 from catenary_pin.track.result import TrackResult
 from catenary_pin.track.scenario import Scenario
 from catenary_pin.track.scene import geometry_args, track_scene
-from catenary_pin.validate import as_float, as_int
+from catenary_pin.validate import as_int, positive
 
 __all__ = ["run_shelf", "scene", "waypoints"]
 
@@ -81,11 +81,11 @@ def run_shelf(robot="iiwa14", link_radius: float = 0.06, step: float = 0.02, tri
         geometry: ``"urdf"``: the robot's URDF collision geometry instead of capsules.
         margin: clearance asked for (m).
     """
-    link_radius = as_float("link_radius", link_radius, allow_zero=True)
-    step = as_float("step", step)
+    link_radius = positive(link_radius, "link_radius", allow_zero=True)
+    step = positive(step, "step")
     tries = as_int("tries", tries, 1)
     straight_samples = as_int("straight_samples", straight_samples, 2)
-    margin = as_float("margin", margin, allow_zero=True)
+    margin = positive(margin, "margin", allow_zero=True)
     urdf = geometry == "urdf"
     r = load(robot)
     if r.kind != "srs":

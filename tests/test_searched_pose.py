@@ -1,7 +1,8 @@
 """The compiled scan of a searched arm's full pose (decode.searched_pose) against the Python
 strategy it replaces: the same answers (up to ties of the key), on the same requested frame.
-Also the 6R read from its tip with no joint searched (alexander's leg: axes 3-5 parallel), and
-Baxter's paired 6R (its roots found by a 1-D search at each sample)."""
+Also the 6R read from its tip with no joint searched (alexander's leg: axes 3-5 parallel),
+Baxter's paired 6R (its roots found by a 1-D search at each sample), and the arms whose samples
+take the elbow's band (Baxter, PR2, Romeo)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ from catenary_pin.decode.searched_pose import LIMITS, NO_SOLUTION
 
 ARMS = [("tiago_no_hand", None), ("centauro", "ball1_tip"), ("pr2", "l_gripper_tool_frame"),
         ("alexander_v1.lowerBodyOnly", "LEFT_FOOT_IMU_LINK"),
-        ("baxter", "left_gripper_base_link")]  # the paired axes' 1-D search per sample
+        ("baxter", "left_gripper_base_link"),  # the paired axes' 1-D search per sample
+        ("romeo_small", "l_gripper")]  # two searched joints and the elbow's band
 
 
 def _targets(robot, solver, n, seed):
@@ -143,3 +145,32 @@ def test_the_position_scan_gives_the_python_strategys_answer(name, frame, tracki
         assert _key(robot, fast.q, field, prev) == pytest.approx(
             _key(robot, slow.q, field, prev), abs=1e-8), i
     assert served >= 5
+
+
+@pytest.mark.parametrize("name, frame", [("romeo_small", "l_gripper"), ("tiago_no_hand", None),
+                                         ("baxter", "left_gripper_base_link")])
+def test_the_frames_placed_once_are_the_scans_own(name, frame):
+    """The searched joints' motion and the potential of their nodes at every sample of the
+    first two stages, read from the table that the solver fills once, equal what the scan
+    computes at the sample (a random field: the nodes of each searched joint count)."""
+    from catenary_pin.decode import searched_pose as sp
+
+    robot = cp.load_robot(name, ee_frame=frame) if frame else cp.load_robot(name)
+    solver = cp.IKSolver(robot)
+    kernel, o = solver.strategy.kernel, solver.strategy.o
+    kernel.set(field=np.random.default_rng(5).normal(size=kernel.F.shape))
+    W = kernel.W
+    g = W[int(W[sp.H_GRID]):]
+    K, nd, ntg = int(g[0]), int(g[1]), int(g[2])
+    g1, tgrid = g[4:4 + K], g[4 + K + nd:4 + K + nd + ntg]
+    torsos = np.concatenate([[kernel.ref0[0]], tgrid]) if o == 2 else np.zeros(1)
+    S = W[int(W[sp.H_S]) + 1:int(W[sp.H_S]) + 1 + sp.S_STRIDE * o]
+    frames = W[int(W[sp.H_FRAMES]):]
+    vals = np.empty(2)
+    for i, d in enumerate(torsos):
+        for j, v in enumerate(g1):
+            vals[0], vals[o - 1] = d, v
+            (R1, t1), c1 = sp._frame(W, vals, o, S)
+            (R2, t2), c2 = sp._framed(W, frames, i * K + j)
+            assert np.allclose(R1, R2, atol=1e-14) and np.allclose(t1, t2, atol=1e-14)
+            assert c1 == pytest.approx(c2, abs=1e-13)

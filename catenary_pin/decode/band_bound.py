@@ -1,17 +1,22 @@
-"""A tighter lower bound on the node potential of a paired-axes arm (Baxter) at one sample of
-its searched joint: where the elbow can be, not only the circle it lies on.
+"""A tighter lower bound on the node potential of a searched arm at one sample of its searched
+joints, where its 6R's nodes are two meeting points, an elbow and the tip (Baxter, Romeo): where
+the elbow can be, not only the circle it lies on.
 
-The 6R's points ``A`` (axes 1, 2 meet), ``B`` (axes 3, 4) and ``C`` (axes 5, 6) keep their
-distances ``r_A = |B - A|`` and ``r_C = |C - B|``. At a sample, ``A`` and axis 1 are placed by
-the searched joint and ``C`` by the target, so ``B`` lies on the circle of the two spheres:
-``B(phi) = c + rho (cos phi e_1 + sin phi e_2)``. That circle is all that
-:mod:`catenary_pin.decode.potential_bound` knows of it.
+The 6R's axes 1 and 2 meet at ``A``, its axes 5 and 6 at ``C``; its elbow node ``B`` is moved by
+joints 1 and 2 alone (it lies on axis 3, or before it), and ``B`` and ``C`` are both fixed in
+one link (one of them lies on axis 4's line, or on axis 3's: Baxter's ``B`` on axes 3 and 4,
+Romeo's wrist centre on axes 4-6). So ``r_A = |B - A|`` and ``r_C = |C - B|`` are constant. At
+a sample, ``A`` and axis 1 are placed by the searched joints and ``C`` by the target, so ``B``
+lies on the circle of the two spheres: ``B(phi) = c + rho (cos phi e_1 + sin phi e_2)``. That
+circle is all that :mod:`catenary_pin.decode.potential_bound` knows of it.
 
 But ``B - A = R_1 R_2 (B_0 - A)``. Turning about axis 2 keeps its angle ``theta_2`` to that
 axis, and axis 2 keeps its angle ``theta_12`` to axis 1. So the angle of ``B - A`` to axis 1 lies
-in ``[|theta_12 - theta_2|, theta_12 + theta_2]``. On Baxter, ``B`` lies 0.19 rad off axis 2
-(the upper arm's roll), so this is a narrow band about the plane normal to axis 1. It cuts the
-circle in a few short arcs, and every configuration's ``B`` lies on one of them.
+in ``[|theta_12 - theta_2|, theta_12 + theta_2]``: a band about a cone. On Baxter ``B`` lies
+0.19 rad off axis 2 (the upper arm's roll), a narrow band about the plane normal to axis 1; on
+Romeo the elbow lies on axis 2 itself, normal to axis 1, and the band is that plane. It cuts the
+circle in a few short arcs (Romeo: two points), and every configuration's ``B`` lies on one of
+them.
 
 With ``e_1`` against the field's part across the circle, ``f . B(phi) = f . c - rho |f_perp| cos
 phi`` grows with ``|phi|``. Its least over the arcs is at ``phi = 0`` where that point lies in
@@ -21,7 +26,7 @@ at the sample, and the bound is infinite.
 
 The other nodes (``A``, ``C``, the tip) are exact at a sample. The bound is their potential plus
 that least, so it holds only when the 6R's nodes are exactly these four
-(:func:`band_constants` says whether).
+(:func:`band_constants` checks the structure and says whether).
 """
 
 from __future__ import annotations
@@ -38,27 +43,54 @@ _jit = jit(nogil=True, fastmath=False)
 #: Widening of the band's cosines and of the spheres' meeting (rounding, and the pose error
 #: of a candidate the scan still polishes): far below any potential difference that matters.
 SLACK = 1e-7
-#: Constants (after the paired search's 64): whether the bound applies, ``r_A``, ``r_C``, the
-#: band's least and greatest cosine.
-BAND = 64
-SIZE = 5
+#: Constants: whether the bound applies, ``r_A``, ``r_C``, the band's least and greatest cosine,
+#: axis 1, ``A`` and ``C`` at angles 0.
+ON, R_A, R_C, K_LO, K_HI, W1, PA, PC = 0, 1, 2, 3, 4, 5, 8, 11
+SIZE = 14
 
 
-def band_constants(points, axes, node_home, tip_home, tol: float = 1e-9) -> np.ndarray:
-    """The bound's constants of a paired 6R with points ``A, B, C`` and axes (6, 3), whose
-    nodes are ``node_home`` (in the order the scan keeps them) and tip ``tip_home``: zeros
-    (the bound off) unless those nodes are ``A``, ``B``, ``C`` and the tip."""
-    A, B, C = (np.asarray(points[i], float) for i in range(3))
+def _meet(w, r, i, j, tol):
+    """The point where axis lines ``i`` and ``j`` meet, or None (parallel, or further apart
+    than ``tol``)."""
+    from catenary_pin.decode.six_r import _meet as meet
+
+    x, miss = meet(w, r, i, j)
+    return np.asarray(x, float) if miss <= tol else None
+
+
+def _off_line(x, w, r) -> float:
+    d = x - r
+    return float(np.linalg.norm(d - (d @ w) * w))
+
+
+def band_constants(axes, points, node_joint, node_home, tip_home, tol: float = 1e-9) -> np.ndarray:
+    """The bound's constants of a 6R with axis lines ``axes``, ``points`` (6, 3), whose nodes
+    (in the order the scan keeps them) are carried by its joints ``node_joint`` (0-5) and sit
+    at ``node_home`` at angles 0, and whose tip is ``tip_home``: zeros (the bound off) unless
+    those nodes are ``A`` (axes 1, 2 meet), an elbow ``B`` moved by joints 1 and 2 alone, ``C``
+    (axes 5, 6 meet) fixed in one link with ``B``, and the tip."""
+    w, r = np.asarray(axes, float), np.asarray(points, float)
     out = np.zeros(SIZE)
-    want = np.array([A, B, C, tip_home])
-    if np.shape(node_home) != want.shape or not np.allclose(node_home, want, atol=tol, rtol=0):
+    X, J = np.asarray(node_home, float), np.asarray(node_joint)
+    if w.shape != (6, 3) or X.shape != (4, 3) or J.shape != (4,):
         return out
-    w1, w2 = np.asarray(axes[0], float), np.asarray(axes[1], float)
+    A, C = _meet(w, r, 0, 1, tol), _meet(w, r, 4, 5, tol)
+    if A is None or C is None:
+        return out
+    B = X[1]
+    near = lambda a, b: bool(np.linalg.norm(a - b) <= tol)  # noqa: E731
+    if not (near(X[0], A) and near(X[2], C) and near(X[3], np.asarray(tip_home, float))):
+        return out
+    moved_by_two = J[1] <= 1 or (J[1] == 2 and _off_line(B, w[2], r[2]) <= tol)
+    one_link = _off_line(B, w[3], r[3]) <= tol or _off_line(C, w[3], r[3]) <= tol
+    if not (moved_by_two and one_link) or near(B, A):
+        return out
     p = B - A
-    t12 = math.acos(float(np.clip(w1 @ w2, -1.0, 1.0)))
-    t2 = math.acos(float(np.clip(w2 @ p / np.linalg.norm(p), -1.0, 1.0)))
-    out[:] = (1.0, np.linalg.norm(p), np.linalg.norm(C - B), math.cos(t12 + t2) - SLACK,
-              math.cos(abs(t12 - t2)) + SLACK)
+    t12 = math.acos(float(np.clip(w[0] @ w[1], -1.0, 1.0)))
+    t2 = math.acos(float(np.clip(w[1] @ p / np.linalg.norm(p), -1.0, 1.0)))
+    out[:PA] = (1.0, np.linalg.norm(p), np.linalg.norm(C - B), math.cos(t12 + t2) - SLACK,
+                math.cos(abs(t12 - t2)) + SLACK, *w[0])
+    out[PA:PA + 3], out[PC:PC + 3] = A, C
     return out
 
 
@@ -78,7 +110,7 @@ def _ends(al, b1, b2, m, best):
 def band_target(T, p, F, P):
     """What a target fixes for every sample: ``C`` placed by the last link ``T`` (a rotation,
     9 row-major, and a translation), and the potential of ``C`` and of the tip at ``p``."""
-    C = _add(_mv(T[0], _v(P, 24)), T[1])
+    C = _add(_mv(T[0], _v(P, PC)), T[1])
     return C, _d(_v(F, 6), C) + _d(_v(F, 9), (p[0], p[1], p[2]))
 
 
@@ -87,11 +119,11 @@ def band_bound(G, target, F, P):
     """The least node potential ``sum_k F[k] . x_k`` of the nodes ``A``, ``B``, ``C``, tip
     over every configuration at a sample: ``G`` places axis 1 (the searched joint's motion: a
     rotation, 9 row-major, and a translation), ``target`` is :func:`band_target`'s, ``P`` the
-    paired search's constants. Infinite where the elbow's circle misses its band."""
+    :func:`band_constants`' constants. Infinite where the elbow's circle misses its band."""
     C, fixed = target
-    A = _add(_mv(G[0], _v(P, 18)), G[1])
-    w1 = _mv(G[0], _v(P, 0))
-    rA, rC, klo, khi = P[BAND + 1], P[BAND + 2], P[BAND + 3], P[BAND + 4]
+    A = _add(_mv(G[0], _v(P, PA)), G[1])
+    w1 = _mv(G[0], _v(P, W1))
+    rA, rC, klo, khi = P[R_A], P[R_C], P[K_LO], P[K_HI]
     e = _sub(C, A)
     d = math.sqrt(_d(e, e))
     if d == 0.0:

@@ -16,9 +16,11 @@ kernel's :func:`~catenary_pin.decode.six_r_kernel.choose` ranks each sample's so
 least total wins. With the field, each stage takes its samples in the order of a lower bound on
 their potential (:mod:`catenary_pin.decode.potential_bound`) and stops where the bound reaches
 the best potential found: no sample left can beat it, so the choice is the one every sample
-would give; a sample whose bound says no configuration exists is not solved. Baxter's samples
-take the elbow's band instead (:mod:`catenary_pin.decode.band_bound`): a median of 1 sample
-solved per target instead of 3. With ``q_prev`` the
+would give; a sample whose bound says no configuration exists is not solved. Where the 6R's
+nodes are two meeting points, an elbow and the tip (Baxter, Romeo, PR2), the samples take the
+elbow's band instead (:mod:`catenary_pin.decode.band_bound`), and a sample is solved only if
+the circle's bound, which knows the limits' reach, lets it beat the best as well. The searched
+joints' motion at the first two stages' samples is placed once per solver. With ``q_prev`` the
 key is the largest joint step, and the samples are taken nearest first: the step of the
 searched joint alone bounds a sample's key from below, so the scan stops once that bound
 reaches the best key. Baxter's 6R, whose axes meet in pairs, has its roots from the 1-D search
@@ -49,8 +51,9 @@ import numpy as np
 import pinocchio as pin
 
 from catenary_pin._numba_cache import jit
-from catenary_pin.decode.band_bound import BAND, band_bound, band_constants, band_target
+from catenary_pin.decode.band_bound import ON as BAND_ON
 from catenary_pin.decode.band_bound import SIZE as BAND_SIZE
+from catenary_pin.decode.band_bound import band_bound, band_constants, band_target
 from catenary_pin.decode.paired_6r import STEPS as PAIRED_STEPS
 from catenary_pin.decode.paired_6r import PairedSixRSolver
 from catenary_pin.decode.paired_kernel import paired_roots
@@ -95,11 +98,17 @@ _jit = jit(nogil=True, fastmath=False)
 #: configuration and its slots; the counts; whether the candidates nearest the limits are kept
 #: (on a second pass after a miss only: keeping them cost about 1 us a sample); the tip's
 #: inverse placement at angles 0 and the rows of the potential's lower bound; the paired
-#: search's constants (axes, points, the tip's inverse, its scratch pose, samples, steps).
+#: search's constants (axes, points, the tip's inverse, its scratch pose, samples, steps); the
+#: elbow band's constants (:func:`~catenary_pin.decode.band_bound.band_constants`); the
+#: searched joints' motion at the first two stages' samples (:meth:`SearchedPose._frames`).
 (H_WK, H_Q, H_N, H_L, H_FP, H_SLOTS, _FRAME, _TARGET, H_OUT, H_NN, _BYREF, H_C2, H_S,
  H_GRID, H_PRE, H_NPRE, H_BEST, H_X, H_REV, H_ORDER, H_FR, H_ATT, H_NATT, H_Q1P, H_NQ1P,
- H_PATIENCE, H_ENOUGH, H_RS, H_NEAR, H_KEEP, H_MINV, H_BOUND, H_PAIRED) = range(33)
-HDR = 34
+ H_PATIENCE, H_ENOUGH, H_RS, H_NEAR, H_KEEP, H_MINV, H_BOUND, H_PAIRED, H_BAND,
+ H_FRAMES) = range(35)
+HDR = 36
+#: The paired search's constants: axes, points, the tip's inverse, its scratch pose, samples
+#: and steps.
+PAIRED_SIZE = 64
 #: Where the 6R's candidates come from (H_REV): its closed form, the closed form of the chain
 #: read from its tip, or the paired axes' 1-D search (Baxter).
 FORWARD, REVERSED, PAIRED = 0.0, 1.0, 2.0
@@ -168,6 +177,21 @@ def _frame(W, vals, o, S):
             if W[b] == j:
                 x = _add(_mv(G[0], (W[b + 1], W[b + 2], W[b + 3])), G[1])
                 const += _d(x, (W[b + 4], W[b + 5], W[b + 6]))
+    return G, const
+
+
+@_jit
+def _framed(W, frames, row):
+    """:func:`_frame`'s motion and potential from row ``row`` of a table of frames (the
+    motion's rotation row-major and translation, then the searched joints' nodes)."""
+    o_pre, npre = int(W[H_PRE]), int(W[H_NPRE])
+    r = row * (12 + 3 * npre)
+    G = ((frames[r], frames[r + 1], frames[r + 2], frames[r + 3], frames[r + 4],
+          frames[r + 5], frames[r + 6], frames[r + 7], frames[r + 8]), _v(frames, r + 9))
+    const = 0.0
+    for k in range(npre):
+        b = o_pre + PRE_STRIDE * k
+        const += _d(_v(frames, r + 12 + 3 * k), (W[b + 4], W[b + 5], W[b + 6]))
     return G, const
 
 
@@ -337,11 +361,13 @@ def _sample(p, R, W, d, v, byref, best, pw, prune=True):
 
 
 @_jit
-def _stage(p, R, W, torsos, q1s, skip, byref, best, pw):
+def _stage(p, R, W, torsos, q1s, skip, byref, best, pw, frames):
     """Every sample of ``torsos`` x ``q1s`` (a torso within 1e-12 of one in ``skip`` was
     tried before); the best key and whether any sample had a solution. With the field, the
     samples go in the order of their potential's lower bound (potential_bound), and stop
-    where it reaches the best potential found."""
+    where it reaches the best potential found. ``frames``: the searched joints' motion and
+    the points of their nodes at each sample, row by row (:meth:`SearchedPose._frames`), or
+    empty (computed here)."""
     found, nq = False, len(q1s)
     lbs = np.empty(len(torsos) * nq)
     o = int(W[int(W[H_S])])
@@ -351,10 +377,9 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best, pw):
     T = (_mm(Rt, W[o_m:o_m + 9]), _add(_mv(Rt, _v(W, o_m + 9)), (p[0], p[1], p[2])))
     F, B, npost = W[int(W[H_FP]):], W[o_bd:], int(W[H_NN])
     vals, keep = np.empty(2), W[H_KEEP] != 0.0
-    band, target = False, ((0.0, 0.0, 0.0), 0.0)
-    if pw is not None:  # pruned at compile time where pw is None
-        if pw[BAND] != 0.0:
-            band, target = True, band_target(T, p, F, pw)
+    Pb = W[int(W[H_BAND]):int(W[H_BAND]) + BAND_SIZE]
+    band = Pb[BAND_ON] != 0.0
+    target = band_target(T, p, F, Pb) if band else ((0.0, 0.0, 0.0), 0.0)
     for i, d in enumerate(torsos):
         seen = False
         for x in skip:
@@ -365,21 +390,37 @@ def _stage(p, R, W, torsos, q1s, skip, byref, best, pw):
             elif byref or keep:  # the repair's seeds: every sample, those out of the limits too
                 lbs[i * nq + iv] = 0.0
             else:
-                vals[0], vals[o - 1] = d, q1s[iv]
-                G, c = _frame(W, vals, o, S)
-                if pw is not None and band:
+                if len(frames) > 0:  # the grids' motions, placed once: 0.16 us a sample
+                    G, c = _framed(W, frames, i * nq + iv)
+                else:
+                    vals[0], vals[o - 1] = d, q1s[iv]
+                    G, c = _frame(W, vals, o, S)
+                if band:
                     # the elbow's band: above the circle's bound on 66 % of Baxter's samples,
                     # below it on 1 % (where the limits leave no reach: 3.4 us to find out)
-                    lb = c + band_bound(G, target, F, pw)
+                    lb = c + band_bound(G, target, F, Pb)
                 else:
                     lb = c + lower_bound(G, T, F, B, npost)  # inf: no solution here
                 lbs[i * nq + iv] = -math.inf if math.isnan(lb) else lb
     order = np.arange(len(lbs)) if byref else np.argsort(lbs, kind="mergesort")
+    reach = band and not (byref or keep)
     for i in order:
         if lbs[i] == math.inf:  # a torso tried before, or no solution at this sample
             continue
         if not lbs[i] < best:  # no sample left can beat the best
             break
+        if reach:
+            # the band knows nothing of the limits, the circle's bound knows their reach:
+            # where it says no solution inside them (Romeo: 93 % of the samples solved) or
+            # none below the best, the sample is not solved
+            if len(frames) > 0:
+                G, c = _framed(W, frames, i)
+            else:
+                vals[0], vals[o - 1] = torsos[i // nq], q1s[i % nq]
+                G, c = _frame(W, vals, o, S)
+            lc = c + lower_bound(G, T, F, B, npost)
+            if not (lc < best or math.isnan(lc)):
+                continue
         best, f, _ = _sample(p, R, W, torsos[i // nq], q1s[i % nq], byref, best, pw)
         found = found or f
     return best, found
@@ -421,22 +462,25 @@ def _scan(p, R, W, S, o, byref, pw):
     here = W[o_b + 10:o_b + 11]
     here[0] = S[9] if o == 2 else 0.0  # the torso's reference
     none = W[o_b + 11:o_b + 11]
-    best, found = _stage(p, R, W, here, order[:n_s], none, byref, math.inf, pw)
+    o_f, n_f = int(W[H_FRAMES]), K * (12 + 3 * int(W[H_NPRE]))  # the frames of a torso row
+    best, found = _stage(p, R, W, here, order[:n_s], none, byref, math.inf, pw,
+                         W[o_f:o_f + n_f])
     if o == 2:  # the torso over its range, then finer (the general path's order)
         if best == math.inf:
-            best, f = _stage(p, R, W, tgrid, g1, here, byref, best, pw)
+            best, f = _stage(p, R, W, tgrid, g1, here, byref, best, pw,
+                             W[o_f + n_f:o_f + (1 + ntg) * n_f])
             found = found or f
         if best == math.inf:
             W[o_b + 12:o_b + 12 + ntg] = tgrid
             tried = W[o_b + 11:o_b + 12 + ntg]
             tried[0] = here[0]
-            best, f = _stage(p, R, W, tdense, g1, tried, byref, best, pw)
+            best, f = _stage(p, R, W, tdense, g1, tried, byref, best, pw, none)
             found = found or f
     if best == math.inf:  # a self-motion within less than a grid step: the dense grid
-        best, f = _stage(p, R, W, here, dense, none, byref, best, pw)
+        best, f = _stage(p, R, W, here, dense, none, byref, best, pw, none)
         found = found or f
     if best == math.inf and o == 2:  # and a narrow window in both
-        best, f = _stage(p, R, W, tdense, dense, here, byref, best, pw)
+        best, f = _stage(p, R, W, tdense, dense, here, byref, best, pw, none)
         found = found or f
     return best, found
 
@@ -645,7 +689,9 @@ class SearchedPose(SixRPose):
                  ("order", len(grids[0]) + 1), ("slots", 2 * n),
                  ("frame", 12), ("target", 12), ("att", 9 * (1 + n_att)),
                  ("q1p", len(q1p)), ("rs", 13), ("near", NEAR * NEAR_ROW),
-                 ("minv", 12), ("bound", B_STRIDE * npost), ("paired", BAND + BAND_SIZE),
+                 ("minv", 12), ("bound", B_STRIDE * npost), ("paired", PAIRED_SIZE),
+                 ("band", BAND_SIZE),
+                 ("frames", (1 + len(grids[2])) * len(grids[0]) * (12 + 3 * len(pre))),
                  ("out", len(q0))]
         off, at = {}, HDR
         for name, size in sizes:
@@ -657,7 +703,7 @@ class SearchedPose(SixRPose):
                         (H_PRE, "pre"), (H_BEST, "best"), (H_X, "X"), (H_ORDER, "order"),
                         (H_FR, "FR"), (H_ATT, "att"), (H_Q1P, "q1p"), (H_RS, "rs"),
                         (H_NEAR, "near"), (H_MINV, "minv"), (H_BOUND, "bound"),
-                        (H_PAIRED, "paired")):
+                        (H_PAIRED, "paired"), (H_BAND, "band"), (H_FRAMES, "frames")):
             W[h] = off[name]
         W[H_NN], W[H_NPRE] = npost, len(pre)
         W[H_REV] = PAIRED if paired else REVERSED if reversed_ else FORWARD
@@ -666,8 +712,10 @@ class SearchedPose(SixRPose):
             W[b:b + 18], W[b + 18:b + 30] = kernel.w.ravel(), kernel._points.ravel()
             W[b + 30:b + 46], W[b + 62], W[b + 63] = kernel._tip_inv.ravel(), kernel.samples, \
                 PAIRED_STEPS
-            W[b + BAND:b + BAND + BAND_SIZE] = band_constants(
-                kernel._points[:3], kernel.w, home[post], full.tip[:3, 3])
+        if len(post) == 4:
+            W[off["band"]:off["band"] + BAND_SIZE] = band_constants(
+                full.axes[o:], full.points[o:], np.asarray(node_joint)[post] - o, home[post],
+                full.tip[:3, 3])
         W[H_NATT], W[H_NQ1P], W[H_PATIENCE], W[H_ENOUGH] = 1 + n_att, len(q1p), patience, enough
         W[off["att"] + 9:off["att"] + 9 * (1 + n_att)] = np.ravel(atts)
         W[off["q1p"]:off["q1p"] + len(q1p)] = q1p
@@ -694,6 +742,8 @@ class SearchedPose(SixRPose):
         g = off["grid"]
         W[g:g + 4] = [len(x) for x in grids]
         W[g + 4:g + 4 + sum(map(len, grids))] = np.concatenate(grids)
+        f = self._frames(full, o, grids, ref, np.asarray(node_joint)[pre], home[pre])
+        W[off["frames"]:off["frames"] + f.size] = f.ravel()
         for k, i in enumerate(pre):
             b = off["pre"] + PRE_STRIDE * k
             W[b], W[b + 1:b + 4] = node_joint[i], home[i]
@@ -706,7 +756,7 @@ class SearchedPose(SixRPose):
         W[off["out"]:] = q0
         self.W, self.off = W, off
         # the paired search's constants, or None: the scan compiled without it (23 s less)
-        self._pw = W[off["paired"]:off["paired"] + BAND + BAND_SIZE] if paired else None
+        self._pw = W[off["paired"]:off["paired"] + PAIRED_SIZE] if paired else None
         self.o = {H_FRAME: off["frame"]}  # what SixRPose.check reads
         self.L = W[off["L"]:off["L"] + 18].reshape(3, 6)
         self.L[0], self.L[1] = lo[o:], hi[o:]
@@ -717,6 +767,27 @@ class SearchedPose(SixRPose):
         self._dirty = False
         self.fk_data, self.joint = joint_placement(self.model, self.jid, q0)
         self._fk = pin.forwardKinematics
+
+    @staticmethod
+    def _frames(full, o, grids, ref, joints, points) -> np.ndarray:
+        """The searched joints' motion ``G`` (rotation row-major, translation) and the points
+        of the nodes they carry (``joints``, ``points`` at angles 0), one row per sample of
+        the scan's first two stages: the reference torso, then each of the torso's samples,
+        each with the searched joint's samples (no torso with one searched joint)."""
+        g1 = np.asarray(grids[0], float)
+        torsos = np.concatenate([[ref[0]], grids[2]]) if o == 2 else np.zeros(1)
+        a = np.zeros((len(torsos) * len(g1), full.n))
+        a[:, o - 1] = np.tile(g1, len(torsos))
+        if o == 2:
+            a[:, 0] = np.repeat(torsos, len(g1))
+        E = full.exponentials(a)
+        motion = [E[:, 0]] if o == 1 else [E[:, 0], E[:, 0] @ E[:, 1]]
+        G = motion[-1]
+        rows = [G[:, :3, :3].reshape(-1, 9), G[:, :3, 3]]
+        for j, x in zip(joints, points, strict=True):
+            M = motion[int(j)]
+            rows.append(np.einsum("kij,j->ki", M[:, :3, :3], x) + M[:, :3, 3])
+        return np.concatenate(rows, axis=1)
 
     def _set(self, ref, field, byref) -> None:
         W, off, o = self.W, self.off, self.n_searched

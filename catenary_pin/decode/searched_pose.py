@@ -100,12 +100,13 @@ _jit = jit(nogil=True, fastmath=False)
 #: inverse placement at angles 0 and the rows of the potential's lower bound; the paired
 #: search's constants (axes, points, the tip's inverse, its scratch pose, samples, steps); the
 #: elbow band's constants (:func:`~catenary_pin.decode.band_bound.band_constants`); the
-#: searched joints' motion at the first two stages' samples (:meth:`SearchedPose._frames`).
+#: searched joints' motion at the first two stages' samples (:meth:`SearchedPose._frames`);
+#: a position target's atlas (:meth:`catenary_pin.ik.atlas.Atlas.packed`).
 (H_WK, H_Q, H_N, H_L, H_FP, H_SLOTS, _FRAME, _TARGET, H_OUT, H_NN, _BYREF, H_C2, H_S,
  H_GRID, H_PRE, H_NPRE, H_BEST, H_X, H_REV, H_ORDER, H_FR, H_ATT, H_NATT, H_Q1P, H_NQ1P,
  H_PATIENCE, H_ENOUGH, H_RS, H_NEAR, H_KEEP, H_MINV, H_BOUND, H_PAIRED, H_BAND,
- H_FRAMES) = range(35)
-HDR = 36
+ H_FRAMES, H_ATLAS) = range(36)
+HDR = 37
 #: The paired search's constants: axes, points, the tip's inverse, its scratch pose, samples
 #: and steps.
 PAIRED_SIZE = 64
@@ -556,6 +557,26 @@ def _finish(p, R, W, o):
 
 
 @_jit
+def _nearest_attitudes(p, W, at):
+    """The attitudes of the atlas' ``k`` tips nearest ``p``, nearest first (ties to the lower
+    index, as :meth:`catenary_pin.ik.atlas.Atlas.nearest` takes them), into ``W[at:]``."""
+    A = int(W[H_ATLAS])
+    n, k = int(W[A]), int(W[A + 1])
+    tips, rots = W[A + 2:A + 2 + 3 * n], W[A + 2 + 3 * n:A + 2 + 12 * n]
+    d2 = np.empty(n)
+    for i in range(n):
+        dx, dy, dz = tips[3 * i] - p[0], tips[3 * i + 1] - p[1], tips[3 * i + 2] - p[2]
+        d2[i] = dx * dx + dy * dy + dz * dz
+    for j in range(k):
+        b = 0
+        for i in range(1, n):
+            if d2[i] < d2[b]:
+                b = i
+        W[at + 9 * j:at + 9 * j + 9] = rots[9 * b:9 * b + 9]
+        d2[b] = math.inf
+
+
+@_jit
 def solve_position_w(p, W, pw=None):
     """A position target: the sampled attitudes in the general path's order (the first, the
     reference's own attitude, written by the caller), each with every sample of the searched
@@ -572,6 +593,7 @@ def solve_position_w(p, W, pw=None):
     o_att, n_att = int(W[H_ATT]), int(W[H_NATT])
     q1p = W[int(W[H_Q1P]):int(W[H_Q1P]) + int(W[H_NQ1P])]
     patience, enough = int(W[H_PATIENCE]), int(W[H_ENOUGH])
+    _nearest_attitudes(p, W, o_att + 9)
     R = W[int(W[H_RS]):int(W[H_RS]) + 9].reshape((3, 3))
     tors = W[int(W[H_RS]) + 9:int(W[H_RS]) + 13]
     if o == 2:  # the torso at its reference, then over its range (lower, middle, upper)
@@ -652,9 +674,10 @@ class SearchedPose(SixRPose):
     node and ``home`` the nodes at angles 0. ``grids``: the searched joint's samples, its dense
     grid, the torso's samples and its dense grid (the last two empty with one searched joint),
     in the order :meth:`~catenary_pin.ik.searched_six_r.SearchedSixRStrategy._full` tries
-    them. ``position``: ``(attitudes, samples, patience, enough)`` for position targets
+    them. ``position``: ``(attitudes, samples, patience, enough, atlas)`` for position targets
     (:meth:`solve_position`): the sampled attitudes (k, 3, 3), the searched joint's samples,
-    and the general path's rules for stopping."""
+    the general path's rules for stopping and the :class:`~catenary_pin.ik.atlas.Atlas` whose
+    nearest attitudes come after the reference's own."""
 
     def __init__(self, robot, full, o, kernel, reversed_, grids, lo, hi, ref, field,
                  node_joint, home, position=None):
@@ -678,8 +701,11 @@ class SearchedPose(SixRPose):
         C2 = kernel.C if reversed_ else C
         idx, two, q0 = robot._chain_slots()
         n = o + 6
-        atts, q1p, patience, enough = position if position is not None else (
-            np.zeros((0, 3, 3)), np.zeros(0), 0, 0)
+        atts, q1p, patience, enough, atlas = position if position is not None else (
+            np.zeros((0, 3, 3)), np.zeros(0), 0, 0, None)
+        packed = atlas.packed() if atlas is not None else np.zeros(2)
+        na = int(packed[1])  # the atlas' attitudes, after the reference's own
+        atts = np.concatenate([np.zeros((na, 3, 3)), atts])
         n_att = len(atts)
         sizes = [("C", C_SIZE), ("C2", C_SIZE), ("S", 1 + S_STRIDE * o),
                  ("grid", 4 + sum(map(len, grids))),
@@ -690,7 +716,7 @@ class SearchedPose(SixRPose):
                  ("frame", 12), ("target", 12), ("att", 9 * (1 + n_att)),
                  ("q1p", len(q1p)), ("rs", 13), ("near", NEAR * NEAR_ROW),
                  ("minv", 12), ("bound", B_STRIDE * npost), ("paired", PAIRED_SIZE),
-                 ("band", BAND_SIZE),
+                 ("band", BAND_SIZE), ("atlas", len(packed)),
                  ("frames", (1 + len(grids[2])) * len(grids[0]) * (12 + 3 * len(pre))),
                  ("out", len(q0))]
         off, at = {}, HDR
@@ -703,7 +729,8 @@ class SearchedPose(SixRPose):
                         (H_PRE, "pre"), (H_BEST, "best"), (H_X, "X"), (H_ORDER, "order"),
                         (H_FR, "FR"), (H_ATT, "att"), (H_Q1P, "q1p"), (H_RS, "rs"),
                         (H_NEAR, "near"), (H_MINV, "minv"), (H_BOUND, "bound"),
-                        (H_PAIRED, "paired"), (H_BAND, "band"), (H_FRAMES, "frames")):
+                        (H_PAIRED, "paired"), (H_BAND, "band"), (H_FRAMES, "frames"),
+                        (H_ATLAS, "atlas")):
             W[h] = off[name]
         W[H_NN], W[H_NPRE] = npost, len(pre)
         W[H_REV] = PAIRED if paired else REVERSED if reversed_ else FORWARD
@@ -719,6 +746,7 @@ class SearchedPose(SixRPose):
         W[H_NATT], W[H_NQ1P], W[H_PATIENCE], W[H_ENOUGH] = 1 + n_att, len(q1p), patience, enough
         W[off["att"] + 9:off["att"] + 9 * (1 + n_att)] = np.ravel(atts)
         W[off["q1p"]:off["q1p"] + len(q1p)] = q1p
+        W[off["atlas"]:off["atlas"] + len(packed)] = packed
         W[off["C"]:off["C"] + C_SIZE], W[off["C2"]:off["C2"] + C_SIZE] = C, C2
         Minv = np.linalg.inv(full.tip)
         W[off["minv"]:off["minv"] + 12] = np.concatenate([Minv[:3, :3].ravel(), Minv[:3, 3]])

@@ -39,6 +39,7 @@ from catenary_pin.decode.six_r_kernel import SixRKernel
 from catenary_pin.decode.six_r_layout import MAX_NODES
 from catenary_pin.errors import UnsupportedStructureError
 from catenary_pin.ik import result as st
+from catenary_pin.ik.atlas import Atlas
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.result import IKResult
 from catenary_pin.ik.six_r import (
@@ -119,6 +120,7 @@ class SearchedSixRStrategy:
         self.error_bound = len(ctx.lengths) * ctx.eps
         self.kernel = self._compiled_scan()
         self._start0 = None
+        self.atlas = Atlas(full, ctx.lo, ctx.hi)
         self.position_kernel = None
         if self.kernel is not None:
             rev = isinstance(self.solver, ReversedSixRSolver)
@@ -401,7 +403,7 @@ class SearchedSixRStrategy:
         if self.o == 2:  # the torso at its reference, then over its range
             torsos = [ref[0], *np.linspace(ctx.lo[0], ctx.hi[0], 3)]
         found, useful = [], 0
-        for k, R in enumerate((start, *self.attitudes)):
+        for k, R in enumerate((start, *self.atlas.attitudes(position), *self.attitudes)):
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R, position
             c = self._candidates(T, ref, q1s, torsos)

@@ -40,6 +40,7 @@ from catenary_pin.decode.six_r_pose import SixRPose
 from catenary_pin.errors import UnsupportedStructureError
 from catenary_pin.geometry import perpendicular
 from catenary_pin.ik import result as st
+from catenary_pin.ik.atlas import Atlas
 from catenary_pin.ik.context import SolveContext
 from catenary_pin.ik.refine import refine_bounded
 from catenary_pin.ik.result import IKResult
@@ -160,6 +161,7 @@ class SixRStrategy:
         # Position targets: the attitudes' loop in one compiled call (decode.searched_pose,
         # no joint searched), where the full pose has one.
         self._start0 = None
+        self.atlas = Atlas(self.chain, ctx.lo, ctx.hi)
         none = (np.zeros(0),) * 4
         self.position_kernel = position_kernel(
             self, self.chain, 0, self.solver.kernel if rev else self.k6, rev, none,
@@ -285,11 +287,12 @@ class SixRStrategy:
             return self._finish(best, position, rotation, prev, "closed_form")
         if self._attitudes is None:
             self._attitudes = attitude_set()
-        # The reference's own attitude first, then the lattice, until enough attitudes gave
-        # solutions inside the limits for the field to choose among; the least key wins.
+        # The reference's own attitude first, then the atlas' nearest and the lattice, until
+        # enough attitudes gave solutions inside the limits for the field to choose among; the
+        # least key wins.
         start = ctx.robot.ee_pose(ctx.robot.configuration(ref)).rotation
         found, useful, best, key = 0, 0, None, np.inf
-        for R in (start, *self._attitudes):
+        for R in (start, *self.atlas.attitudes(position), *self._attitudes):
             m = self._candidates(position, R)
             if m:
                 found += 1
@@ -304,7 +307,8 @@ class SixRStrategy:
             if repaired is not None:
                 return self._finish(repaired, position, None, prev, "limit_repair")
         if not found:
-            return ctx.fail(st.NOT_FOUND, f"no attitude of {len(self._attitudes) + 1} sampled "
+            tried = len(self._attitudes) + 1 + self.atlas.k
+            return ctx.fail(st.NOT_FOUND, f"no attitude of {tried} sampled "
                             "reaches the target, nor a limit-bounded Gauss-Newton repair from "
                             "the reference (a sampled search: not a certificate)", prev)
         if best is None:
@@ -436,4 +440,5 @@ def position_kernel(strategy, chain, o, k6, reversed_, grids, q1_position, patie
     F0 = np.broadcast_to(strategy.default_field, home.shape)
     return SearchedPose(ctx.robot, chain, o, k6, reversed_, grids, ctx.lo, ctx.hi,
                         strategy.ref0, F0, node_joint, home,
-                        position=(attitude_set(), q1_position, patience, ENOUGH))
+                        position=(attitude_set(), q1_position, patience, ENOUGH,
+                                  strategy.atlas))

@@ -69,4 +69,4 @@ def test_position_targets_end_in_the_attitude_search(name, frame):
         assert np.linalg.norm(robot.ee_pose(res.q).translation - p) <= 1e-6
         stages.append(res.extras["admissibility"]["stage"])
     repaired = stages.count("limit_repair")
-    assert repaired <= 10, stages  # 12 and 1 of 100 with the atlas, 61 and 54 without
+    assert repaired <= 10, stages  # 4 and 2 of these 40 with the atlas, 24 and 25 without

@@ -10,7 +10,8 @@ in that order against the solver's collision model (coal's quick test with the m
 URDF geometry, or the capsules): the first clear one, confirmed by the solver's final check (FK,
 limits, the collision model), is the answer. Full poses take the searched joint's grid (and the
 torso's range), then the 8x denser grid, then the torso's 4x denser one; position targets take
-the sampled attitudes of the obstacle-free search, :data:`ATTITUDES` of them. It is a sampled
+the sampled attitudes of the obstacle-free search (the reference's own, the atlas' nearest, the
+lattice), :data:`ATTITUDES` of them. It is a sampled
 search: a miss falls back to the general search over fields and local constraints
 (:class:`~catenary_pin.ik.collision_position.PositionSearch`), then is ``collision``, not a
 certificate.
@@ -52,7 +53,7 @@ class SearchedSearch:
             return
         r = self.robot
         start = r.ee_pose(r.configuration(ref)).rotation
-        for R_k in (start, *st.attitudes[:ATTITUDES - 1]):
+        for R_k in (start, *st.atlas.attitudes(p), *st.attitudes)[:ATTITUDES]:
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R_k, p
             yield (st._candidates(T, ref, st.q1_position, torsos),

@@ -81,6 +81,9 @@ def test_the_band_is_off_unless_the_structure_is_there(arm):
     moved[1] += [0.0, 0.0, 0.01]  # the elbow off its axis: moved by joint 3 too
     assert band_constants(w, r, J, moved, tip)[0] == 0.0
     assert band_constants(w, r, J[:3], X[:3], tip)[0] == 0.0
+    early = X.copy()  # carried before axis 3 but off its line: joint 3 moves it away from C
+    early[1] = early[1] + 0.05 * w[3]
+    assert band_constants(w, r, np.array([J[0], 1, J[2], J[3]]), early, tip)[0] == 0.0
     later = J.copy()
     later[1] = 4  # carried past the elbow's axis
     assert band_constants(w, r, later, X, tip)[0] == 0.0

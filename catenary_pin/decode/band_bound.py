@@ -2,9 +2,9 @@
 joints, where its 6R's nodes are two meeting points, an elbow and the tip (Baxter, Romeo): where
 the elbow can be, not only the circle it lies on.
 
-The 6R's axes 1 and 2 meet at ``A``, its axes 5 and 6 at ``C``; its elbow node ``B`` is moved by
-joints 1 and 2 alone (it lies on axis 3, or before it), and ``B`` and ``C`` are both fixed in
-one link (one of them lies on axis 4's line, or on axis 3's: Baxter's ``B`` on axes 3 and 4,
+The 6R's axes 1 and 2 meet at ``A``, its axes 5 and 6 at ``C``; its elbow node ``B`` lies on
+axis 3's line and is carried no further, so joints 1 and 2 alone move it, and ``B`` and ``C``
+are both fixed in one link (one of them lies on axis 4's line: Baxter's ``B`` on axes 3 and 4,
 Romeo's wrist centre on axes 4-6). So ``r_A = |B - A|`` and ``r_C = |C - B|`` are constant. At
 a sample, ``A`` and axis 1 are placed by the searched joints and ``C`` by the target, so ``B``
 lies on the circle of the two spheres: ``B(phi) = c + rho (cos phi e_1 + sin phi e_2)``. That
@@ -81,7 +81,9 @@ def band_constants(axes, points, node_joint, node_home, tip_home, tol: float = 1
     near = lambda a, b: bool(np.linalg.norm(a - b) <= tol)  # noqa: E731
     if not (near(X[0], A) and near(X[2], C) and near(X[3], np.asarray(tip_home, float))):
         return out
-    moved_by_two = J[1] <= 1 or (J[1] == 2 and _off_line(B, w[2], r[2]) <= tol)
+    # on axis 3's line and carried no further: joint 3 leaves it, so it is fixed in links 2
+    # and 3 (1-based); C, on axes 5 and 6, in links 4-6, and in link 3 where it lies on axis 4
+    moved_by_two = J[1] <= 2 and _off_line(B, w[2], r[2]) <= tol
     one_link = _off_line(B, w[3], r[3]) <= tol or _off_line(C, w[3], r[3]) <= tol
     if not (moved_by_two and one_link) or near(B, A):
         return out

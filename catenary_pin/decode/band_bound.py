@@ -36,6 +36,7 @@ import math
 import numpy as np
 
 from catenary_pin._numba_cache import jit
+from catenary_pin.decode.six_r import _meet as _axes_meet
 from catenary_pin.decode.six_r_subproblems import _add, _d, _lc, _mv, _sub, _v, _x
 
 _jit = jit(nogil=True, fastmath=False)
@@ -52,9 +53,7 @@ SIZE = 14
 def _meet(w, r, i, j, tol):
     """The point where axis lines ``i`` and ``j`` meet, or None (parallel, or further apart
     than ``tol``)."""
-    from catenary_pin.decode.six_r import _meet as meet
-
-    x, miss = meet(w, r, i, j)
+    x, miss = _axes_meet(w, r, i, j)
     return np.asarray(x, float) if miss <= tol else None
 
 

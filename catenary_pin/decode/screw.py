@@ -169,6 +169,18 @@ class ScrewChain:
         e[..., 3, 3] = 1.0
         return e
 
+    def placements(self, angles: np.ndarray, joints: int | None = None) -> np.ndarray:
+        """Placements ``E_1 ... E_k`` of the links after each of the first ``joints`` joints
+        (all by default) for (m, n) chain values: shape (m, joints, 4, 4), the tip not applied."""
+        e = self.exponentials(angles)
+        k = self.n if joints is None else int(joints)
+        P = np.empty(e.shape[:1] + (k, 4, 4))
+        if k:
+            P[:, 0] = e[:, 0]
+        for i in range(1, k):
+            P[:, i] = P[:, i - 1] @ e[:, i]
+        return P
+
     def fk_many(self, angles: np.ndarray) -> np.ndarray:
         """End-effector placements (m, 4, 4) of (m, n) chain values."""
         a = np.asarray(angles, dtype=float)

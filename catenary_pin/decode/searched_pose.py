@@ -803,17 +803,18 @@ class SearchedPose(SixRPose):
         the scan's first two stages: the reference torso, then each of the torso's samples,
         each with the searched joint's samples (no torso with one searched joint)."""
         g1 = np.asarray(grids[0], float)
+        if o == 0:  # a 6R alone: one sample, no motion searched
+            return np.zeros((0, 12 + 3 * len(joints)))
         torsos = np.concatenate([[ref[0]], grids[2]]) if o == 2 else np.zeros(1)
         a = np.zeros((len(torsos) * len(g1), full.n))
         a[:, o - 1] = np.tile(g1, len(torsos))
         if o == 2:
             a[:, 0] = np.repeat(torsos, len(g1))
-        E = full.exponentials(a)
-        motion = [E[:, 0]] if o == 1 else [E[:, 0], E[:, 0] @ E[:, 1]]
-        G = motion[-1]
+        P = full.placements(a, o)
+        G = P[:, -1]
         rows = [G[:, :3, :3].reshape(-1, 9), G[:, :3, 3]]
         for j, x in zip(joints, points, strict=True):
-            M = motion[int(j)]
+            M = P[:, int(j)]
             rows.append(np.einsum("kij,j->ki", M[:, :3, :3], x) + M[:, :3, 3])
         return np.concatenate(rows, axis=1)
 

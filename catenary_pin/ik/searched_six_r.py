@@ -211,8 +211,7 @@ class SearchedSixRStrategy:
             a[:, o - 1] = q1s
             if d is not None:
                 a[:, 0] = d
-            E = self.full.exponentials(a)
-            G = E[:, 0] if o == 1 else E[:, 0] @ E[:, 1]
+            G = self.full.placements(a, o)[:, -1]
             Tsub = np.linalg.solve(G, T)  # G^-1 T, one per sample
             many = self.solver.solve_many(Tsub, unique=False) if self.k6 is None else None
             for k in range(len(q1s)):
@@ -265,12 +264,7 @@ class SearchedSixRStrategy:
         :meth:`catenary_pin.robots.model.Robot.nodes` gives them, by the product of
         exponentials: a node carried by chain joint ``c`` (or the tip) moves by ``E_1 ... E_c``
         from its place at angles 0."""
-        E = self.full.exponentials(a)
-        P = np.empty_like(E)
-        P[:, 0] = E[:, 0]
-        for k in range(1, E.shape[1]):
-            P[:, k] = P[:, k - 1] @ E[:, k]
-        M = P[:, self._node_joint]  # (k, n_nodes, 4, 4)
+        M = self.full.placements(a)[:, self._node_joint]  # (k, n_nodes, 4, 4)
         return np.einsum("knij,nj->kni", M[..., :3, :3], self._node_home) + M[..., :3, 3]
 
     def _full(self, T, ref, prev, field, hs, q1s):
@@ -311,8 +305,7 @@ class SearchedSixRStrategy:
         a[:, o - 1] = q1s
         if o == 2:
             a[:, 0] = ref[0]
-        E = full.exponentials(a)
-        G = E[:, 0] if o == 1 else E[:, 0] @ E[:, 1]
+        G = full.placements(a, o)[:, -1]
         F = np.broadcast_to(field, (len(self._node_joint), 3))
         pre, post = self._node_joint < o, self._node_joint >= o
         const = np.einsum("kij,ij->k", self._nodes(a)[:, pre], F[pre])  # exact at the sample

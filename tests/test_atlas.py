@@ -34,10 +34,19 @@ def test_the_scan_takes_the_atlas_nearest_attitudes_in_order(romeo):
         sp._nearest_attitudes(p, W, at)
         got = W[at:at + 9 * strategy.atlas.k].reshape(-1, 3, 3)
         assert np.array_equal(got, strategy.atlas.attitudes(p))
-    # ties go to the lower index in both
-    a = strategy.atlas
-    p = a.tips[5]
-    assert a.nearest(p)[0] == 5
+    # a tie goes to the lower index in both: tip 9 moved onto tip 5, their attitudes differ
+    atlas = strategy.atlas
+    tied = Atlas.__new__(Atlas)
+    tied.tips, tied.rotations, tied.k = atlas.tips.copy(), atlas.rotations, atlas.k
+    tied.tips[9] = tied.tips[5]
+    assert not np.array_equal(tied.rotations[5], tied.rotations[9])
+    W2 = W.copy()
+    A = int(W2[sp.H_ATLAS])
+    W2[A:A + len(tied.packed())] = tied.packed()
+    p = tied.tips[5] + 1e-9
+    sp._nearest_attitudes(p, W2, at)
+    assert list(tied.nearest(p)[:2]) == [5, 9]
+    assert np.array_equal(W2[at:at + 18].reshape(2, 3, 3), tied.rotations[[5, 9]])
 
 
 def test_the_atlas_poses_are_the_chains_inside_its_limits():
